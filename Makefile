@@ -1,0 +1,43 @@
+# Two commands: `make run` (set-up + main job) and `make test` (set-up + tests).
+# Set-up is idempotent: a .venv in the repo, the package with its extras, and Debian's
+# libosmesa6 for offscreen rendering where it is missing and apt-get is available.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-dev
+PEERS := $(VENV)/.installed-peers
+GLSTAMP := $(VENV)/.gl-checked
+
+.PHONY: setup run test bench lint models clean
+
+setup: $(STAMP) $(GLSTAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev]'
+	@touch $@
+
+$(GLSTAMP):
+	@bash scripts/ensure_gl.sh
+	@touch $@
+
+run: setup
+	@$(PY) -m heli_twin.run all
+
+test: setup
+	@$(PY) -m ruff check .
+	@$(PY) -m pytest -q
+
+$(PEERS): $(STAMP)
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,peers]'
+	@touch $@
+
+bench: setup $(PEERS)
+	@$(PY) -m benchmarks
+
+lint: setup
+	@$(PY) -m ruff check .
+
+clean:
+	rm -rf $(VENV) renders/*.mp4 renders/*.gif renders/*.png renders/*.json .pytest_cache

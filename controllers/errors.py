@@ -1,0 +1,54 @@
+"""The project's exception hierarchy.
+
+Every error raised on purpose by ``controllers`` or ``heli_twin`` derives from
+:class:`HeliTwinError`.  Each subclass also derives from the built-in exception a
+caller would naturally catch (``ValueError``, ``TypeError``, ``OSError``,
+``RuntimeError``), so ``except ValueError`` keeps working.  Messages say what was
+wrong and how to fix it.
+
+This module imports nothing, so every subpackage (``controllers.mpqp``
+included) may use it without learning anything about helicopters.
+"""
+
+from __future__ import annotations
+
+
+class HeliTwinError(Exception):
+    """Base class of every error the project raises on purpose."""
+
+
+class InvalidInputError(HeliTwinError, ValueError):
+    """An argument has the wrong value, shape or type (NaN, a negative mass, ...)."""
+
+
+class ShapeError(InvalidInputError):
+    """A matrix or vector has the wrong shape."""
+
+
+class UnknownNameError(InvalidInputError, KeyError):
+    """A name (profile, scenario, controller, backend) is not one of the valid ones."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class InfeasibleProblemError(HeliTwinError, ValueError):
+    """An optimization problem has no feasible point at all."""
+
+
+class SolverError(HeliTwinError, RuntimeError):
+    """A numerical solver failed in a way the caller cannot fix by changing input."""
+
+
+class ArtifactError(HeliTwinError, OSError):
+    """A saved artifact is missing, corrupted, of another schema, or of another problem."""
+
+
+class RenderError(HeliTwinError, RuntimeError):
+    """Offscreen rendering is unavailable or failed (missing OpenGL library, ...)."""
+
+
+def unknown_name(kind: str, name: object, valid) -> UnknownNameError:
+    """Build the error for an unknown ``name`` of ``kind``, listing the valid ones."""
+    choices = ", ".join(sorted(str(v) for v in valid))
+    return UnknownNameError(f"unknown {kind} {name!r}; valid {kind}s are: {choices}")

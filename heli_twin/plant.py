@@ -1,0 +1,233 @@
+"""HeliPlant: the MuJoCo twin, driven in volts relative to the quiescent voltage.
+
+The paper's state order is used at this interface: x = [eps, p, lambda,
+eps_dot, p_dot, lambda_dot] (rad, rad/s); u = [U_f, U_b] (V), the motor
+voltages being V = V_op + u, saturated at +-v_max by the amplifier (MuJoCo's
+ctrlrange).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from controllers.errors import InvalidInputError, ShapeError, unknown_name
+from heli_twin.model import PAPER_JOINTS, compile_model, paper_state_index
+from heli_twin.params import HeliParams
+
+ADS_POSITION_GAIN = 20.0  #: outer position loop of the ADS carriage [1/s]
+
+
+def as_params(profile: str | HeliParams) -> HeliParams:
+    """A HeliParams from a profile name or a HeliParams."""
+    if isinstance(profile, HeliParams):
+        return profile
+    return HeliParams.profile(profile)
+
+
+def finite_vector(value, size: int, what: str) -> np.ndarray:
+    """``value`` as a float vector of length ``size``; refuse wrong shapes, NaN and inf."""
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{what} must be {size} numbers, got {value!r}") from None
+    if arr.size != size:
+        raise ShapeError(f"{what} must have {size} entries, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{what} must be finite, got {arr.tolist()}")
+    return arr
+
+
+class HeliPlant:
+    """The twin: a MuJoCo model and data with the paper's state and input conventions."""
+
+    def __init__(self, profile: str | HeliParams = "paper", **overrides) -> None:
+        params = as_params(profile)
+        self.params = params.replace(**overrides) if overrides else params
+        self.model = compile_model(self.params)
+        self.data = mujoco.MjData(self.model)
+        self._qadr, self._vadr = paper_state_index(self.model)
+        self._act_motor = np.array([self._actuator("motor_front"), self._actuator("motor_back")])
+        self.dt = float(self.model.opt.timestep)
+        self._ads_joint = None
+        self._ads_ref: Callable[[float], float] | None = None
+        if self.params.ads_installed:
+            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "ads")
+            self._ads_joint = (int(self.model.jnt_qposadr[jid]), int(self.model.jnt_dofadr[jid]))
+            self._ads_act = self._actuator("ads_servo")
+        self._push: tuple[int, np.ndarray, float] | None = None
+        self.reset()
+
+    # --- helpers -----------------------------------------------------------------------
+    def _actuator(self, name: str) -> int:
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+
+    def steps(self, duration: float) -> int:
+        """Whole number of physics steps in ``duration`` seconds, else ValueError."""
+        if not np.isfinite(duration) or duration < 0:
+            raise InvalidInputError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
+        n = duration / self.dt
+        if abs(n - round(n)) > 1e-6:
+            raise InvalidInputError(
+                f"duration {duration} s is not a whole number of physics steps of {self.dt} s; "
+                f"use a multiple of {self.dt}")
+        return int(round(n))
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def v_op(self) -> float:
+        return self.params.v_op
+
+    # --- state -------------------------------------------------------------------------
+    def reset(self, state=None) -> None:
+        """Rest pose on the table (default) or a paper-order 6-vector, motors at V_op."""
+        m, d = self.model, self.data
+        self._push = None
+        self._ads_ref = None
+        if state is None:
+            mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "rest"))
+        else:
+            x = finite_vector(state, 6, "state [eps, p, lambda, rates]")
+            mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "hover"))
+            d.qpos[self._qadr] = x[:3]
+            d.qvel[self._vadr] = x[3:]
+        mujoco.mj_forward(m, d)
+
+    def state(self) -> np.ndarray:
+        """True state [eps, p, lambda, eps_dot, p_dot, lambda_dot] (rad, rad/s)."""
+        return np.concatenate([self.data.qpos[self._qadr], self.data.qvel[self._vadr]])
+
+    def voltages(self) -> np.ndarray:
+        """Motor voltages applied now, after saturation [V]."""
+        return np.clip(self.data.ctrl[self._act_motor], -self.params.v_max, self.params.v_max)
+
+    # --- ADS and pushes ------------------------------------------------------------------
+    def ads_position(self) -> float:
+        """ADS carriage offset from the centre of its travel [m]."""
+        if self._ads_joint is None:
+            raise InvalidInputError("the ADS is not installed: use HeliPlant(..., ads_installed=True)")
+        return float(self.data.qpos[self._ads_joint[0]])
+
+    def set_ads(self, reference: float | Callable[[float], float] | None) -> None:
+        """Command the ADS carriage: an offset [m] from centre, a function of time t [s], or None.
+
+        The carriage is moved by a velocity servo whose command is limited to the
+        screw's speed limit; an outer position loop turns the reference into that command.
+        """
+        if self._ads_joint is None:
+            raise InvalidInputError("the ADS is not installed: use HeliPlant(..., ads_installed=True)")
+        if reference is None or callable(reference):
+            self._ads_ref = reference
+        else:
+            value = float(finite_vector(reference, 1, "ADS position [m]")[0])
+            self._ads_ref = lambda t, v=value: v
+
+    def push(self, torque_nm, duration: float, body: str = "heli") -> None:
+        """Apply a world-frame wrench [fx, fy, fz, tx, ty, tz] (N, N m) on ``body`` for ``duration`` s."""
+        wrench = finite_vector(torque_nm, 6, "push wrench [fx, fy, fz, tx, ty, tz]")
+        bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, body)
+        if bid < 0:
+            names = [self.model.body(i).name for i in range(1, self.model.nbody)]
+            raise unknown_name("body", body, names)
+        self.steps(duration)
+        self._push = (bid, wrench, self.time + duration)
+        self.data.xfrc_applied[bid] = wrench
+
+    # --- stepping ------------------------------------------------------------------------
+    def step(self, u, duration: float) -> None:
+        """Apply V_op + u (V) held for ``duration`` seconds (a whole number of physics steps)."""
+        u = finite_vector(u, 2, "input u = [U_f, U_b] (V)")
+        n = self.steps(duration)
+        self.data.ctrl[self._act_motor] = self.params.v_op + u
+        if self._ads_ref is None and self._push is None:
+            mujoco.mj_step(self.model, self.data, nstep=n) if n else None
+            return
+        chunk = self.params.sample_steps
+        while n > 0:
+            k = min(chunk, n)
+            if self._push is not None:
+                left = int(round((self._push[2] - self.time) / self.dt))
+                if left <= 0:
+                    self.data.xfrc_applied[self._push[0]] = 0.0
+                    self._push = None
+                else:
+                    k = min(k, left)
+            if self._ads_ref is not None:
+                self._ads_command()
+            mujoco.mj_step(self.model, self.data, nstep=k)
+            n -= k
+        if self._push is not None and self._push[2] - self.time <= 0.5 * self.dt:
+            self.data.xfrc_applied[self._push[0]] = 0.0
+            self._push = None
+
+    def _ads_command(self) -> None:
+        qadr, vadr = self._ads_joint
+        t = self.time
+        ref = float(self._ads_ref(t))
+        ff = (float(self._ads_ref(t + self.dt)) - ref) / self.dt
+        v = ff + ADS_POSITION_GAIN * (ref - float(self.data.qpos[qadr]))
+        lim = self.params.ads_speed_limit_mps
+        self.data.ctrl[self._ads_act] = min(max(v, -lim), lim)
+
+    # --- linearization ---------------------------------------------------------------------
+    def linearize_continuous(self, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous-time (A_c, B_c) about hover, recovered from ``mjd_transitionFD``.
+
+        ``mjd_transitionFD`` does not support RK4, so one semi-implicit Euler step
+        (implicit damping off) of length h is finite-differenced (centred) at hover with
+        the motors at V_op.  Its Jacobian is exactly v' = v + h a(q, v, act, u),
+        q' = q + h v', act' = act + (u - act)(1 - e^{-h/tau}), from which the
+        continuous Jacobian of a = qacc and of the thrust lag follows algebraically.
+        States are in the paper's order; with motor lag the thrust states [V_f, V_b] follow.
+        """
+        model = self._euler_copy()
+        d = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, d, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hover"))
+        mujoco.mj_forward(model, d)
+        nv, na, h = model.nv, model.na, float(model.opt.timestep)
+        nx = 2 * nv + na
+        a1 = np.zeros((nx, nx))
+        b1 = np.zeros((nx, model.nu))
+        mujoco.mjd_transitionFD(model, d, eps, True, a1, b1, None, None)
+        dv = slice(nv, 2 * nv)
+        jac_q = a1[dv, :nv] / h
+        jac_v = (a1[dv, dv] - np.eye(nv)) / h
+        jac_act = a1[dv, 2 * nv:] / h
+        jac_u = b1[dv] / h
+        sel = self._vadr
+        n = 6 + na
+        a_c = np.zeros((n, n))
+        b_c = np.zeros((n, 2))
+        a_c[:3, 3:6] = np.eye(3)
+        a_c[3:6, :3] = jac_q[np.ix_(sel, sel)]
+        a_c[3:6, 3:6] = jac_v[np.ix_(sel, sel)]
+        b_c[3:6] = jac_u[np.ix_(sel, self._act_motor)]
+        if na:
+            a_c[3:6, 6:] = jac_act[sel]
+            decay = np.diag(a1[2 * nv:, 2 * nv:])
+            rate = -np.log(decay) / h  # 1 / tau
+            a_c[6:, 6:] = -np.diag(rate)
+            b_c[6:] = np.diag(rate)[:, :2] if na == 2 else np.diag(rate)
+        return a_c, b_c
+
+    def linearize(self, ts: float, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+        """Discrete (A, B) at sample time ``ts`` [s] about hover: ZOH of :meth:`linearize_continuous`."""
+        from heli_twin.linear import zoh
+
+        if not np.isfinite(ts) or ts <= 0:
+            raise InvalidInputError(f"Ts must be a positive number of seconds, got {ts!r}")
+        return zoh(*self.linearize_continuous(eps), ts)
+
+    def _euler_copy(self) -> mujoco.MjModel:
+        model = compile_model(self.params)
+        model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_EULERDAMP
+        return model
+
+
+__all__ = ["HeliPlant", "PAPER_JOINTS", "as_params", "finite_vector"]

@@ -1,0 +1,76 @@
+import math
+
+import numpy as np
+import pytest
+
+from controllers.errors import InvalidInputError, ShapeError, UnknownNameError
+from heli_twin.plant import HeliPlant
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return HeliPlant("paper")
+
+
+def test_reset_rest_and_state(plant):
+    plant.reset()
+    x = plant.state()
+    assert x.shape == (6,)
+    assert math.degrees(x[0]) == pytest.approx(-27.5, abs=1e-6)
+    plant.reset([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    np.testing.assert_allclose(plant.state(), [0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+
+
+def test_step_applies_vop_plus_u(plant):
+    plant.reset(np.zeros(6))
+    plant.step([1.0, -0.5], 0.01)
+    np.testing.assert_allclose(plant.voltages(), [plant.v_op + 1.0, plant.v_op - 0.5])
+    assert plant.time == pytest.approx(0.01)
+
+
+def test_amplifier_saturates(plant):
+    plant.reset(np.zeros(6))
+    plant.step([100.0, -100.0], 0.002)
+    np.testing.assert_allclose(plant.voltages(), [24.0, -24.0])
+
+
+@pytest.mark.parametrize("u", [[np.nan, 0], [0, np.inf], [1, 2, 3], "ab"])
+def test_bad_inputs_are_refused(plant, u):
+    with pytest.raises((InvalidInputError, ShapeError)):
+        plant.step(u, 0.01)
+
+
+def test_duration_must_be_whole_steps(plant):
+    with pytest.raises(ValueError, match="whole number of physics steps"):
+        plant.step([0, 0], 0.0015)
+    with pytest.raises(InvalidInputError):
+        plant.reset([0, 0, 0, 0, np.nan, 0])
+
+
+def test_push_knocks_elevation_and_travel_then_ends(plant):
+    plant.reset(np.zeros(6))
+    plant.push([0, 0, 0, 0, -2.0, 1.5], 0.1)  # world torque: elevation up (-y axis), travel +z
+    plant.step([0, 0], 0.2)
+    x = plant.state()
+    assert x[3] > 0.05 and x[5] > 0.05
+    assert not plant.data.xfrc_applied.any()
+    with pytest.raises(UnknownNameError):
+        plant.push([0] * 6, 0.1, body="nope")
+
+
+def test_ads_follows_command_at_limited_speed():
+    plant = HeliPlant("paper", ads_installed=True)
+    plant.reset(np.zeros(6))
+    plant.set_ads(0.1)
+    speeds = []
+    for _ in range(100):
+        before = plant.ads_position()
+        plant.step([0, 0], 0.02)
+        speeds.append((plant.ads_position() - before) / 0.02)
+    assert max(speeds) <= plant.params.ads_speed_limit_mps * 1.05
+    assert plant.ads_position() == pytest.approx(0.1, abs=2e-3)
+
+
+def test_ads_not_installed_is_a_clear_error(plant):
+    with pytest.raises(InvalidInputError, match="not installed"):
+        plant.set_ads(0.1)
