@@ -18,6 +18,10 @@ from heli_twin.model import PAPER_JOINTS, compile_model, paper_state_index
 from heli_twin.params import HeliParams
 
 ADS_POSITION_GAIN = 20.0  #: outer position loop of the ADS carriage [1/s]
+CHUNK_STEPS = 20  #: physics steps between contact-gating decisions
+CONTACT_SLACK_M = 0.005  #: extra clearance before table contacts are switched on [m]
+_CONTACT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+_CONSTRAINT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
 
 
 def as_params(profile: str | HeliParams) -> HeliParams:
@@ -58,6 +62,25 @@ class HeliPlant:
             self._ads_joint = (int(self.model.jnt_qposadr[jid]), int(self.model.jnt_dofadr[jid]))
             self._ads_act = self._actuator("ads_servo")
         self._push: tuple[int, np.ndarray, float] | None = None
+        p = self.params
+        self._pod_geoms = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)
+                                    for g in ("front_collision", "back_collision")])
+        self._pod_radius = p.pod_radius_m
+        self._reach = (p.l_a + p.l_h, p.l_h)  # pod speed per unit elevation / pitch rate [m/rad]
+        eps_acc = (2 * p.k_f * p.v_max * p.l_a + p.g * (p.m_t * p.l_a + p.m_w * p.l_w
+                                                          + p.ads_mass_kg * p.l_a)) / p.j_elevation
+        pitch_acc = 2 * p.k_f * p.v_max * p.l_h / p.j_pitch
+        self._acc_e, self._acc_p = eps_acc * 1.5 + 1.0, pitch_acc * 1.5 + 1.0  # [rad/s^2], generous
+        inf = float("inf")
+        plim = p.pitch_limit_rad if p.pitch_limit_rad is not None else inf
+        self._lower = (p.elevation_min_rad, -plim)
+        self._upper = (p.elevation_max_rad, plim)
+        self._ie = (int(self._qadr[0]), int(self._vadr[0]))  # elevation (qpos, qvel) index
+        self._ip = (int(self._qadr[1]), int(self._vadr[1]))  # pitch
+        self._pod_geoms = (int(self._pod_geoms[0]), int(self._pod_geoms[1]))
+        self._v_op = p.v_op
+        #: skip the constraint pipeline while no stop or table contact can engage (exact)
+        self.gate_constraints = True
         self.reset()
 
     # --- helpers -----------------------------------------------------------------------
@@ -143,13 +166,9 @@ class HeliPlant:
         """Apply V_op + u (V) held for ``duration`` seconds (a whole number of physics steps)."""
         u = finite_vector(u, 2, "input u = [U_f, U_b] (V)")
         n = self.steps(duration)
-        self.data.ctrl[self._act_motor] = self.params.v_op + u
-        if self._ads_ref is None and self._push is None:
-            mujoco.mj_step(self.model, self.data, nstep=n) if n else None
-            return
-        chunk = self.params.sample_steps
+        self.data.ctrl[self._act_motor] = self._v_op + u
         while n > 0:
-            k = min(chunk, n)
+            k = min(n, CHUNK_STEPS)
             if self._push is not None:
                 left = int(round((self._push[2] - self.time) / self.dt))
                 if left <= 0:
@@ -158,12 +177,44 @@ class HeliPlant:
                 else:
                     k = min(k, left)
             if self._ads_ref is not None:
+                k = min(k, self.params.sample_steps)
                 self._ads_command()
+            self._gate_contacts(k)
             mujoco.mj_step(self.model, self.data, nstep=k)
             n -= k
         if self._push is not None and self._push[2] - self.time <= 0.5 * self.dt:
             self.data.xfrc_applied[self._push[0]] = 0.0
             self._push = None
+
+    def _gate_contacts(self, k: int) -> None:
+        """Switch constraints off while none can become active within ``k`` steps.
+
+        Table contacts and joint stops have zero margin, so while the pods stay above
+        the table and the joints away from their stops they exert no force: turning the
+        constraint pipeline off then changes nothing but the cost (RK4 runs it four times
+        a step).  The reach bounds use the current rates and worst-case accelerations
+        (full thrust, gravity), doubled; while a push acts, constraints stay on.
+        """
+        d = self.data
+        off = 0
+        if self.gate_constraints and self._push is None:
+            h = k * self.dt
+            qv, qp, ie, ip = d.qvel, d.qpos, self._ie, self._ip
+            # angle elevation / pitch can cover within the horizon, doubled [rad]
+            sweep_e = 2.0 * (abs(qv[ie[1]]) * h + 0.5 * self._acc_e * h * h) + 1e-3
+            sweep_p = 2.0 * (abs(qv[ip[1]]) * h + 0.5 * self._acc_p * h * h) + 1e-3
+            drop = self._reach[0] * sweep_e + self._reach[1] * sweep_p + CONTACT_SLACK_M
+            z = d.geom_xpos[:, 2]
+            clearance = min(z[self._pod_geoms[0]], z[self._pod_geoms[1]]) - self._pod_radius
+            if clearance > drop:
+                off = _CONTACT_OFF
+                e, p = qp[ie[0]], qp[ip[0]]
+                lo, hi = self._lower, self._upper
+                if (lo[0] < e - sweep_e and e + sweep_e < hi[0]
+                        and lo[1] < p - sweep_p and p + sweep_p < hi[1]):
+                    off = _CONTACT_OFF | _CONSTRAINT_OFF
+        opt = self.model.opt
+        opt.disableflags = (opt.disableflags & ~(_CONTACT_OFF | _CONSTRAINT_OFF)) | off
 
     def _ads_command(self) -> None:
         qadr, vadr = self._ads_joint

@@ -74,3 +74,22 @@ def test_ads_follows_command_at_limited_speed():
 def test_ads_not_installed_is_a_clear_error(plant):
     with pytest.raises(InvalidInputError, match="not installed"):
         plant.set_ads(0.1)
+
+
+@pytest.mark.parametrize("profile", ["paper", "lab"])
+def test_constraint_gating_changes_nothing(profile):
+    """Skipping the constraint pipeline far from the stops and table is exact."""
+    runs = []
+    for gate in (True, False):
+        p = HeliPlant(profile)
+        p.gate_constraints = gate
+        p.reset([-0.3, 0.2, 0, -0.2, -1.0, 0])
+        rng = np.random.default_rng(3)
+        traj = []
+        for i in range(150):  # falls onto the table, bounces, is lifted again
+            u = [-4.0, -3.0] if i < 50 else rng.uniform(-2, 8, 2)
+            p.step(u, 0.02)
+            traj.append(p.state())
+        runs.append(np.array(traj))
+    assert np.degrees(runs[1][:, 0]).min() < -27.0  # the table was reached
+    np.testing.assert_allclose(runs[0], runs[1], atol=1e-9)

@@ -1,0 +1,23 @@
+"""``make bench``: every benchmark script in turn (``python -m benchmarks [NAME ...]``)."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+SUBJECTS = ("twin", "mpqp", "online", "loop", "render")
+
+
+def main(argv: list[str] | None = None) -> int:
+    names = (argv if argv is not None else sys.argv[1:]) or list(SUBJECTS)
+    for name in names:
+        if name not in SUBJECTS:
+            print(f"error: unknown benchmark {name!r}; valid: {', '.join(SUBJECTS)}", file=sys.stderr)
+            return 2
+        print(f"\n=== benchmark: {name} ===", flush=True)
+        importlib.import_module(f"benchmarks.{name}").main()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
