@@ -1,0 +1,121 @@
+"""Small dense LPs with HiGHS (highspy): Chebyshev balls and redundancy tests.
+
+One :class:`Polytope` holds {x : A x <= b, lb <= x <= ub} in a HiGHS model that
+is reused (warm-started) for the many LPs asked of the same polyhedron.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+from highspy import HighsLp, HighsModelStatus, MatrixFormat
+from highspy._core import _Highs  # the bare binding: highspy.Highs adds callback set-up per instance
+
+INF = 1e30  # HiGHS' infinity (kHighsInf)
+
+
+def _silent_first_instance() -> None:
+    """HiGHS prints a banner when its first instance is made; send it to /dev/null."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        _Highs().setOptionValue("output_flag", False)
+    finally:
+        os.dup2(saved, 1)
+        os.close(null)
+        os.close(saved)
+
+
+_silent_first_instance()
+
+
+def _highs() -> _Highs:
+    h = _Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("presolve", "off")
+    return h
+
+
+def _lp(cost, col_lb, col_ub, a, row_ub) -> HighsLp:
+    m, n = a.shape
+    lp = HighsLp()
+    lp.num_col_ = n
+    lp.num_row_ = m
+    lp.col_cost_ = np.asarray(cost, dtype=float)
+    lp.col_lower_ = np.asarray(col_lb, dtype=float)
+    lp.col_upper_ = np.asarray(col_ub, dtype=float)
+    lp.row_lower_ = np.full(m, -INF)
+    lp.row_upper_ = np.asarray(row_ub, dtype=float)
+    mat = lp.a_matrix_
+    mat.format_ = MatrixFormat.kRowwise
+    mat.num_col_ = n
+    mat.num_row_ = m
+    mat.start_ = np.arange(0, m * n + 1, n, dtype=np.int32)
+    mat.index_ = np.tile(np.arange(n, dtype=np.int32), m)
+    mat.value_ = np.ascontiguousarray(a, dtype=float).ravel()
+    return lp
+
+
+def chebyshev(a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+              r_max: float = 1e3) -> tuple[np.ndarray, float] | None:
+    """Largest ball in {A x <= b, lb <= x <= ub} (rows of A of unit norm): (centre, radius).
+
+    None when the polyhedron is empty.  The box enters as rows so the ball stays inside it.
+    """
+    n = a.shape[1]
+    eye = np.eye(n)
+    rows = np.vstack([a, eye, -eye])
+    rhs = np.concatenate([b, ub, -lb])
+    big = np.hstack([rows, np.ones((rows.shape[0], 1))])
+    h = _highs()
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    h.passModel(_lp(cost, np.concatenate([np.full(n, -INF), [-INF]]),
+                    np.concatenate([np.full(n, INF), [r_max]]), big, rhs))
+    h.run()
+    if h.getModelStatus() != HighsModelStatus.kOptimal:
+        return None
+    x = np.array(h.getSolution().col_value)
+    return x[:n], float(x[n])
+
+
+class Polytope:
+    """{x : A x <= b, lb <= x <= ub} kept in one HiGHS model for repeated LPs."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+        self.a, self.b = a, b
+        self._h = _highs()
+        self._h.passModel(_lp(np.zeros(a.shape[1]), lb, ub, a, b))
+
+    def maximize(self, c: np.ndarray, relax_row: int | None = None,
+                 relax_by: float = 1.0) -> tuple[float, np.ndarray] | None:
+        """max c'x over the polytope, with row ``relax_row`` loosened by ``relax_by``."""
+        h = self._h
+        n = self.a.shape[1]
+        h.changeColsCost(n, np.arange(n, dtype=np.int32), -np.asarray(c, dtype=float))
+        if relax_row is not None:
+            h.changeRowBounds(int(relax_row), -INF, float(self.b[relax_row] + relax_by))
+        h.run()
+        status = h.getModelStatus()
+        out = None
+        if status == HighsModelStatus.kOptimal:
+            x = np.array(h.getSolution().col_value)
+            out = (float(c @ x), x)
+        if relax_row is not None:
+            h.changeRowBounds(int(relax_row), -INF, float(self.b[relax_row]))
+        return out
+
+
+def feasible_point(G: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """A point of {U : G U <= rhs}, or None when it is empty (exact LP)."""
+    n = G.shape[1]
+    h = _highs()
+    h.passModel(_lp(np.zeros(n), np.full(n, -INF), np.full(n, INF), G, rhs))
+    h.run()
+    if h.getModelStatus() != HighsModelStatus.kOptimal:
+        return None
+    return np.array(h.getSolution().col_value)

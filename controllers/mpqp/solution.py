@@ -1,0 +1,214 @@
+"""ExplicitSolution: the partition, its piecewise-affine law, point location and storage.
+
+Regions are stored flat (all half-spaces stacked, with offsets) so that the
+sequential search of the paper is one matrix product, and so that saving is a
+handful of arrays.  Saved files are ``np.savez_compressed`` archives with a JSON
+manifest inside (schema version, SHA-256 of the problem and of every array,
+package versions); loading verifies all of it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import zipfile
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from controllers.errors import ArtifactError, InvalidInputError, ShapeError
+from controllers.mpqp.problem import MPQP
+from controllers.mpqp.region import CriticalRegion
+
+SCHEMA = "heli-twin.mpqp-solution/1"
+LOCATE_TOL = 1e-9  #: slack allowed on unit-norm region rows when locating a point
+GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that region's law
+
+
+def _version(pkg: str) -> str:
+    try:
+        return metadata.version(pkg)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+class ExplicitSolution:
+    """The explicit solution U*(theta) = F_i theta + g_i on CR_i = {A_i theta <= b_i}."""
+
+    ARRAYS = ("A", "b", "offsets", "F", "g", "active", "active_len", "center", "radius")
+
+    def __init__(self, prob: MPQP, regions: list[CriticalRegion] | None = None, *,
+                 arrays: dict[str, np.ndarray] | None = None, info: dict | None = None) -> None:
+        self.problem = prob
+        self.info = dict(info or {})
+        if arrays is None:
+            arrays = self._flatten(prob, regions or [])
+        for name in self.ARRAYS:
+            setattr(self, name, arrays[name])
+        self._region_of_row = np.repeat(np.arange(len(self)), np.diff(self.offsets))
+        self._tree = None
+
+    @staticmethod
+    def _flatten(prob: MPQP, regions: list[CriticalRegion]) -> dict[str, np.ndarray]:
+        n, p = prob.n, prob.p
+        counts = [r.A.shape[0] for r in regions]
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        width = max([len(r.active) for r in regions], default=0)
+        active = np.full((len(regions), max(width, 1)), -1, dtype=np.int64)
+        for i, r in enumerate(regions):
+            active[i, :len(r.active)] = r.active
+        return {
+            "A": np.vstack([r.A for r in regions]) if regions else np.zeros((0, p)),
+            "b": np.concatenate([r.b for r in regions]) if regions else np.zeros(0),
+            "offsets": offsets,
+            "F": np.array([r.F for r in regions]).reshape(len(regions), n, p),
+            "g": np.array([r.g for r in regions]).reshape(len(regions), n),
+            "active": active,
+            "active_len": np.array([len(r.active) for r in regions], dtype=np.int64),
+            "center": np.array([r.center for r in regions]).reshape(len(regions), p),
+            "radius": np.array([r.radius for r in regions], dtype=float),
+        }
+
+    # --- queries ---------------------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    def region(self, i: int) -> dict:
+        """Region ``i`` as a dict of its half-spaces, law, active set and interior point."""
+        lo, hi = self.offsets[i], self.offsets[i + 1]
+        return {"A": self.A[lo:hi], "b": self.b[lo:hi], "F": self.F[i], "g": self.g[i],
+                "active": tuple(int(k) for k in self.active[i, :self.active_len[i]]),
+                "center": self.center[i], "radius": float(self.radius[i])}
+
+    def _theta(self, theta) -> np.ndarray:
+        try:
+            t = np.asarray(theta, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"theta must be {self.problem.p} numbers") from None
+        if t.size != self.problem.p:
+            raise ShapeError(f"theta must have {self.problem.p} entries, got {np.shape(theta)}")
+        if not np.all(np.isfinite(t)):
+            raise InvalidInputError(f"theta must be finite, got {t.tolist()}")
+        return t
+
+    def violations(self, theta) -> np.ndarray:
+        """Largest violation of each region's half-spaces at theta (<= 0: inside)."""
+        t = self._theta(theta)
+        slack = self.A @ t - self.b
+        out = np.full(len(self), -np.inf)
+        np.maximum.at(out, self._region_of_row, slack)
+        return out
+
+    def in_box(self, t: np.ndarray, tol: float = 1e-12) -> bool:
+        return bool(np.all(t >= self.problem.theta_lb - tol) and np.all(t <= self.problem.theta_ub + tol))
+
+    def locate_sequential(self, theta) -> int:
+        """The paper's direct search: the first region holding theta, or -1."""
+        t = self._theta(theta)
+        if not self.in_box(t):
+            return -1
+        inside = np.nonzero(self.violations(t) <= LOCATE_TOL)[0]
+        return int(inside[0]) if inside.size else -1
+
+    def locate(self, theta) -> int:
+        """Index of a region holding theta (search tree when built, else sequential), or -1."""
+        if self._tree is not None:
+            t = self._theta(theta)
+            return self._tree.locate(t) if self.in_box(t) else -1
+        return self.locate_sequential(theta)
+
+    def nearest(self, theta) -> tuple[int, float]:
+        """The region whose half-spaces theta violates least, and that violation."""
+        v = self.violations(theta)
+        i = int(np.argmin(v))
+        return i, float(v[i])
+
+    def evaluate(self, theta) -> np.ndarray | None:
+        """U*(theta), or None where the QP is infeasible (theta outside every region)."""
+        t = self._theta(theta)
+        i = self.locate(t)
+        if i < 0:
+            if not self.in_box(t) or len(self) == 0:
+                return None
+            i, viol = self.nearest(t)
+            if viol > GAP_TOL:
+                return None
+        return self.F[i] @ t + self.g[i]
+
+    def build_tree(self, **kwargs):
+        """Build (and keep) the binary search tree used by :meth:`locate`."""
+        from controllers.mpqp.tree import SearchTree
+
+        self._tree = SearchTree.build(self, **kwargs)
+        return self._tree
+
+    @property
+    def tree(self):
+        return self._tree
+
+    # --- storage ---------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        arrays = {name: np.ascontiguousarray(getattr(self, name)) for name in self.ARRAYS}
+        manifest = {
+            "schema": SCHEMA,
+            "problem_sha256": self.problem.digest,
+            "arrays_sha256": _digest(arrays),
+            "n_regions": len(self),
+            "shape": {"n": self.problem.n, "p": self.problem.p, "q": self.problem.q},
+            "info": {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool))},
+            "versions": {"python": platform.python_version(), "numpy": np.__version__,
+                         "heli-twin": _version("heli-twin"), "proxsuite": _version("proxsuite"),
+                         "highspy": _version("highspy")},
+        }
+        problem = {name: getattr(self.problem, name) for name in ("H", "F", "G", "W", "E",
+                                                                    "theta_lb", "theta_ub")}
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.savez_compressed(path, manifest=np.array(json.dumps(manifest)),
+                                **arrays, **{f"problem_{k}": v for k, v in problem.items()})
+        except OSError as exc:
+            raise ArtifactError(f"cannot write the explicit solution to {path}: {exc.strerror}") from None
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, problem: MPQP | None = None) -> ExplicitSolution:
+        """Load a saved solution; refuse a corrupted file, another schema, or another problem."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                manifest = json.loads(str(z["manifest"]))
+                arrays = {name: z[name] for name in cls.ARRAYS}
+                stored = {k[len("problem_"):]: z[k] for k in z.files if k.startswith("problem_")}
+        except FileNotFoundError:
+            raise ArtifactError(f"no explicit solution at {path}") from None
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError, EOFError) as exc:
+            raise ArtifactError(f"{path} is not a readable explicit solution ({exc}); delete it "
+                                "and solve again") from None
+        if manifest.get("schema") != SCHEMA:
+            raise ArtifactError(f"{path} has schema {manifest.get('schema')!r}, this version reads "
+                                f"{SCHEMA!r}; solve the problem again")
+        if _digest(arrays) != manifest.get("arrays_sha256"):
+            raise ArtifactError(f"{path} is corrupted (array checksum mismatch); delete it and solve again")
+        stored_prob = MPQP(**stored)
+        if stored_prob.digest != manifest.get("problem_sha256"):
+            raise ArtifactError(f"{path} is corrupted (problem checksum mismatch)")
+        if problem is not None and problem.digest != stored_prob.digest:
+            raise ArtifactError(f"{path} holds the solution of another problem (sha256 "
+                                f"{stored_prob.digest[:12]} vs {problem.digest[:12]}); solve this one")
+        return cls(problem or stored_prob, arrays=arrays, info=manifest.get("info", {}))
+
+
+def _digest(arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(name.encode())
+        h.update(str(a.dtype).encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
