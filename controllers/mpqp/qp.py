@@ -14,6 +14,7 @@ from scipy.linalg import qr
 from scipy.optimize import nnls
 
 from controllers.errors import SolverError
+from controllers.mpqp.dual_kernel import gi_solve
 from controllers.mpqp.lp import feasible_point
 from controllers.mpqp.problem import MPQP
 
@@ -167,6 +168,19 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
 
 def dual_active_set(prob: MPQP, theta: np.ndarray, start: tuple[int, ...],
                     max_iter: int = 200) -> tuple[tuple[int, ...], np.ndarray, np.ndarray] | None | str:
+    """Compiled Goldfarb-Idnani (see :func:`dual_active_set_py`); same contract."""
+    status, work, x, lam = gi_solve(prob.H_inv, prob.G, prob.GHi, prob.GHiG, prob.GHiF, prob.HiF,
+                                    prob.W, prob.E, np.ascontiguousarray(theta, dtype=float),
+                                    np.asarray(start, dtype=np.int64), max_iter)
+    if status == 1:
+        return None
+    if status == 2:
+        return "fail"
+    return tuple(int(i) for i in work), x, lam
+
+
+def dual_active_set_py(prob: MPQP, theta: np.ndarray, start: tuple[int, ...],
+                       max_iter: int = 200) -> tuple[tuple[int, ...], np.ndarray, np.ndarray] | None | str:
     """Goldfarb-Idnani dual active-set method, warm-started from ``start``.
 
     Exact (KKT solves on the working set).  ``start`` is first reduced until its

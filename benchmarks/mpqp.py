@@ -1,0 +1,98 @@
+"""Our mpQP solver beside PPOPT (graph and combinatorial) on the paper's problems.
+
+Same run, same machine, same problem: times, region counts, the ratio against
+PPOPT's faster algorithm, and the largest law difference at 10 000 random points
+where both give a solution.  PPOPT runs in a subprocess with a time limit.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+
+import numpy as np
+
+from controllers.mpqp import solve
+from heli_twin.problems import regulation_spec, tracking_spec
+
+PPOPT_LIMIT_S = 300.0
+N_POINTS = 10_000
+
+
+def problems():
+    yield "regulation Ts=0.5 N=1 (P=LQR)", regulation_spec().condense()
+    yield "regulation Ts=0.5 N=1 (P=Q)", regulation_spec(terminal_cost="q").condense()
+    yield "tracking Ts=0.5 N=2", tracking_spec().condense()
+    yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense()
+    yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense()
+
+
+def _ppopt_worker(prob, algorithm, points, queue):
+    from ppopt.mp_solvers.solve_mpqp import mpqp_algorithm, solve_mpqp
+    from ppopt.mpqp_program import MPQP_Program
+
+    p = prob.p
+    program = MPQP_Program(prob.G, prob.W.reshape(-1, 1), np.zeros((prob.n, 1)), prob.F.T, prob.H,
+                           np.vstack([np.eye(p), -np.eye(p)]),
+                           np.concatenate([prob.theta_ub, -prob.theta_lb]).reshape(-1, 1), prob.E)
+    t0 = time.perf_counter()
+    sol = solve_mpqp(program, mpqp_algorithm(algorithm))
+    elapsed = time.perf_counter() - t0
+    laws = []
+    for th in points:
+        x = sol.evaluate(th.reshape(-1, 1))
+        laws.append(None if x is None else np.asarray(x).ravel())
+    queue.put((elapsed, len(sol.critical_regions), laws))
+
+
+def run_ppopt(prob, algorithm, points, limit=PPOPT_LIMIT_S):
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_ppopt_worker, args=(prob, algorithm, points, queue))
+    proc.start()
+    try:
+        return queue.get(timeout=limit + 60)
+    except Exception:
+        return None
+    finally:
+        proc.terminate()
+        proc.join()
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    try:
+        import ppopt  # noqa: F401
+        have_ppopt = True
+    except ImportError:
+        have_ppopt = False
+        print("PPOPT is not installed (pip install -e '.[peers]'): our figures only")
+    for name, prob in problems():
+        t0 = time.perf_counter()
+        sol = solve(prob, progress=False)
+        ours = time.perf_counter() - t0
+        print(f"{name}: ours {len(sol)} regions in {ours:.2f} s", flush=True)
+        if not have_ppopt:
+            continue
+        points = rng.uniform(prob.theta_lb, prob.theta_ub, size=(N_POINTS, prob.p))
+        best = None
+        for algorithm in ("graph", "combinatorial"):
+            res = run_ppopt(prob, algorithm, points)
+            if res is None:
+                print(f"  PPOPT {algorithm:13s}: no result within {PPOPT_LIMIT_S:.0f} s "
+                      f"(ratio > {PPOPT_LIMIT_S / ours:.1f}x)", flush=True)
+                continue
+            elapsed, count, laws = res
+            diffs, only_one = [], 0
+            for th, law in zip(points, laws):
+                mine = sol.evaluate(th)
+                if (mine is None) != (law is None):
+                    only_one += 1
+                elif mine is not None:
+                    diffs.append(float(np.abs(mine - law).max()))
+            best = elapsed if best is None else min(best, elapsed)
+            print(f"  PPOPT {algorithm:13s}: {count} regions in {elapsed:.2f} s  ratio {elapsed / ours:6.1f}x"
+                  f"  max |U_ours - U_ppopt| {max(diffs, default=0.0):.2e} over {len(diffs)} points,"
+                  f" {only_one} points where only one is defined", flush=True)
+        if best is not None:
+            print(f"  => ours is {best / ours:.1f}x faster than PPOPT's faster algorithm", flush=True)

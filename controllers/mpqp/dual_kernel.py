@@ -1,0 +1,144 @@
+"""Goldfarb-Idnani dual active-set method, compiled with numba (see qp.dual_active_set).
+
+Crossing a facet of a region means solving the QP just beyond it, warm-started
+from the region's own active set; the region explorer does this thousands of
+times on problems of a few variables, where numpy's per-call overhead dominates.
+Status: 0 optimal, 1 infeasible, 2 iteration limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _sub(M, idx, k):  # pragma: no cover
+    out = np.empty((k, k))
+    for a in range(k):
+        for b in range(k):
+            out[a, b] = M[idx[a], idx[b]]
+    return out
+
+
+@njit(cache=True)
+def _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k):  # pragma: no cover
+    n = Hi.shape[0]
+    x = -(HiF @ theta)
+    lam = np.zeros(k)
+    if k == 0:
+        return x, lam
+    S = _sub(GHiG, work, k)
+    rhs = np.empty(k)
+    for a in range(k):
+        r = work[a]
+        rhs[a] = W[r] + (E[r] + GHiF[r]) @ theta
+    lam = -np.linalg.solve(S, rhs)
+    gt = np.zeros(n)
+    for a in range(k):
+        gt += G[work[a]] * lam[a]
+    x = x - Hi @ gt
+    return x, lam
+
+
+@njit(cache=True)
+def gi_solve(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
+    q, n = G.shape
+    rhs = W + E @ theta
+    scale = 1.0
+    for i in range(q):
+        scale = max(scale, abs(rhs[i]))
+    tol = 1e-10 * scale
+    work = np.empty(n + 1, dtype=np.int64)
+    k = 0
+    for i in range(start.shape[0]):
+        if k < n:
+            work[k] = start[i]
+            k += 1
+    # dual-feasible start: drop the most negative multiplier until none is negative
+    x, lam = _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k)
+    while k > 0:
+        worst = 0
+        for a in range(1, k):
+            if lam[a] < lam[worst]:
+                worst = a
+        if lam[worst] >= 0.0:
+            break
+        for a in range(worst, k - 1):
+            work[a] = work[a + 1]
+        k -= 1
+        x, lam = _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k)
+    in_work = np.zeros(q, dtype=np.bool_)
+    for a in range(k):
+        in_work[work[a]] = True
+    for _ in range(max_iter):
+        viol = G @ x - rhs
+        j = -1
+        best = tol
+        for i in range(q):
+            if not in_work[i] and viol[i] > best:
+                best = viol[i]
+                j = i
+        if j < 0:
+            return 0, work[:k].copy(), x, lam
+        gj = G[j]
+        lam_j = 0.0
+        added = False
+        for _inner in range(n + q + 1):
+            if k > 0:
+                S = _sub(GHiG, work, k)
+                b = np.empty(k)
+                for a in range(k):
+                    b[a] = GHi[work[a]] @ gj
+                r = np.linalg.solve(S, b)
+                v = gj.copy()
+                for a in range(k):
+                    v -= G[work[a]] * r[a]
+                z = -(Hi @ v)
+            else:
+                r = np.zeros(0)
+                z = -(Hi @ gj)
+            gz = gj @ z
+            t2 = np.inf
+            if gz < -1e-14 * max(1.0, gj @ gj):
+                t2 = (gj @ x - rhs[j]) / -gz
+            t1 = np.inf
+            drop = -1
+            for a in range(k):
+                if r[a] > 1e-14:
+                    ratio = lam[a] / r[a]
+                    if ratio < t1:
+                        t1 = ratio
+                        drop = a
+            if t1 == np.inf and t2 == np.inf:
+                return 1, work[:k].copy(), x, lam
+            t = min(t1, t2)
+            if t2 < np.inf:
+                x = x + t * z
+            for a in range(k):
+                lam[a] -= t * r[a]
+            lam_j += t
+            if t2 <= t1:
+                # insert j keeping work sorted
+                pos = k
+                while pos > 0 and work[pos - 1] > j:
+                    work[pos] = work[pos - 1]
+                    pos -= 1
+                work[pos] = j
+                k += 1
+                in_work[j] = True
+                added = True
+                break
+            in_work[work[drop]] = False
+            for a in range(drop, k - 1):
+                work[a] = work[a + 1]
+                lam[a] = lam[a + 1]
+            k -= 1
+            lam = lam[:k].copy()
+        if not added:
+            return 2, work[:k].copy(), x, lam
+        x, lam = _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k)
+        for a in range(k):
+            if lam[a] < 0.0 and lam[a] > -1e-9:
+                lam[a] = 0.0
+    return 2, work[:k].copy(), x, lam
