@@ -33,7 +33,7 @@ def _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k):  # pragma: no cover
     for a in range(k):
         r = work[a]
         rhs[a] = W[r] + (E[r] + GHiF[r]) @ theta
-    lam = -np.linalg.solve(S, rhs)
+    lam = -np.linalg.solve(S, rhs)  # S is positive definite for independent rows
     gt = np.zeros(n)
     for a in range(k):
         gt += G[work[a]] * lam[a]
@@ -43,6 +43,15 @@ def _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k):  # pragma: no cover
 
 @njit(cache=True)
 def gi_solve(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
+    """Status 2 (let the caller fall back) if a working set turns out numerically dependent."""
+    try:
+        return _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter)
+    except Exception:
+        return 2, start.copy(), np.zeros(Hi.shape[0]), np.zeros(0)
+
+
+@njit(cache=True)
+def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
     q, n = G.shape
     rhs = W + E @ theta
     scale = 1.0
@@ -100,7 +109,7 @@ def gi_solve(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # prag
                 z = -(Hi @ gj)
             gz = gj @ z
             t2 = np.inf
-            if gz < -1e-14 * max(1.0, gj @ gj):
+            if gz < -1e-10 * max(1.0, gj @ gj):
                 t2 = (gj @ x - rhs[j]) / -gz
             t1 = np.inf
             drop = -1

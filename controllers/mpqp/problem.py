@@ -45,8 +45,8 @@ class MPQP:
         self.H = 0.5 * (self.H + self.H.T)
         eig = np.linalg.eigvalsh(self.H)
         if eig[0] <= 1e-12 * max(1.0, eig[-1]):
-            raise InvalidInputError(f"MPQP: H must be positive definite; its smallest eigenvalue is {eig[0]:.3g}"
-                                    " (add a positive input weight R)")
+            raise InvalidInputError("MPQP: H must be positive definite; its smallest eigenvalue is "
+                                    f"{eig[0]:.3g} (add a positive input weight R)")
         self.F = _matrix("F", F, (None, n))
         p = self.F.shape[0]
         self.G = _matrix("G", G, (None, n))

@@ -39,6 +39,13 @@ class QPOracle:
         self._qp = qp
         self._row_norm = np.maximum(np.linalg.norm(prob.G, axis=1), 1e-300)
 
+    def solve_raw(self, theta: np.ndarray) -> np.ndarray:
+        """proxsuite's own answer at ``theta`` (no polish): what a plain online MPC would apply."""
+        prob = self.prob
+        self._qp.update(g=prob.F.T @ theta, u=prob.W + prob.E @ theta, l=np.full(prob.q, -1e20))
+        self._qp.solve()
+        return np.array(self._qp.results.x)
+
     def solve(self, theta: np.ndarray) -> tuple[tuple[int, ...], np.ndarray, np.ndarray] | None:
         """(active set, U*, multipliers on the active set) at ``theta``, or None if infeasible."""
         prob = self.prob
@@ -218,7 +225,7 @@ def dual_active_set_py(prob: MPQP, theta: np.ndarray, start: tuple[int, ...],
                 r = np.zeros(0)
                 z = -(Hi @ gj)
             gz = float(gj @ z)  # < 0 unless gj depends on the working rows
-            t2 = (float(gj @ x) - rhs[j]) / -gz if gz < -1e-14 * max(1.0, float(gj @ gj)) else np.inf
+            t2 = (float(gj @ x) - rhs[j]) / -gz if gz < -1e-10 * max(1.0, float(gj @ gj)) else np.inf
             pos = np.nonzero(r > 1e-14)[0]
             if pos.size:
                 ratios = lam[pos] / r[pos]

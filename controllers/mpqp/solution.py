@@ -126,7 +126,12 @@ class ExplicitSolution:
         return i, float(v[i])
 
     def evaluate(self, theta) -> np.ndarray | None:
-        """U*(theta), or None where the QP is infeasible (theta outside every region)."""
+        """U*(theta), or None where the QP is infeasible (theta outside every region).
+
+        Within GAP_TOL of the partition (unit-norm rows) the nearest region's law is
+        returned, so points a hair outside the feasible set still get a law that
+        violates the constraints by at most that order.
+        """
         t = self._theta(theta)
         i = self.locate(t)
         if i < 0:

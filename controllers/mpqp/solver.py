@@ -60,6 +60,12 @@ def _start_point(prob: MPQP) -> np.ndarray:
             "the mpQP is infeasible for every theta in the box: no (U, theta) satisfies "
             "G U <= W + E theta with theta_lb <= theta <= theta_ub; loosen the constraints or the box")
     center, radius = ball
+    if radius < -1e-12:
+        ball = None
+    if ball is None:
+        raise InfeasibleProblemError(
+            "the mpQP is infeasible for every theta in the box: no (U, theta) satisfies "
+            "G U <= W + E theta with theta_lb <= theta <= theta_ub; loosen the constraints or the box")
     if radius <= 1e-9:
         raise InfeasibleProblemError(
             "the feasible parameter set of the mpQP has no interior (radius "

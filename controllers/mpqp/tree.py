@@ -68,7 +68,8 @@ def _first_move(theta, law, r):  # pragma: no cover
 
 
 @njit(cache=True)
-def _evaluate(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol, law, out):  # pragma: no cover
+def _evaluate(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol, law,
+              out):  # pragma: no cover
     r = _walk(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol)
     if r >= 0:
         u = _first_move(theta, law, r)

@@ -1,0 +1,124 @@
+"""ExplicitMPC: the MPC law as a lookup table, built offline by the mpQP solver (paper 3.1-3.2).
+
+Online it locates the region of theta (search tree, or the paper's sequential
+search) and applies u = f_i theta + g_i.  Outside every region, it uses the law
+of the nearest region and says so: ``outside_count`` counts those calls and the
+first one of each run raises a RuntimeWarning.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from controllers.errors import ArtifactError, InvalidInputError
+from controllers.law import MPCLaw
+from controllers.mpc import MPCSpec
+from controllers.mpqp import ExplicitSolution, solve
+from controllers.mpqp.tree import SearchTree
+
+log = logging.getLogger(__name__)
+SEARCHES = ("tree", "sequential")
+
+
+class ExplicitMPC(MPCLaw):
+    """Explicit MPC for ``spec``; the solution is cached at ``cache`` (an .npz path) if given."""
+
+    def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
+                 cache: str | Path | None = None, search: str = "tree", progress: bool | None = None) -> None:
+        super().__init__(spec, reference)
+        if search not in SEARCHES:
+            raise InvalidInputError(f"search must be one of {SEARCHES}, got {search!r}")
+        self.search = search
+        self.problem = spec.condense()
+        t0 = time.perf_counter()
+        self.solution, self.from_cache = self._load_or_solve(cache, progress)
+        self.tree = self._load_or_build_tree(cache)
+        self.offline_time_s = time.perf_counter() - t0
+        self.outside_count = 0
+        self._warned = False
+
+    # --- offline -----------------------------------------------------------------------
+    def _load_or_solve(self, cache, progress) -> tuple[ExplicitSolution, bool]:
+        if cache is not None and Path(cache).exists():
+            try:
+                return ExplicitSolution.load(cache, problem=self.problem), True
+            except ArtifactError as exc:
+                log.warning("ignoring cached solution: %s", exc)
+        sol = solve(self.problem, progress=progress)
+        if cache is not None:
+            sol.save(cache)
+        return sol, False
+
+    def _load_or_build_tree(self, cache) -> SearchTree:
+        path = None if cache is None else Path(cache).with_suffix(".tree.npz")
+        sol = self.solution
+        if path is not None and path.exists():
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    if str(z["problem_sha256"]) == self.problem.digest and int(z["m"]) == self.m:
+                        tree = SearchTree(z["node_ab"], z["child"], z["leaf_range"], z["leaf_items"],
+                                          np.hstack([sol.A, sol.b[:, None]]), sol.offsets.astype(np.int64),
+                                          np.ascontiguousarray(np.concatenate(
+                                              [sol.F[:, :self.m, :], sol.g[:, :self.m, None]], axis=2)),
+                                          {"from_cache": True})
+                        sol._tree = tree
+                        return tree
+            except (OSError, ValueError, KeyError) as exc:
+                log.warning("ignoring cached search tree %s: %s", path, exc)
+        tree = sol.build_tree(m=self.m)
+        if path is not None:
+            np.savez_compressed(path, problem_sha256=np.array(self.problem.digest), m=np.array(self.m),
+                                node_ab=tree.node_ab, child=tree.child, leaf_range=tree.leaf_range,
+                                leaf_items=tree.leaf_items)
+        return tree
+
+    @property
+    def n_regions(self) -> int:
+        return len(self.solution)
+
+    # --- online ------------------------------------------------------------------------
+    def reset(self) -> None:
+        super().reset()
+        self.outside_count = 0
+        self._warned = False
+
+    def first_move(self, theta: np.ndarray) -> tuple[np.ndarray, int]:
+        """(first m entries of U*, region index) at theta; region -1 = nearest region's law."""
+        sol = self.solution
+        inside = sol.in_box(theta)
+        if self.search == "tree":
+            r, u = self.tree.evaluate(theta) if inside else (-1, None)
+            if r >= 0:
+                return u.copy(), r
+        else:
+            r = sol.locate_sequential(theta)
+            if r >= 0:
+                return sol.F[r, :self.m] @ theta + sol.g[r, :self.m], r
+        i, _ = sol.nearest(theta)
+        self.outside_count += 1
+        if not self._warned:
+            self._warned = True
+            warnings.warn(f"theta lies in no critical region (outside the feasible set or the box); "
+                          f"using the nearest region's law (region {i})", RuntimeWarning, stacklevel=3)
+        return sol.F[i, :self.m] @ theta + sol.g[i, :self.m], -1
+
+    def __call__(self, x, t: float = 0.0) -> np.ndarray:
+        theta = self.theta(x, t)
+        du, _ = self.first_move(theta)
+        return self._apply(du)
+
+    def evaluate_batch(self, thetas) -> np.ndarray:
+        """First moves at many theta (rows); NaN rows where theta lies in no region."""
+        thetas = np.atleast_2d(np.asarray(thetas, dtype=float))
+        out = np.full((thetas.shape[0], self.m), np.nan)
+        for k, th in enumerate(thetas):
+            r, u = self.tree.evaluate(np.ascontiguousarray(th)) if self.solution.in_box(th) else (-1, None)
+            if r >= 0:
+                out[k] = u
+        return out

@@ -1,0 +1,44 @@
+"""OnlineMPC: the same condensed QP solved by proxsuite at every call (the reference).
+
+Warm-started from the previous solution; the answer is polished to the exact
+optimum on proxsuite's active set (see controllers.mpqp.qp), so it agrees with
+the explicit law to round-off.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers.law import MPCLaw
+from controllers.mpc import MPCSpec
+from controllers.mpqp.qp import QPOracle
+
+
+class OnlineMPC(MPCLaw):
+    def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
+                 exact: bool = True) -> None:
+        super().__init__(spec, reference)
+        self.problem = spec.condense()
+        self._oracle = QPOracle(self.problem)
+        self.exact = exact
+        self.infeasible_count = 0
+
+    def reset(self) -> None:
+        super().reset()
+        self.infeasible_count = 0
+
+    def first_move(self, theta: np.ndarray) -> np.ndarray | None:
+        if self.exact:
+            res = self._oracle.solve(theta)
+            return None if res is None else res[1][:self.m]
+        return self._oracle.solve_raw(theta)[:self.m]
+
+    def __call__(self, x, t: float = 0.0) -> np.ndarray:
+        theta = self.theta(x, t)
+        du = self.first_move(theta)
+        if du is None:
+            self.infeasible_count += 1
+            du = np.zeros(self.m)  # infeasible QP: hold (Delta u = 0) / zero input
+        return self._apply(du)
