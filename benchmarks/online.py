@@ -1,0 +1,62 @@
+"""Online evaluation per call from Python on the paper's tracking partition (1471 regions).
+
+Explicit law (search tree, sequential search) beside an online solve of the same
+condensed QP by proxsuite (warm-started workspace, no polish) and by daqp.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from controllers.explicit import ExplicitMPC
+from controllers.mpqp.qp import QPOracle
+from heli_twin.problems import tracking_spec
+
+CACHE = Path(".cache")
+
+
+def _time(fn, points) -> tuple[float, float]:
+    ts = np.empty(len(points))
+    for k, th in enumerate(points):
+        t0 = time.perf_counter_ns()
+        fn(th)
+        ts[k] = time.perf_counter_ns() - t0
+    return float(np.median(ts) / 1e3), float(np.percentile(ts, 99) / 1e3)
+
+
+def main() -> None:
+    CACHE.mkdir(exist_ok=True)
+    ref = lambda t: np.zeros(3)  # noqa: E731
+    with tempfile.TemporaryDirectory():
+        empc = ExplicitMPC(tracking_spec(), ref, cache=CACHE / "tracking_N2.npz")
+    sol = empc.solution
+    prob = sol.problem
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(prob.theta_lb, prob.theta_ub, size=(20000, prob.p))
+    pts = np.array([th for th in pts if sol.locate_sequential(th) >= 0][:3000])
+    oracle = QPOracle(prob)
+    try:
+        import daqp  # noqa: F401
+        from qpsolvers import solve_qp
+    except ImportError:
+        solve_qp = None
+    rows = [("explicit, search tree (numba)", lambda th: empc.tree.evaluate(th))]
+    rows.append(("explicit, sequential (paper)", lambda th: sol.locate_sequential(th)))
+    rows.append(("online proxsuite (warm workspace)", lambda th: oracle.solve_raw(th)))
+    if solve_qp is not None:
+        rows.append(("online daqp (qpsolvers)", lambda th: solve_qp(prob.H, prob.F.T @ th, prob.G,
+                                                                    prob.W + prob.E @ th, solver="daqp")))
+    results = {}
+    for name, fn in rows:
+        fn(pts[0])
+        results[name] = _time(fn, pts[:1000] if "sequential" in name else pts)
+    tree_med = results[rows[0][0]][0]
+    print(f"tracking partition: {len(sol)} regions, tree {empc.tree.stats}")
+    for name, (med, p99) in results.items():
+        print(f"  {name:36s} median {med:8.2f} us  p99 {p99:8.2f} us  ratio to tree {med / tree_med:7.1f}x")
+    print(f"  target: tree median <= 5 us ({'met' if tree_med <= 5 else 'NOT met'}), >= 20x faster than "
+          f"proxsuite ({'met' if results[rows[2][0]][0] / tree_med >= 20 else 'NOT met'})")
