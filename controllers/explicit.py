@@ -66,7 +66,8 @@ class ExplicitMPC(MPCLaw):
                                           np.hstack([sol.A, sol.b[:, None]]), sol.offsets.astype(np.int64),
                                           np.ascontiguousarray(np.concatenate(
                                               [sol.F[:, :self.m, :], sol.g[:, :self.m, None]], axis=2)),
-                                          {"from_cache": True})
+                                          {"from_cache": True},
+                                          box=np.vstack([sol.problem.theta_lb, sol.problem.theta_ub]))
                         sol._tree = tree
                         return tree
             except (OSError, ValueError, KeyError) as exc:
@@ -91,9 +92,8 @@ class ExplicitMPC(MPCLaw):
     def first_move(self, theta: np.ndarray) -> tuple[np.ndarray, int]:
         """(first m entries of U*, region index) at theta; region -1 = nearest region's law."""
         sol = self.solution
-        inside = sol.in_box(theta)
         if self.search == "tree":
-            r, u = self.tree.evaluate(theta) if inside else (-1, None)
+            r, u = self.tree.evaluate(theta)
             if r >= 0:
                 return u.copy(), r
         else:
@@ -118,7 +118,7 @@ class ExplicitMPC(MPCLaw):
         thetas = np.atleast_2d(np.asarray(thetas, dtype=float))
         out = np.full((thetas.shape[0], self.m), np.nan)
         for k, th in enumerate(thetas):
-            r, u = self.tree.evaluate(np.ascontiguousarray(th)) if self.solution.in_box(th) else (-1, None)
+            r, u = self.tree.evaluate(np.ascontiguousarray(th))
             if r >= 0:
                 out[k] = u
         return out

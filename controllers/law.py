@@ -7,6 +7,7 @@ applied input is u(k) = u(k-1) + Delta u_0.  A controller is any object with
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -36,7 +37,7 @@ class MPCLaw:
         x = np.asarray(x, dtype=float).reshape(-1)
         if x.size != self.nx:
             raise ShapeError(f"state must have {self.nx} entries, got {x.size}")
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(float(x.sum())):
             raise InvalidInputError(f"state must be finite, got {x.tolist()}")
         if not self.tracking:
             return x

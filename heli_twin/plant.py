@@ -8,6 +8,7 @@ ctrlrange).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import mujoco
@@ -77,8 +78,11 @@ class HeliPlant:
         self._upper = (p.elevation_max_rad, plim)
         self._ie = (int(self._qadr[0]), int(self._vadr[0]))  # elevation (qpos, qvel) index
         self._ip = (int(self._qadr[1]), int(self._vadr[1]))  # pitch
+        self._it = (int(self._qadr[2]), int(self._vadr[2]))  # travel
         self._pod_geoms = (int(self._pod_geoms[0]), int(self._pod_geoms[1]))
         self._v_op = p.v_op
+        self._steps_cache: dict[float, int] = {}
+        self._gate_until = -1.0
         #: skip the constraint pipeline while no stop or table contact can engage (exact)
         self.gate_constraints = True
         self.reset()
@@ -112,6 +116,7 @@ class HeliPlant:
         m, d = self.model, self.data
         self._push = None
         self._ads_ref = None
+        self._gate_until = -1.0
         if state is None:
             mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "rest"))
         else:
@@ -123,7 +128,8 @@ class HeliPlant:
 
     def state(self) -> np.ndarray:
         """True state [eps, p, lambda, eps_dot, p_dot, lambda_dot] (rad, rad/s)."""
-        return np.concatenate([self.data.qpos[self._qadr], self.data.qvel[self._vadr]])
+        qp, qv, ie, ip, it = self.data.qpos, self.data.qvel, self._ie, self._ip, self._it
+        return np.array([qp[ie[0]], qp[ip[0]], qp[it[0]], qv[ie[1]], qv[ip[1]], qv[it[1]]])
 
     def voltages(self) -> np.ndarray:
         """Motor voltages applied now, after saturation [V]."""
@@ -159,14 +165,25 @@ class HeliPlant:
             raise unknown_name("body", body, names)
         self.steps(duration)
         self._push = (bid, wrench, self.time + duration)
+        self._gate_until = -1.0
         self.data.xfrc_applied[bid] = wrench
 
     # --- stepping ------------------------------------------------------------------------
     def step(self, u, duration: float) -> None:
         """Apply V_op + u (V) held for ``duration`` seconds (a whole number of physics steps)."""
-        u = finite_vector(u, 2, "input u = [U_f, U_b] (V)")
-        n = self.steps(duration)
-        self.data.ctrl[self._act_motor] = self._v_op + u
+        try:
+            u0, u1 = float(u[0]), float(u[1])
+            ok = len(u) == 2 and math.isfinite(u0) and math.isfinite(u1)
+        except (TypeError, ValueError, IndexError):
+            ok = False
+        if not ok:
+            finite_vector(u, 2, "input u = [U_f, U_b] (V)")  # raises the precise error
+        n = self._steps_cache.get(duration)
+        if n is None:
+            n = self._steps_cache.setdefault(duration, self.steps(duration))
+        ctrl = self.data.ctrl
+        ctrl[self._act_motor[0]] = self._v_op + u0
+        ctrl[self._act_motor[1]] = self._v_op + u1
         while n > 0:
             k = min(n, CHUNK_STEPS)
             if self._push is not None:
@@ -196,6 +213,10 @@ class HeliPlant:
         (full thrust, gravity), doubled; while a push acts, constraints stay on.
         """
         d = self.data
+        if self._gate_until - d.time >= k * self.dt - 1e-12:
+            return  # the last decision (constraints off) still covers these k steps
+        self._gate_until = -1.0
+        k = max(k, CHUNK_STEPS)
         off = 0
         if self.gate_constraints and self._push is None:
             h = k * self.dt
@@ -213,6 +234,7 @@ class HeliPlant:
                 if (lo[0] < e - sweep_e and e + sweep_e < hi[0]
                         and lo[1] < p - sweep_p and p + sweep_p < hi[1]):
                     off = _CONTACT_OFF | _CONSTRAINT_OFF
+                    self._gate_until = d.time + h  # valid for the whole horizon
         opt = self.model.opt
         opt.disableflags = (opt.disableflags & ~(_CONTACT_OFF | _CONSTRAINT_OFF)) | off
 

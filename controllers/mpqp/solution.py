@@ -116,7 +116,7 @@ class ExplicitSolution:
         """Index of a region holding theta (search tree when built, else sequential), or -1."""
         if self._tree is not None:
             t = self._theta(theta)
-            return self._tree.locate(t) if self.in_box(t) else -1
+            return max(self._tree.evaluate(t)[0], -1)
         return self.locate_sequential(theta)
 
     def nearest(self, theta) -> tuple[int, float]:

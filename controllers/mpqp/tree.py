@@ -69,7 +69,10 @@ def _first_move(theta, law, r):  # pragma: no cover
 
 @njit(cache=True)
 def _evaluate(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol, law,
-              out):  # pragma: no cover
+              out, box):  # pragma: no cover
+    for i in range(theta.shape[0]):
+        if not (box[0, i] - 1e-12 <= theta[i] <= box[1, i] + 1e-12):  # also False for NaN
+            return -2
     r = _walk(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol)
     if r >= 0:
         u = _first_move(theta, law, r)
@@ -81,12 +84,15 @@ def _evaluate(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets,
 class SearchTree:
     """Flat-array binary search tree over the regions of an ExplicitSolution."""
 
-    def __init__(self, node_ab, child, leaf_range, leaf_items, region_ab, offsets, law, stats) -> None:
+    def __init__(self, node_ab, child, leaf_range, leaf_items, region_ab, offsets, law, stats,
+                 box: np.ndarray | None = None) -> None:
         self.node_ab, self.child = node_ab, child
         self.leaf_range, self.leaf_items = leaf_range, leaf_items
         self.region_ab, self.offsets, self.law = region_ab, offsets, law
         self.stats = stats
         self._out = np.empty(law.shape[1])
+        p = node_ab.shape[1] - 1
+        self.box = np.array([[-np.inf] * p, [np.inf] * p]) if box is None else np.ascontiguousarray(box)
 
     # --- online ------------------------------------------------------------------------
     def locate(self, theta: np.ndarray) -> int:
@@ -94,10 +100,11 @@ class SearchTree:
                          self.region_ab, self.offsets, TOL))
 
     def evaluate(self, theta: np.ndarray) -> tuple[int, np.ndarray]:
-        """(region, first m entries of U*) at theta; region -1 (and stale u) when in none."""
+        """(region, first m entries of U*) at theta; region -1 in no region, -2 outside the box
+        (u is then stale)."""
         r = _evaluate(theta, self.node_ab, self.child, self.leaf_range, self.leaf_items,
-                      self.region_ab, self.offsets, TOL, self.law, self._out)
-        return int(r), self._out
+                      self.region_ab, self.offsets, TOL, self.law, self._out, self.box)
+        return r, self._out
 
     # --- offline -----------------------------------------------------------------------
     @classmethod
@@ -201,7 +208,8 @@ class SearchTree:
                  "build_time_s": time.perf_counter() - t0}
         log.info("search tree: %s", stats)
         return cls(node_ab, child, leaf_range, leaf_items, np.ascontiguousarray(region_ab),
-                   sol.offsets.astype(np.int64), np.ascontiguousarray(law), stats)
+                   sol.offsets.astype(np.int64), np.ascontiguousarray(law), stats,
+                   box=np.vstack([prob.theta_lb, prob.theta_ub]))
 
 
 def _max_depth(child: np.ndarray) -> int:

@@ -1,0 +1,49 @@
+"""LQR with integral action on chosen outputs (continuous-time design, sampled use).
+
+Augmented state [x - x_ref, xi] with xi_dot = C_i (x - x_ref); K from the
+continuous algebraic Riccati equation; u = -K [x - x_ref, xi], the integrators
+advanced by ``dt`` each call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.linalg import solve_continuous_are
+
+from controllers.errors import InvalidInputError
+
+
+class LQRI:
+    def __init__(self, a_c: np.ndarray, b_c: np.ndarray, q: np.ndarray, r: np.ndarray, *,
+                 integrate: tuple[int, ...], dt: float, reference: Callable[[float], np.ndarray],
+                 ref_index: tuple[int, ...], integral_limit: float = 10.0) -> None:
+        n, m = b_c.shape
+        k = len(integrate)
+        if q.shape != (n + k, n + k):
+            raise InvalidInputError(f"Q must be ({n + k} x {n + k}) for {k} integrators, got {q.shape}")
+        ci = np.zeros((k, n))
+        ci[np.arange(k), list(integrate)] = 1.0
+        aa = np.block([[a_c, np.zeros((n, k))], [ci, np.zeros((k, k))]])
+        bb = np.vstack([b_c, np.zeros((k, m))])
+        p = solve_continuous_are(aa, bb, q, r)
+        self.K = np.linalg.solve(r, bb.T @ p)
+        self.ci, self.dt, self.reference = ci, float(dt), reference
+        self.ref_index = tuple(ref_index)
+        self.n = n
+        self.integral_limit = integral_limit
+        self.reset()
+
+    def reset(self) -> None:
+        self._xi = np.zeros(self.ci.shape[0])
+
+    def __call__(self, x, t: float = 0.0) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        ref = np.asarray(self.reference(t), dtype=float)
+        x_ref = np.zeros(self.n)
+        x_ref[list(self.ref_index)] = ref[: len(self.ref_index)]
+        err = x - x_ref
+        u = -self.K @ np.concatenate([err, self._xi])
+        self._xi = np.clip(self._xi + self.ci @ err * self.dt, -self.integral_limit, self.integral_limit)
+        return u

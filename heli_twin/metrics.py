@@ -1,0 +1,90 @@
+"""Numbers from a Trajectory, per axis (SPEC section 3).
+
+* overshoot_deg: largest excursion beyond the reference, against the direction of each
+  reference step (segments between reference changes; the first segment starts at x0);
+* settling_time_s: time from the last reference change until the error stays within 2 % of
+  that step's size (0.02 * |step|, at least 0.1 deg);
+* max_offset_deg: largest |y - ref| after the disturbance starts, or, without a disturbance,
+  after the response first reaches the 2 % band of each segment;
+* iae: integral of |y - ref| dt (rad s);
+plus peak |u| (V, relative to V_op), amplifier clip count, constraint violations (samples
+outside the MPC state bounds) and controller time per call (median, p99; us).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+AXES = ("elevation", "pitch", "travel")
+BAND = 0.02
+MIN_BAND = math.radians(0.1)
+
+
+def _segments(ref: np.ndarray) -> list[tuple[int, int]]:
+    change = np.nonzero(np.abs(np.diff(ref)) > 1e-12)[0] + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(ref)]])
+    return list(zip(starts, ends))
+
+
+def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start: float | None) -> dict:
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    err = y - r
+    overshoot = 0.0
+    settle = 0.0
+    offset = 0.0
+    for s, e in _segments(r):
+        step = r[s] - y[s]
+        band = max(BAND * abs(step), MIN_BAND)
+        if abs(step) > MIN_BAND:
+            beyond = (y[s:e] - r[s]) * np.sign(step)
+            overshoot = max(overshoot, float(beyond.max()))
+        outside = np.nonzero(np.abs(err[s:e]) > band)[0]
+        if outside.size:
+            last = outside[-1]
+            settle = float(t[min(s + last + 1, e - 1)] - t[s]) if s + last + 1 < e else float("inf")
+        else:
+            settle = 0.0
+        if disturbance_start is None:
+            inside = np.nonzero(np.abs(err[s:e]) <= band)[0]
+            if inside.size:
+                offset = max(offset, float(np.abs(err[s + inside[0]:e]).max()))
+    if disturbance_start is not None:
+        k = int(np.searchsorted(t, disturbance_start))
+        offset = float(np.abs(err[k:]).max()) if k < len(t) else 0.0
+    return {"overshoot_deg": math.degrees(max(overshoot, 0.0)),
+            "settling_time_s": settle,
+            "max_offset_deg": math.degrees(offset),
+            "iae": float(np.abs(err).sum() * dt)}
+
+
+def compute(traj, bounds=None) -> dict:
+    from heli_twin.problems import X_BOUND
+
+    bounds = X_BOUND if bounds is None else np.asarray(bounds)
+    dist = None
+    for ev in traj.meta.get("events", []):
+        if ev["event"] in ("ads_start", "push"):
+            dist = ev["t"]
+            break
+    axes = {}
+    for i, name in enumerate(AXES):
+        axes[name] = axis_metrics(traj.t, traj.x[:, i], traj.ref[:, i], dist)
+    ct = traj.ctrl_time_ns / 1e3
+    viol = int(np.sum(np.any(np.abs(traj.x) > bounds[None, :] + 1e-9, axis=1)))
+    meta = traj.meta
+    return {
+        "scenario": meta.get("scenario"), "controller": meta.get("controller"),
+        "plant": meta.get("plant"), "profile": meta.get("profile"),
+        "axes": axes,
+        "u_peak_abs_V": float(np.abs(traj.u).max()) if len(traj.u) else 0.0,
+        "clip_count": int(meta.get("clip_count", 0)),
+        "constraint_violations": viol,
+        "controller_time_us": {"median": float(np.median(ct)) if ct.size else 0.0,
+                               "p99": float(np.percentile(ct, 99)) if ct.size else 0.0},
+        "sim_time_s": float(meta.get("sim_time_s", 0.0)),
+        "wall_time_s": float(meta.get("wall_time_s", 0.0)),
+        "outside_count": int(meta.get("outside_count", 0)),
+    }
