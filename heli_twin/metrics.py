@@ -1,7 +1,8 @@
 """Numbers from a Trajectory, per axis (SPEC section 3).
 
 * overshoot_deg: largest excursion beyond the reference, against the direction of each
-  reference step (segments between reference changes; the first segment starts at x0);
+  reference step (segments between reference changes; the first segment starts at x0),
+  before any disturbance;
 * settling_time_s: time from the last reference change until the error stays within 2 % of
   that step's size (0.02 * |step|, at least 0.1 deg);
 * max_offset_deg: largest |y - ref| after the disturbance starts, or, without a disturbance,
@@ -35,11 +36,13 @@ def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start:
     overshoot = 0.0
     settle = 0.0
     offset = 0.0
+    k_dist = len(t) if disturbance_start is None else int(np.searchsorted(t, disturbance_start))
     for s, e in _segments(r):
         step = r[s] - y[s]
         band = max(BAND * abs(step), MIN_BAND)
-        if abs(step) > MIN_BAND:
-            beyond = (y[s:e] - r[s]) * np.sign(step)
+        e_os = min(e, k_dist)  # overshoot of the step response, before any disturbance
+        if abs(step) > MIN_BAND and e_os > s:
+            beyond = (y[s:e_os] - r[s]) * np.sign(step)
             overshoot = max(overshoot, float(beyond.max()))
         outside = np.nonzero(np.abs(err[s:e]) > band)[0]
         if outside.size:

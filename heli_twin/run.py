@@ -1,7 +1,9 @@
 """Command line: ``python -m heli_twin.run SUBCOMMAND ...``.
 
-Subcommands:
-  fidelity      print the physics-fidelity table (twin vs analytic model)
+  fidelity                      physics-fidelity table (twin vs analytic model)
+  regulation|tracking|ads|interference [options]
+                                one experiment: plot, metrics, video
+  all                           the four experiments with EMPC and PID on the twin
 
 Errors are one line on stderr and exit code 2.
 """
@@ -9,22 +11,43 @@ Errors are one line on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
+import math
+import os
 import sys
+import time
+import warnings
+from pathlib import Path
 
-from controllers.errors import HeliTwinError
+from controllers.errors import HeliTwinError, InvalidInputError
 from heli_twin.params import PROFILES
+
+log = logging.getLogger("heli_twin.run")
+RENDERS = Path("renders")
+SCENARIO_NAMES = ("regulation", "tracking", "ads", "interference")
+CONTROLLER_NAMES = ("empc", "pid", "lqr", "mpc")
+PLANT_NAMES = ("linear", "twin")
+
+
+class _UsageError(Exception):
+    pass
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse that reports errors as one line and exits 2, without the usage dump."""
 
-    def error(self, message: str):  # noqa: D401 - argparse API
+    def error(self, message: str):
         raise _UsageError(message)
 
 
-class _UsageError(Exception):
-    pass
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--profile", choices=sorted(PROFILES), default="paper")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.add_argument("--gl", choices=("osmesa", "egl"), default=None, help="offscreen OpenGL backend")
+    p.add_argument("--every-sample", action="store_true",
+                   help="evaluate the MPC law at the 500 Hz sample rate instead of holding it 0.5 s")
+    p.add_argument("--out", default=str(RENDERS), help="output folder (default renders/)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,37 +57,159 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND", parser_class=_Parser)
     fid = sub.add_parser("fidelity", help="physics-fidelity table of the twin")
     fid.add_argument("--profile", choices=sorted(PROFILES), default="paper")
+    for name in SCENARIO_NAMES:
+        p = sub.add_parser(name, help=f"the {name} experiment")
+        p.add_argument("--controller", choices=CONTROLLER_NAMES, default="empc")
+        p.add_argument("--plant", choices=PLANT_NAMES, default="twin")
+        p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+        p.add_argument("--json", default=None, help="write the metrics here")
+        p.add_argument("--plot", default=None, help="write the figure here (PNG)")
+        _common(p)
+    allp = sub.add_parser("all", help="the four experiments with EMPC and PID on the twin")
+    allp.add_argument("--plant", choices=PLANT_NAMES, default="twin")
+    _common(allp)
     return parser
 
 
+def _writable(path: str | Path, what: str) -> Path:
+    """Fail before any simulation when ``path`` cannot be written."""
+    path = Path(path)
+    parent = path.parent if path.suffix else path
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        probe = parent / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise InvalidInputError(f"cannot write the {what} to {path}: {exc.strerror or exc}") from None
+    return path
+
+
+def _run_one(scenario_name: str, controller: str, plant: str, profile: str, duration, every_sample: bool):
+    from heli_twin import baselines, loop, scenarios
+
+    sc = scenarios.get(scenario_name)
+    every = every_sample or controller in ("pid", "lqr")  # the baselines run at the sample rate
+    params = PROFILES[profile]
+    ctrl = baselines.make(controller, sc, dt=1.0 / params.sample_rate_hz if every else 0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # counted in outside_count instead
+        return loop.run(sc, ctrl, plant=plant, profile=profile, every_sample=every,
+                        duration_s=duration, controller_name=controller)
+
+
+def _video(traj, path: Path, gl: str | None) -> Path | None:
+    from heli_twin import render
+
+    return render.video(traj, path, backend=gl)
+
+
+def _experiment(args) -> int:
+    from heli_twin.plots import plot_comparison
+
+    if args.duration is not None and (not math.isfinite(args.duration) or args.duration <= 0):
+        raise InvalidInputError(f"--duration must be a positive number of seconds, got {args.duration}")
+    out = _writable(args.out, "outputs")
+    plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
+    json_path = _writable(args.json, "metrics") if args.json else None
+    if not args.no_video:
+        from heli_twin import render
+
+        render.check_backend(args.gl)
+    traj = _run_one(args.command, args.controller, args.plant, args.profile, args.duration,
+                    args.every_sample)
+    metrics = traj.metrics()
+    plot_comparison({f"{args.controller.upper()} ({args.plant}, {args.profile})": traj}, plot_path,
+                    suptitle=args.command)
+    print(format_table([metrics]))
+    if json_path:
+        json_path.write_text(json.dumps(metrics, indent=2))
+    if not args.no_video:
+        path = _video(traj, out / f"{args.command}_{args.controller}.mp4", args.gl)
+        print(f"video: {path}")
+    print(f"plot: {plot_path}")
+    return 0
+
+
+def _all(args) -> int:
+    from heli_twin.plots import plot_comparison
+
+    out = _writable(args.out, "outputs")
+    if not args.no_video:
+        from heli_twin import render
+
+        render.check_backend(args.gl)
+    results, t0 = [], time.perf_counter()
+    for name in SCENARIO_NAMES:
+        trajs = {}
+        for controller in ("empc", "pid"):
+            t1 = time.perf_counter()
+            traj = _run_one(name, controller, args.plant, args.profile, None, args.every_sample)
+            trajs[controller.upper()] = traj
+            results.append(traj.metrics())
+            traj.save(out / f"{name}_{controller}.npz")
+            msg = f"[{time.perf_counter() - t0:6.1f} s] {name:12s} {controller:4s} simulated in " \
+                  f"{time.perf_counter() - t1:.1f} s"
+            if not args.no_video:
+                path = _video(traj, out / f"{name}_{controller}.mp4", args.gl)
+                msg += f", video {path}"
+            print(msg, flush=True)
+        plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
+    (out / "metrics.json").write_text(json.dumps(results, indent=2))
+    print(format_table(results))
+    print(f"plots, metrics.json and videos in {out}/ ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+def format_table(results: list[dict]) -> str:
+    head = (f"{'scenario':12s} {'ctrl':5s} {'plant':6s} | {'eps os':>6s} {'eps ts':>6s} {'eps off':>7s} | "
+            f"{'lam os':>6s} {'lam ts':>6s} {'lam off':>7s} | {'p off':>6s} | {'|u|pk':>5s} {'clip':>5s} "
+            f"{'viol':>5s} {'ctl us':>7s}")
+    lines = [head, "-" * len(head)]
+    for m in results:
+        e, p, lam = (m["axes"][k] for k in ("elevation", "pitch", "travel"))
+        lines.append(
+            f"{m['scenario']:12s} {m['controller']:5s} {m['plant']:6s} | {e['overshoot_deg']:6.2f} "
+            f"{e['settling_time_s']:6.1f} {e['max_offset_deg']:7.2f} | {lam['overshoot_deg']:6.2f} "
+            f"{lam['settling_time_s']:6.1f} {lam['max_offset_deg']:7.2f} | {p['max_offset_deg']:6.2f} | "
+            f"{m['u_peak_abs_V']:5.1f} {m['clip_count']:5d} {m['constraint_violations']:5d} "
+            f"{m['controller_time_us']['median']:7.1f}")
+    lines.append("os: overshoot [deg], ts: 2 % settling time [s], off: max offset [deg], "
+                 "ctl us: controller time per call (median)")
+    return "\n".join(lines)
+
+
 def _fidelity(args) -> int:
-    from heli_twin.fidelity import format_table, run_all
+    from heli_twin.fidelity import format_table as fid_table
+    from heli_twin.fidelity import run_all
 
     rows = run_all(args.profile)
     print(f"physics fidelity, profile {args.profile!r}")
-    print(format_table(rows))
+    print(fid_table(rows))
     failed = [r for r in rows if not r.passed]
     print(f"{len(rows) - len(failed)} of {len(rows)} checks pass")
     return 1 if failed else 0
 
 
-COMMANDS = {"fidelity": _fidelity}
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    valid = ", ".join(("fidelity", *SCENARIO_NAMES, "all"))
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
-        print(f"error: {exc} (valid subcommands: {', '.join(COMMANDS)}; see --help)", file=sys.stderr)
+        print(f"error: {exc} (valid subcommands: {valid}; see --help)", file=sys.stderr)
         return 2
     if args.command is None:
-        print(f"error: a subcommand is required: {', '.join(COMMANDS)}", file=sys.stderr)
+        print(f"error: a subcommand is required: {valid}", file=sys.stderr)
         return 2
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        return COMMANDS[args.command](args)
+        if args.command == "fidelity":
+            return _fidelity(args)
+        if args.command == "all":
+            return _all(args)
+        return _experiment(args)
     except HeliTwinError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

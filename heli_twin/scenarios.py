@@ -82,7 +82,8 @@ SCENARIOS: dict[str, Scenario] = {
                            description="from the table (x0 of the paper) to hover (Fig. 4, 8)"),
     "tracking": Scenario("tracking", 60.0, (0.0,) * 6, tracking=True,
                          eps_wave=(7.5 * DEG, 0.04), travel_wave=(30.0 * DEG, 0.03),
-                         description="elevation +-7.5 deg at 0.04 Hz, travel +-30 deg at 0.03 Hz (Fig. 5, 11)"),
+                         description="elevation +-7.5 deg at 0.04 Hz, travel +-30 deg at 0.03 Hz "
+                         "(Fig. 5, 11)"),
     "ads": Scenario("ads", 60.0, REST, ads=ADS(start_s=20.0),
                     description="regulate, then the ADS mass moves 0.10963 m at 0.05 Hz (Fig. 9)"),
     "interference": Scenario("interference", 40.0, REST,

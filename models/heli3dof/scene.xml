@@ -22,7 +22,7 @@
     <light name="key" pos="0.5 -1 2.5" dir="-0.2 0.4 -1" directional="true" castshadow="false"/>
     <geom name="table" type="plane" size="1.5 1.5 0.05" material="tabletop" contype="0" conaffinity="1"
       solref="0.005 1"/>
-    <camera name="fixed" pos="1.1 -1.9 1.15" xyaxes="0.866 0.5 0 -0.2 0.35 0.915" fovy="45"/>
+    <camera name="fixed" pos="0.95 -1.5 0.95" xyaxes="0.866 0.5 0 -0.21 0.36 0.91" fovy="45"/>
     <camera name="top" pos="0 0 2.6" xyaxes="1 0 0 0 1 0" fovy="50"/>
   </worldbody>
 </mujoco>

@@ -1,0 +1,232 @@
+"""Headless videos of a Trajectory (OSMesa offscreen rendering, EGL as the fallback).
+
+The trajectory is replayed at real time: one frame every 1/fps seconds of
+simulated time, the rig posed from the recorded state (and ADS offset), thrust
+arrows scaled by the motor voltages, the push drawn while it acts, and an
+overlay with time, eps, p, lambda, their references and both voltages.  Every
+``mujoco.Renderer`` is closed (a ``with`` block).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from controllers.errors import ArtifactError, InvalidInputError, RenderError
+from heli_twin import gl
+from heli_twin.params import HeliParams
+from heli_twin.plant import HeliPlant
+
+WIDTH, HEIGHT, FPS = 640, 480, 30
+ARROW_M_PER_V = 0.04  #: thrust arrow length per volt of motor voltage [m]
+FORMATS = (".mp4", ".gif")
+
+
+def check_backend(backend: str | None = None) -> str:
+    """Select and check the OpenGL backend (clear error if its library is missing)."""
+    return gl.choose(backend)
+
+
+def _font():
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.truetype("DejaVuSansMono.ttf", 14)
+    except OSError:
+        return ImageFont.load_default()
+
+
+class RigRenderer:
+    """Poses the twin from recorded states and renders frames (use as a context manager)."""
+
+    def __init__(self, params: HeliParams, width: int = WIDTH, height: int = HEIGHT,
+                 camera: str = "fixed", backend: str | None = None) -> None:
+        check_backend(backend)
+        import mujoco
+
+        if width < 16 or height < 16:
+            raise InvalidInputError(f"video size must be at least 16 x 16 pixels, got {width} x {height}")
+        self.plant = HeliPlant(params)
+        self.model, self.data = self.plant.model, self.plant.data
+        self.model.vis.global_.offwidth = max(int(self.model.vis.global_.offwidth), width)
+        self.model.vis.global_.offheight = max(int(self.model.vis.global_.offheight), height)
+        self.model.vis.quality.offsamples = 0  # multisampling costs most under OSMesa
+        cam_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if cam_id < 0:
+            names = [self.model.camera(i).name for i in range(self.model.ncam)]
+            raise InvalidInputError(f"unknown camera {camera!r}; cameras: {', '.join(names)}")
+        self.camera = camera
+        try:
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        except Exception as exc:  # the GL context could not be made
+            raise RenderError(f"cannot create an offscreen {gl.choose(None)} context: {exc}") from None
+        self._font = _font()
+        self._mujoco = mujoco
+        self._sites = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, s)
+                       for s in ("thrust_front", "thrust_back")]
+        self._body_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "body")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        r = getattr(self, "_renderer", None)
+        if r is not None:
+            r.close()
+            self._renderer = None
+
+    def pose(self, x: np.ndarray, ads_m: float = 0.0) -> None:
+        p = self.plant
+        d = self.data
+        d.qpos[p._qadr] = x[:3]
+        d.qvel[:] = 0.0
+        if p._ads_joint is not None:
+            d.qpos[p._ads_joint[0]] = ads_m
+        self._mujoco.mj_kinematics(self.model, d)
+
+    def frame(self, x: np.ndarray, volts=(0.0, 0.0), ads_m: float = 0.0, push: np.ndarray | None = None,
+              lines: list[str] | None = None) -> np.ndarray:
+        """One RGB frame (H x W x 3, uint8) of the rig at state ``x``."""
+        mj = self._mujoco
+        self.pose(x, ads_m)
+        r = self._renderer
+        r.update_scene(self.data, camera=self.camera)
+        scene = r.scene
+        for site, v in zip(self._sites, volts):
+            axis = self.data.site_xmat[site].reshape(3, 3)[:, 2]
+            origin = self.data.site_xpos[site] + 0.025 * axis  # from the top of the shroud
+            self._arrow(scene, origin, origin + axis * ARROW_M_PER_V * float(v),
+                        (0.1, 0.8, 0.2, 1) if v >= 0 else (0.9, 0.2, 0.1, 1))
+        if push is not None and np.any(push):
+            origin = self.data.site_xpos[self._body_site]
+            tq = np.asarray(push[3:], dtype=float)
+            # the push as an arrow along the push torque's tangential direction at the body
+            lever = origin - np.array([0.0, 0.0, self.data.site_xpos[self._body_site][2]])
+            direction = np.cross(tq, lever)
+            n = np.linalg.norm(direction)
+            if n > 0:
+                self._arrow(scene, origin - 0.25 * direction / n, origin, (1.0, 0.1, 0.9, 1), width=0.02)
+        del mj
+        img = r.render()
+        if lines:
+            img = self._overlay(img, lines)
+        return img
+
+    def _arrow(self, scene, start, end, rgba, width: float = 0.012) -> None:
+        mj = self._mujoco
+        if scene.ngeom >= scene.maxgeom or np.linalg.norm(end - start) < 1e-4:
+            return
+        g = scene.geoms[scene.ngeom]
+        mj.mjv_initGeom(g, mj.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9),
+                        np.asarray(rgba, dtype=np.float32))
+        mj.mjv_connector(g, mj.mjtGeom.mjGEOM_ARROW, width, np.asarray(start, float), np.asarray(end, float))
+        scene.ngeom += 1
+
+    def _overlay(self, img: np.ndarray, lines: list[str]) -> np.ndarray:
+        from PIL import Image, ImageDraw
+
+        pil = Image.fromarray(img)
+        draw = ImageDraw.Draw(pil)
+        h = 17
+        draw.rectangle([4, 4, 300, 8 + h * len(lines)], fill=(0, 0, 0))
+        for i, text in enumerate(lines):
+            draw.text((9, 6 + h * i), text, fill=(255, 255, 255), font=self._font)
+        return np.asarray(pil)
+
+
+def _push_at(traj, t: float) -> np.ndarray | None:
+    for ev in traj.meta.get("events", []):
+        if ev["event"] == "push" and ev["t"] <= t < ev["t"] + ev["duration_s"] + 0.3:
+            return np.array([0, 0, 0, *ev["torque_nm"]], dtype=float)
+    return None
+
+
+def frames(traj, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT, camera: str = "fixed",
+           backend: str | None = None, title: str = ""):
+    """Yield the video frames of ``traj`` (one per 1/fps s of simulated time)."""
+    if fps <= 0 or not math.isfinite(fps):
+        raise InvalidInputError(f"fps must be a positive number, got {fps!r}")
+    params = HeliParams.profile(traj.meta.get("profile", "paper") if traj.meta.get("profile") in
+                                ("paper", "lab") else "paper")
+    if np.any(traj.ads):
+        params = params.replace(ads_installed=True)
+    duration = float(traj.t[-1] + (traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0.0))
+    n = max(1, int(math.floor(duration * fps + 1e-9)))
+    with RigRenderer(params, width, height, camera, backend) as rr:
+        for k in range(n):
+            t = k / fps
+            i = min(int(np.searchsorted(traj.t, t + 1e-12, side="right") - 1), len(traj.t) - 1)
+            x, ref, v = traj.x[i], traj.ref[i], traj.volts[i]
+            deg = np.degrees
+            lines = [f"{title}  t = {t:6.2f} s",
+                     f"eps {deg(x[0]):7.2f} deg  ref {deg(ref[0]):6.1f}",
+                     f"p   {deg(x[1]):7.2f} deg",
+                     f"lam {deg(x[2]):7.2f} deg  ref {deg(ref[2]):6.1f}",
+                     f"V_f {v[0]:6.2f} V   V_b {v[1]:6.2f} V"]
+            push = _push_at(traj, t)
+            if push is not None:
+                lines.append("PUSH")
+            if np.any(traj.ads):
+                lines.append(f"ADS {traj.ads[i] * 100:6.2f} cm")
+            yield rr.frame(x, v, float(traj.ads[i]), push, lines)
+
+
+def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT,
+          camera: str = "fixed", backend: str | None = None, side_by_side=None,
+          poster: str | Path | None = None) -> Path:
+    """Write ``traj`` as MP4 (H.264) or GIF at ``path``; ``side_by_side`` another Trajectory."""
+    import imageio.v2 as imageio
+
+    path = Path(path)
+    if path.suffix not in FORMATS:
+        raise InvalidInputError(f"video format must be one of {FORMATS}, got {path.suffix!r}")
+    check_backend(backend)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb"):
+            pass
+    except OSError as exc:
+        raise ArtifactError(f"cannot write the video to {path}: {exc.strerror}") from None
+    title = str(traj.meta.get("controller", "")).upper()
+    streams = [frames(traj, fps, width, height, camera, backend, title)]
+    if side_by_side is not None:
+        streams.append(frames(side_by_side, fps, width, height, camera, backend,
+                              str(side_by_side.meta.get("controller", "")).upper()))
+    if path.suffix == ".mp4":
+        writer = imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8,
+                                    ffmpeg_log_level="error", pixelformat="yuv420p")
+    else:
+        writer = imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
+    t0 = time.perf_counter()
+    count = 0
+    with writer:
+        for parts in zip(*streams):
+            img = np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
+            writer.append_data(img)
+            if count == len(traj.t) // 2 // max(1, int(round(1 / (fps * (traj.t[1] - traj.t[0]))))) \
+                    and poster is not None:
+                imageio.imwrite(poster, img)
+            count += 1
+    del t0
+    return path
+
+
+def poster(traj, path: str | Path, t: float | None = None, **kwargs) -> Path:
+    """One PNG frame of ``traj`` at time ``t`` (default: middle)."""
+    import imageio.v2 as imageio
+
+    path = Path(path)
+    t = float(traj.t[len(traj.t) // 2]) if t is None else t
+    fps = kwargs.pop("fps", FPS)
+    for k, img in enumerate(frames(traj, fps=fps, **kwargs)):
+        if k >= int(t * fps):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            imageio.imwrite(path, img)
+            return path
+    raise InvalidInputError(f"t={t} s is beyond the trajectory")

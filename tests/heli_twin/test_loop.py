@@ -1,0 +1,123 @@
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from controllers.errors import InvalidInputError, UnknownNameError
+from heli_twin import baselines, loop, scenarios
+from heli_twin.metrics import axis_metrics
+from heli_twin.trajectory import Trajectory
+
+SHORT = {"regulation": 12.0, "tracking": 12.0, "ads": 30.0, "interference": 35.0}
+
+
+def _run(name, controller, plant, duration=None, **kw):
+    sc = scenarios.get(name)
+    every = controller in ("pid", "lqr")
+    ctrl = baselines.make(controller, sc, dt=0.002 if every else 0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return loop.run(sc, ctrl, plant=plant, every_sample=every, controller_name=controller,
+                        duration_s=duration or SHORT[name], **kw)
+
+
+@pytest.mark.parametrize("plant", ["linear", "twin"])
+@pytest.mark.parametrize("controller", ["empc", "pid", "lqr", "mpc"])
+@pytest.mark.parametrize("name", ["regulation", "tracking", "ads", "interference"])
+def test_every_scenario_and_controller_converges(name, controller, plant):
+    traj = _run(name, controller, plant)
+    assert np.all(np.abs(traj.volts) <= 24.0 + 1e-12)
+    assert np.all(np.isfinite(traj.x))
+    err = np.degrees(np.abs(traj.x[:, :3] - traj.ref))
+    tail = traj.t >= traj.t[-1] - 2.0
+    if name == "ads":
+        # a persistent disturbance: bounded, not removed (paper remark 17)
+        assert err[tail, 0].max() < 10.0, err[tail, 0].max()
+        assert np.abs(np.degrees(traj.x[:, 1])).max() < 30.0
+    else:
+        # elevation on its reference again (travel is judged in the README's claims table)
+        assert err[tail, 0].max() < 3.0, err[tail, 0].max()
+        assert np.abs(np.degrees(traj.x[tail, 1])).max() < 20.0  # pitch calm again
+    assert traj.meta["outside_count"] == 0 or controller != "empc" or name != "regulation"
+
+
+def test_empc_regulation_matches_the_paper_shape():
+    traj = _run("regulation", "empc", "twin", duration=20.0)
+    m = traj.metrics()
+    assert m["axes"]["elevation"]["overshoot_deg"] < 2.0  # LQR terminal cost: < 1.5 deg linear
+    assert m["axes"]["elevation"]["settling_time_s"] < 6.0
+    assert m["constraint_violations"] == 0 and m["clip_count"] == 0
+
+
+def test_same_seed_same_trajectory():
+    a = _run("interference", "empc", "twin", duration=22.0)
+    b = _run("interference", "empc", "twin", duration=22.0)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.volts, b.volts)
+
+
+def test_law_every_sample_option_runs_at_500_hz():
+    sc = scenarios.get("regulation")
+    runs = [loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="linear", duration_s=2.0,
+                     every_sample=every) for every in (True, False)]
+    assert len(runs[0].ctrl_time_ns) == 1000 and len(runs[1].ctrl_time_ns) == 4
+    # held (ZOH) input changes only at the 0.5 s controller instants
+    changes = np.nonzero(np.any(np.diff(runs[1].u, axis=0) != 0, axis=1))[0] + 1
+    assert set(runs[1].t[changes].round(6)) <= {0.5, 1.0, 1.5}
+
+
+def test_controller_period_must_be_a_multiple_of_the_sample_period():
+    sc = scenarios.get("regulation")
+    with pytest.raises(InvalidInputError, match="whole multiple"):
+        loop.run(sc, baselines.make("empc", sc, dt=0.5), ctrl_period_s=0.003)
+    with pytest.raises(InvalidInputError, match="duration"):
+        loop.run(sc, baselines.make("empc", sc, dt=0.5), duration_s=-1)
+    with pytest.raises(UnknownNameError, match="twin"):
+        loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="hardware")
+    with pytest.raises(UnknownNameError, match="empc"):
+        baselines.make("fuzzy", sc, dt=0.5)
+    with pytest.raises(UnknownNameError, match="regulation"):
+        scenarios.get("loop-the-loop")
+
+
+def test_trajectory_save_load(tmp_path):
+    traj = _run("regulation", "pid", "linear", duration=2.0)
+    path = traj.save(tmp_path / "t.npz")
+    back = Trajectory.load(path)
+    np.testing.assert_array_equal(back.x, traj.x)
+    assert back.meta["controller"] == "pid"
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    from controllers.errors import ArtifactError
+
+    with pytest.raises(ArtifactError):
+        Trajectory.load(tmp_path / "bad.npz")
+
+
+# --- metrics on hand-made trajectories -----------------------------------------------------------
+
+def test_metrics_of_a_known_step_response():
+    t = np.arange(0, 10, 0.01)
+    r = np.full_like(t, 1.0)
+    # first-order approach with a 10 % overshoot bump ending at t = 4 s, then exact
+    y = 1.0 - np.exp(-t / 0.5)
+    y = y + 0.1 * np.sin(np.pi * np.clip(t - 1, 0, 3) / 3) * (t >= 1) * (t <= 4)
+    m = axis_metrics(t, y, r, None)
+    assert m["overshoot_deg"] == pytest.approx(math.degrees(float((y - 1).max())), rel=1e-9)
+    assert 3.7 < m["settling_time_s"] < 4.05  # the bump leaves the 2 % band at ~3.81 s
+    assert m["iae"] == pytest.approx(float(np.abs(y - r).sum() * 0.01), rel=1e-12)
+
+
+def test_metrics_of_a_disturbance():
+    t = np.arange(0, 10, 0.01)
+    r = np.zeros_like(t)
+    y = np.where((t > 5) & (t < 6), 0.2, 0.0)
+    m = axis_metrics(t, y, r, 5.0)
+    assert m["max_offset_deg"] == pytest.approx(math.degrees(0.2))
+    assert m["overshoot_deg"] == 0.0
+
+
+def test_metrics_no_motion_is_zero():
+    t = np.arange(0, 1, 0.01)
+    m = axis_metrics(t, np.zeros_like(t), np.zeros_like(t), None)
+    assert m == {"overshoot_deg": 0.0, "settling_time_s": 0.0, "max_offset_deg": 0.0, "iae": 0.0}

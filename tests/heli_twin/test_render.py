@@ -1,0 +1,77 @@
+"""Rendering, run for real: OSMesa (make test installs libosmesa6) and EGL, each in its own
+process because MuJoCo fixes the backend at import."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+SCRIPT = textwrap.dedent("""
+    import json, sys, numpy as np
+    import imageio.v3 as iio
+    from heli_twin import render, loop, scenarios, baselines
+    out = {"backend": render.check_backend(None)}
+    p = render.RigRenderer(render.HeliParams.profile("paper"))
+    with p as rr:
+        a = rr.frame(np.zeros(6), (3.9, 3.9))
+        b = rr.frame(np.zeros(6), (3.9, 3.9))
+        c = rr.frame(np.radians([20, 10, 40, 0, 0, 0]), (3.9, 3.9))
+    out["spread"] = float(a.std())
+    out["same"] = bool(np.array_equal(a, b))
+    out["moved"] = float(np.abs(a.astype(int) - c.astype(int)).mean())
+    out["shape"] = list(a.shape)
+    sc = scenarios.get("regulation")
+    traj = loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="linear", duration_s=2.0)
+    path = render.video(traj, sys.argv[1], fps=15, width=320, height=240)
+    frames = iio.imread(path, plugin="pyav") if False else None
+    import imageio.v2 as imageio
+    rd = imageio.get_reader(path)
+    meta = rd.get_meta_data()
+    n = sum(1 for _ in rd)
+    first = rd.get_data(0)
+    rd.close()
+    out.update(frames=n, fps=meta["fps"], size=list(first.shape))
+    print("RESULT" + json.dumps(out))
+""")
+
+
+def _run(backend, tmp_path):
+    env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
+    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path / f"v_{backend}.mp4")], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT")][-1]
+    return json.loads(line[len("RESULT"):])
+
+
+@pytest.mark.parametrize("backend", ["osmesa", "egl"])
+def test_frames_and_video(backend, tmp_path):
+    res = _run(backend, tmp_path)
+    assert res["backend"] == backend
+    assert res["shape"] == [480, 640, 3]
+    assert res["spread"] > 20  # not a blank frame
+    assert res["same"]  # the same state renders the same frame twice
+    assert res["moved"] > 2  # moving the arm changes the frame
+    assert res["frames"] == 30 and res["fps"] == 15 and res["size"] == [240, 320, 3]
+
+
+def test_unwritable_path_and_unknown_backend(tmp_path):
+    import numpy as np
+
+    from controllers.errors import ArtifactError, UnknownNameError
+    from heli_twin import gl, render
+    from heli_twin.trajectory import Trajectory
+
+    traj = Trajectory(np.arange(3) * 0.1, np.zeros((3, 6)), np.zeros((3, 3)), np.zeros((3, 2)),
+                      np.zeros((3, 2)), np.zeros(3), np.zeros(1, dtype=np.int64), {})
+    blocker = tmp_path / "f"
+    blocker.write_text("x")
+    with pytest.raises(ArtifactError, match="cannot write"):
+        render.video(traj, blocker / "x" / "v.mp4")
+    with pytest.raises(UnknownNameError, match="osmesa"):
+        gl.choose("vulkan")
+    with pytest.raises(ValueError, match="format"):
+        render.video(traj, tmp_path / "v.avi")

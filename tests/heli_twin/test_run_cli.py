@@ -1,0 +1,37 @@
+import json
+
+from heli_twin.run import main
+
+
+def test_scenario_run_writes_plot_and_json(tmp_path, capsys):
+    out = tmp_path / "r"
+    rc = main(["regulation", "--controller", "pid", "--plant", "linear", "--duration", "3",
+               "--no-video", "--out", str(out), "--json", str(out / "m.json")])
+    assert rc == 0
+    m = json.loads((out / "m.json").read_text())
+    assert m["scenario"] == "regulation" and m["controller"] == "pid" and m["plant"] == "linear"
+    for axis in ("elevation", "pitch", "travel"):
+        assert set(m["axes"][axis]) == {"overshoot_deg", "settling_time_s", "max_offset_deg", "iae"}
+    assert {"u_peak_abs_V", "clip_count", "constraint_violations", "controller_time_us", "sim_time_s",
+            "wall_time_s"} <= set(m)
+    assert (out / "regulation_pid.png").stat().st_size > 10_000
+
+
+def _fails_cleanly(argv, capsys, *needles):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.count("\n") == 1
+    for n in needles:
+        assert n in err, err
+
+
+def test_bad_inputs_exit_2_before_simulating(tmp_path, capsys):
+    _fails_cleanly(["hover"], capsys, "regulation", "tracking", "all")
+    _fails_cleanly(["regulation", "--controller", "fuzzy"], capsys, "empc", "pid")
+    _fails_cleanly(["regulation", "--plant", "rig"], capsys, "linear", "twin")
+    _fails_cleanly(["regulation", "--duration", "0", "--no-video"], capsys, "positive")
+    _fails_cleanly(["regulation", "--duration", "nan", "--no-video"], capsys, "positive")
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    _fails_cleanly(["regulation", "--no-video", "--out", str(blocker / "sub")], capsys, "cannot write")
+    _fails_cleanly(["regulation", "--gl", "vulkan"], capsys, "osmesa")
