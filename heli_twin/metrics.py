@@ -4,7 +4,7 @@
   reference step (segments between reference changes; the first segment starts at x0),
   before any disturbance;
 * settling_time_s: time from the last reference change until the error stays within 2 % of
-  that step's size (0.02 * |step|, at least 0.1 deg);
+  that step's size (0.02 * |step|, at least 0.1 deg); None if it never stays there;
 * max_offset_deg: largest |y - ref| after the disturbance starts, or, without a disturbance,
   after the response first reaches the 2 % band of each segment;
 * iae: integral of |y - ref| dt (rad s);
@@ -47,7 +47,7 @@ def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start:
         outside = np.nonzero(np.abs(err[s:e]) > band)[0]
         if outside.size:
             last = outside[-1]
-            settle = float(t[min(s + last + 1, e - 1)] - t[s]) if s + last + 1 < e else float("inf")
+            settle = float(t[min(s + last + 1, e - 1)] - t[s]) if s + last + 1 < e else None
         else:
             settle = 0.0
         if disturbance_start is None:

@@ -10,7 +10,6 @@ overlay with time, eps, p, lambda, their references and both voltages.  Every
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -179,8 +178,10 @@ def frames(traj, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT, camer
 
 def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT,
           camera: str = "fixed", backend: str | None = None, side_by_side=None,
-          poster: str | Path | None = None) -> Path:
-    """Write ``traj`` as MP4 (H.264) or GIF at ``path``; ``side_by_side`` another Trajectory."""
+          poster: str | Path | None = None, poster_frame: int | None = None) -> Path:
+    """Write ``traj`` as MP4 (H.264) or GIF at ``path``; ``side_by_side`` another Trajectory
+    (the two are rendered next to each other); ``poster`` also saves one frame as PNG (by default
+    the middle one)."""
     import imageio.v2 as imageio
 
     path = Path(path)
@@ -203,17 +204,15 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
                                     ffmpeg_log_level="error", pixelformat="yuv420p")
     else:
         writer = imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
-    t0 = time.perf_counter()
-    count = 0
+    duration = float(traj.t[-1] + (traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0.0))
+    poster_at = poster_frame if poster_frame is not None else int(duration * fps) // 2
     with writer:
-        for parts in zip(*streams):
+        for count, parts in enumerate(zip(*streams)):
             img = np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
             writer.append_data(img)
-            if count == len(traj.t) // 2 // max(1, int(round(1 / (fps * (traj.t[1] - traj.t[0]))))) \
-                    and poster is not None:
+            if poster is not None and count == poster_at:
+                Path(poster).parent.mkdir(parents=True, exist_ok=True)
                 imageio.imwrite(poster, img)
-            count += 1
-    del t0
     return path
 
 

@@ -98,10 +98,16 @@ def _run_one(scenario_name: str, controller: str, plant: str, profile: str, dura
                         duration_s=duration, controller_name=controller)
 
 
-def _video(traj, path: Path, gl: str | None) -> Path | None:
+POSTER_TIME_S = {"regulation": 1.5, "tracking": 14.0, "ads": 30.0, "interference": 20.1}
+
+
+def _video(traj, path: Path, gl: str | None, poster: Path | None = None) -> Path | None:
     from heli_twin import render
 
-    return render.video(traj, path, backend=gl)
+    frame = None
+    if poster is not None:
+        frame = int(POSTER_TIME_S.get(traj.meta.get("scenario"), 1.0) * render.FPS)
+    return render.video(traj, path, backend=gl, poster=poster, poster_frame=frame)
 
 
 def _experiment(args) -> int:
@@ -151,7 +157,8 @@ def _all(args) -> int:
             msg = f"[{time.perf_counter() - t0:6.1f} s] {name:12s} {controller:4s} simulated in " \
                   f"{time.perf_counter() - t1:.1f} s"
             if not args.no_video:
-                path = _video(traj, out / f"{name}_{controller}.mp4", args.gl)
+                poster = out / "posters" / f"{name}.png" if controller == "empc" else None
+                path = _video(traj, out / f"{name}_{controller}.mp4", args.gl, poster)
                 msg += f", video {path}"
             print(msg, flush=True)
         plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
@@ -166,16 +173,20 @@ def format_table(results: list[dict]) -> str:
             f"{'lam os':>6s} {'lam ts':>6s} {'lam off':>7s} | {'p off':>6s} | {'|u|pk':>5s} {'clip':>5s} "
             f"{'viol':>5s} {'ctl us':>7s}")
     lines = [head, "-" * len(head)]
+
+    def ts(v):
+        return "  none" if v is None else f"{v:6.1f}"
+
     for m in results:
         e, p, lam = (m["axes"][k] for k in ("elevation", "pitch", "travel"))
         lines.append(
             f"{m['scenario']:12s} {m['controller']:5s} {m['plant']:6s} | {e['overshoot_deg']:6.2f} "
-            f"{e['settling_time_s']:6.1f} {e['max_offset_deg']:7.2f} | {lam['overshoot_deg']:6.2f} "
-            f"{lam['settling_time_s']:6.1f} {lam['max_offset_deg']:7.2f} | {p['max_offset_deg']:6.2f} | "
+            f"{ts(e['settling_time_s'])} {e['max_offset_deg']:7.2f} | {lam['overshoot_deg']:6.2f} "
+            f"{ts(lam['settling_time_s'])} {lam['max_offset_deg']:7.2f} | {p['max_offset_deg']:6.2f} | "
             f"{m['u_peak_abs_V']:5.1f} {m['clip_count']:5d} {m['constraint_violations']:5d} "
             f"{m['controller_time_us']['median']:7.1f}")
-    lines.append("os: overshoot [deg], ts: 2 % settling time [s], off: max offset [deg], "
-                 "ctl us: controller time per call (median)")
+    lines.append("os: overshoot [deg], ts: 2 % settling time [s] (none: never settles), off: max offset "
+                 "[deg], ctl us: controller time per call (median)")
     return "\n".join(lines)
 
 
