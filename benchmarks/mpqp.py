@@ -15,7 +15,7 @@ import numpy as np
 from controllers.mpqp import solve
 from heli_twin.problems import regulation_spec, tracking_spec
 
-PPOPT_LIMIT_S = 300.0
+PPOPT_LIMIT_S = 180.0
 N_POINTS = 10_000
 
 
