@@ -61,6 +61,7 @@ def run_ppopt(prob, algorithm, points, limit=PPOPT_LIMIT_S):
 
 def main() -> None:
     rng = np.random.default_rng(0)
+    solve(regulation_spec().condense(), progress=False)  # load the compiled kernels first
     try:
         import ppopt  # noqa: F401
         have_ppopt = True

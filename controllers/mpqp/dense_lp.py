@@ -21,6 +21,26 @@ OPTIMAL, UNBOUNDED, ITER_LIMIT = 0, 1, 2
 
 
 @njit(cache=True)
+def _orthonormalize_into(basis, k, row):  # pragma: no cover - compiled
+    """Gram-Schmidt ``row`` against basis rows 0..k-1 (twice, for stability) into row k;
+    False when it is (numerically) in their span."""
+    n = row.shape[0]
+    v = row.copy()
+    for _rep in range(2):
+        for r in range(k):
+            dot = 0.0
+            for i in range(n):
+                dot += basis[r, i] * v[i]
+            for i in range(n):
+                v[i] -= dot * basis[r, i]
+    vn = np.sqrt(np.sum(v * v))
+    if vn <= 1e-12:
+        return False
+    basis[k] = v / vn
+    return True
+
+
+@njit(cache=True)
 def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
     """Active-set walk; returns early (status 0) once c'x > stop_above."""
     m, n = A.shape
@@ -75,19 +95,8 @@ def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
                 obj += c[i] * x[i]
             work[k] = best_j
             in_work[best_j] = True
-            # Gram-Schmidt the new row into the basis (twice, for stability)
-            v = A[best_j].copy()
-            for _rep in range(2):
-                for r in range(k):
-                    dot = 0.0
-                    for i in range(n):
-                        dot += basis[r, i] * v[i]
-                    for i in range(n):
-                        v[i] -= dot * basis[r, i]
-            vn = np.sqrt(np.sum(v * v))
-            if vn <= 1e-12:
+            if not _orthonormalize_into(basis, k, A[best_j]):
                 return ITER_LIMIT, x
-            basis[k] = v / vn
             k += 1
             if obj > stop_above:
                 return OPTIMAL, x
@@ -115,15 +124,7 @@ def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
         k -= 1
         # rebuild the basis of the reduced working set
         for r in range(k):
-            v = A[work[r]].copy()
-            for _rep in range(2):
-                for rr in range(r):
-                    dot = 0.0
-                    for i in range(n):
-                        dot += basis[rr, i] * v[i]
-                    for i in range(n):
-                        v[i] -= dot * basis[rr, i]
-            basis[r] = v / np.sqrt(np.sum(v * v))
+            _orthonormalize_into(basis, r, A[work[r]])
     return ITER_LIMIT, x
 
 
