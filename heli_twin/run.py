@@ -45,6 +45,11 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=sorted(PROFILES), default="paper")
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
     p.add_argument("--gl", choices=("osmesa", "egl"), default=None, help="offscreen OpenGL backend")
+    p.add_argument("--fps", type=int, default=30, help="video frames per second (default 30)")
+    p.add_argument("--size", default="640x480", help="video size WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--camera", choices=("fixed", "follow", "top"), default="fixed",
+                   help="fixed frames the whole rig; follow turns with the travel axis")
+    p.add_argument("--gif", action="store_true", help="write GIF instead of MP4")
     p.add_argument("--every-sample", action="store_true",
                    help="evaluate the MPC law at the 500 Hz sample rate instead of holding it 0.5 s")
     p.add_argument("--out", default=str(RENDERS), help="output folder (default renders/)")
@@ -67,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
         _common(p)
     allp = sub.add_parser("all", help="the four experiments with EMPC and PID on the twin")
     allp.add_argument("--plant", choices=PLANT_NAMES, default="twin")
+    allp.add_argument("--side-by-side", action="store_true",
+                      help="also write <scenario>_empc_vs_pid.mp4 with both controllers side by side")
     _common(allp)
     return parser
 
@@ -101,13 +108,26 @@ def _run_one(scenario_name: str, controller: str, plant: str, profile: str, dura
 POSTER_TIME_S = {"regulation": 1.5, "tracking": 14.0, "ads": 30.0, "interference": 20.1}
 
 
-def _video(traj, path: Path, gl: str | None, poster: Path | None = None) -> Path | None:
+def _video_options(args) -> dict:
+    """fps, size and camera from the command line, checked before any simulation."""
+    try:
+        width, height = (int(v) for v in str(args.size).lower().split("x"))
+    except ValueError:
+        raise InvalidInputError(f"--size must be WIDTHxHEIGHT, e.g. 640x480, got {args.size!r}") from None
+    if width < 16 or height < 16 or width > 4096 or height > 4096:
+        raise InvalidInputError(f"--size must be between 16x16 and 4096x4096, got {args.size!r}")
+    if args.fps <= 0 or args.fps > 240:
+        raise InvalidInputError(f"--fps must be between 1 and 240, got {args.fps}")
+    return {"fps": args.fps, "width": width, "height": height, "camera": args.camera, "backend": args.gl}
+
+
+def _video(traj, path: Path, opts: dict, poster: Path | None = None, other=None) -> Path | None:
     from heli_twin import render
 
     frame = None
     if poster is not None:
-        frame = int(POSTER_TIME_S.get(traj.meta.get("scenario"), 1.0) * render.FPS)
-    return render.video(traj, path, backend=gl, poster=poster, poster_frame=frame)
+        frame = int(POSTER_TIME_S.get(traj.meta.get("scenario"), 1.0) * opts["fps"])
+    return render.video(traj, path, poster=poster, poster_frame=frame, side_by_side=other, **opts)
 
 
 def _experiment(args) -> int:
@@ -118,6 +138,8 @@ def _experiment(args) -> int:
     out = _writable(args.out, "outputs")
     plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
     json_path = _writable(args.json, "metrics") if args.json else None
+    opts = _video_options(args)
+    ext = ".gif" if args.gif else ".mp4"
     if not args.no_video:
         from heli_twin import render
 
@@ -131,7 +153,7 @@ def _experiment(args) -> int:
     if json_path:
         json_path.write_text(json.dumps(metrics, indent=2))
     if not args.no_video:
-        path = _video(traj, out / f"{args.command}_{args.controller}.mp4", args.gl)
+        path = _video(traj, out / f"{args.command}_{args.controller}{ext}", opts)
         print(f"video: {path}")
     print(f"plot: {plot_path}")
     return 0
@@ -141,6 +163,8 @@ def _all(args) -> int:
     from heli_twin.plots import plot_comparison
 
     out = _writable(args.out, "outputs")
+    opts = _video_options(args)
+    ext = ".gif" if args.gif else ".mp4"
     if not args.no_video:
         from heli_twin import render
 
@@ -158,10 +182,13 @@ def _all(args) -> int:
                   f"{time.perf_counter() - t1:.1f} s"
             if not args.no_video:
                 poster = out / "posters" / f"{name}.png" if controller == "empc" else None
-                path = _video(traj, out / f"{name}_{controller}.mp4", args.gl, poster)
+                path = _video(traj, out / f"{name}_{controller}{ext}", opts, poster)
                 msg += f", video {path}"
             print(msg, flush=True)
         plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
+        if args.side_by_side and not args.no_video:
+            path = _video(trajs["EMPC"], out / f"{name}_empc_vs_pid{ext}", opts, other=trajs["PID"])
+            print(f"           side by side: {path}", flush=True)
     (out / "metrics.json").write_text(json.dumps(results, indent=2))
     print(format_table(results))
     print(f"plots, metrics.json and videos in {out}/ ({time.perf_counter() - t0:.0f} s)")

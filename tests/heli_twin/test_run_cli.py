@@ -35,3 +35,23 @@ def test_bad_inputs_exit_2_before_simulating(tmp_path, capsys):
     blocker.write_text("x")
     _fails_cleanly(["regulation", "--no-video", "--out", str(blocker / "sub")], capsys, "cannot write")
     _fails_cleanly(["regulation", "--gl", "vulkan"], capsys, "osmesa")
+
+
+def test_video_options_and_gif(tmp_path, capsys):
+    import imageio.v2 as imageio
+
+    out = tmp_path / "v"
+    assert main(["regulation", "--plant", "linear", "--duration", "1", "--fps", "10", "--size", "160x120",
+                 "--out", str(out)]) == 0
+    rd = imageio.get_reader(out / "regulation_empc.mp4")
+    frames = [f for f in rd]
+    assert len(frames) == 10 and frames[0].shape == (120, 160, 3)
+    assert main(["regulation", "--plant", "linear", "--duration", "0.5", "--fps", "8", "--size", "96x64",
+                 "--gif", "--camera", "follow", "--out", str(out)]) == 0
+    assert (out / "regulation_empc.gif").stat().st_size > 1000
+
+
+def test_bad_video_options_exit_2(capsys):
+    _fails_cleanly(["regulation", "--size", "big"], capsys, "WIDTHxHEIGHT")
+    _fails_cleanly(["regulation", "--fps", "0"], capsys, "--fps")
+    _fails_cleanly(["regulation", "--camera", "drone"], capsys, "follow")
