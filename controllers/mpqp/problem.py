@@ -97,6 +97,15 @@ class MPQP:
             h.update(arr.tobytes())
         return h.hexdigest()
 
+    def row_scaled(self) -> MPQP:
+        """The same problem with each constraint row [G_i, E_i] of unit norm (same solution,
+        same active sets; multipliers scale by the row norms).  Better conditioned when some
+        rows are tiny (e.g. travel bounds one short step ahead)."""
+        norms = np.linalg.norm(np.hstack([self.G, self.E]), axis=1)
+        d = 1.0 / np.maximum(norms, 1e-300)
+        return MPQP(self.H, self.F, self.G * d[:, None], self.W * d, self.E * d[:, None],
+                    self.theta_lb, self.theta_ub)
+
     def objective(self, U: np.ndarray, theta: np.ndarray) -> float:
         return float(0.5 * U @ self.H @ U + theta @ self.F @ U)
 

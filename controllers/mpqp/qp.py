@@ -19,7 +19,7 @@ from controllers.mpqp.lp import feasible_point
 from controllers.mpqp.problem import MPQP
 
 ACTIVE_TOL = 1e-7  #: slack below which a constraint is taken as active (scaled by row norm)
-POLISH_ITERS = 100
+POLISH_ITERS = 500
 
 
 class QPOracle:
@@ -92,9 +92,11 @@ def independent(prob: MPQP, rows: np.ndarray) -> bool:
         chol = np.linalg.cholesky(s)
     except np.linalg.LinAlgError:
         return False
-    # d_k^2 / s_kk = squared sine of the angle (H^-1 metric) between row k and the earlier rows
-    ratio = np.diag(chol) ** 2 / np.maximum(np.diag(s), 1e-300)
-    return bool(ratio.min() > 1e-12)
+    # d_k^2 / s_kk = squared sine of the angle (H^-1 metric) between row k and the earlier rows;
+    # a row whose own size is negligible against the others counts as dependent too
+    piv = np.diag(chol) ** 2
+    diag = np.diag(s)
+    return bool((piv / np.maximum(diag, 1e-300)).min() > 1e-12 and piv.min() > 1e-14 * diag.max())
 
 
 def optimal_at(prob: MPQP, theta: np.ndarray, active: tuple[int, ...], tol: float = 1e-9) -> bool:
@@ -102,7 +104,10 @@ def optimal_at(prob: MPQP, theta: np.ndarray, active: tuple[int, ...], tol: floa
     a = np.asarray(active, dtype=int)
     if a.size > prob.n or not independent(prob, a):
         return False
-    u, lam = kkt(prob, theta, a)
+    try:
+        u, lam = kkt(prob, theta, a)
+    except np.linalg.LinAlgError:
+        return False
     rhs = prob.W + prob.E @ theta
     scale = max(1.0, float(np.abs(rhs).max()))
     return bool((lam.size == 0 or lam.min() >= -tol * scale) and np.all(prob.G @ u <= rhs + tol * scale))

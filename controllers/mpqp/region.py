@@ -57,8 +57,11 @@ def affine_law(prob: MPQP, active: tuple[int, ...]):
         return None
     ga = prob.G[a]
     s = prob.GHiG[np.ix_(a, a)]
-    lam_F = -np.linalg.solve(s, prob.E[a] + prob.GHiF[a])
-    lam_g = -np.linalg.solve(s, prob.W[a])
+    try:
+        lam_F = -np.linalg.solve(s, prob.E[a] + prob.GHiF[a])
+        lam_g = -np.linalg.solve(s, prob.W[a])
+    except np.linalg.LinAlgError:
+        return None
     hig = prob.H_inv @ ga.T
     F = -prob.HiF - hig @ lam_F
     g = -hig @ lam_g
@@ -148,8 +151,9 @@ def _facets(rows, rhs, lb, ub, center, rng) -> tuple[np.ndarray, np.ndarray]:
         if x is None or rows[i] @ x <= rhs[i] + ROW_TOL:
             continue
         # the segment centre -> x crosses row i inside all other rows: a point on facet i
-        s = (rhs[i] - rows[i] @ center) / (rows[i] @ (x - center))
-        points[i] = center + s * (x - center)
+        rise = float(rows[i] @ (x - center))
+        s = (rhs[i] - rows[i] @ center) / rise if rise > 1e-15 else 1.0
+        points[i] = center + min(max(s, 0.0), 1.0) * (x - center)
         is_facet[i] = True
     idx = np.nonzero(is_facet)[0]
     return idx, points[idx]

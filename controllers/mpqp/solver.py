@@ -22,7 +22,7 @@ from collections import deque
 
 import numpy as np
 
-from controllers.errors import InfeasibleProblemError
+from controllers.errors import InfeasibleProblemError, SolverError
 from controllers.mpqp.lp import chebyshev
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPOracle, dual_active_set, optimal_at
@@ -78,6 +78,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     """Partition the feasible parameter set of ``prob`` into critical regions."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
+    original, prob = prob, prob.row_scaled()  # same partition and laws, better conditioned
     oracle = QPOracle(prob)
     theta0 = _start_point(prob)
     first = oracle.solve(theta0)
@@ -88,7 +89,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     step = STEP_REL * float(np.linalg.norm(span))
     regions: list[CriticalRegion] = []
     known: dict[frozenset, int] = {}  # active set -> region index, or -1 when not a region
-    stats = {"regions": 0, "guess_ok": 0, "qp_solves": 1, "thin": 0, "boundary": 0}
+    stats = {"regions": 0, "guess_ok": 0, "qp_solves": 1, "thin": 0, "boundary": 0, "unresolved": 0}
     bar = _progress(None, progress)
 
     def add(active: tuple[int, ...]) -> int:
@@ -142,7 +143,14 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
             stats["qp_solves"] += 1
             res = dual_active_set(prob, out, reg.active)
             if isinstance(res, str):
-                res = oracle.solve(out)  # proxsuite guess + exact polish
+                try:
+                    res = oracle.solve(out)  # proxsuite guess + exact polish
+                except SolverError as exc:
+                    # both exact methods stalled here (heavy degeneracy): leave this crossing;
+                    # the neighbour is usually reached across another facet
+                    stats["unresolved"] += 1
+                    log.warning("facet crossing unresolved: %s", exc)
+                    continue
             if res is None:
                 stats["boundary"] += 1
                 continue
@@ -153,4 +161,4 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     elapsed = time.perf_counter() - t0
     stats["regions"] = len(regions)
     log.info("mpQP: %d regions in %.2f s (%s)", len(regions), elapsed, stats)
-    return ExplicitSolution(prob, regions, info={"solve_time_s": elapsed, **stats})
+    return ExplicitSolution(original, regions, info={"solve_time_s": elapsed, **stats})
