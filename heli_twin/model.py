@@ -8,7 +8,6 @@ keyframes) from the parameters, and adds the lead-screw ADS when it is installed
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import mujoco
@@ -20,8 +19,6 @@ MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "heli3dof"
 SCENE_XML = MODEL_DIR / "scene.xml"
 RIG_XML = MODEL_DIR / "heli3dof.xml"
 
-#: MuJoCo joint order (tree order) of the three rig joints.
-RIG_JOINTS = ("travel", "elevation", "pitch")
 #: The paper's state order: [eps, p, lambda] and their rates.
 PAPER_JOINTS = ("elevation", "pitch", "travel")
 ADS_CARRIAGE_HALF_M = 0.02  #: half length of the ADS carriage along the screw [m]
@@ -131,8 +128,3 @@ def paper_state_index(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in PAPER_JOINTS]
     return (np.array([model.jnt_qposadr[j] for j in jid]),
             np.array([model.jnt_dofadr[j] for j in jid]))
-
-
-def deg(x: float) -> float:
-    """Radians to degrees (for messages)."""
-    return math.degrees(x)

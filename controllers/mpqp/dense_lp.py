@@ -21,18 +21,24 @@ OPTIMAL, UNBOUNDED, ITER_LIMIT = 0, 1, 2
 
 
 @njit(cache=True)
+def _project_out(basis, k, v):  # pragma: no cover - compiled
+    """v minus its components along the orthonormal basis rows 0..k-1 (in place)."""
+    n = v.shape[0]
+    for r in range(k):
+        dot = 0.0
+        for i in range(n):
+            dot += basis[r, i] * v[i]
+        for i in range(n):
+            v[i] -= dot * basis[r, i]
+
+
+@njit(cache=True)
 def _orthonormalize_into(basis, k, row):  # pragma: no cover - compiled
     """Gram-Schmidt ``row`` against basis rows 0..k-1 (twice, for stability) into row k;
     False when it is (numerically) in their span."""
-    n = row.shape[0]
     v = row.copy()
-    for _rep in range(2):
-        for r in range(k):
-            dot = 0.0
-            for i in range(n):
-                dot += basis[r, i] * v[i]
-            for i in range(n):
-                v[i] -= dot * basis[r, i]
+    _project_out(basis, k, v)
+    _project_out(basis, k, v)
     vn = np.sqrt(np.sum(v * v))
     if vn <= 1e-12:
         return False
@@ -58,12 +64,7 @@ def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
         # d = projection of c onto null(A_W) via the orthonormal basis
         for i in range(n):
             d[i] = c[i]
-        for r in range(k):
-            dot = 0.0
-            for i in range(n):
-                dot += basis[r, i] * c[i]
-            for i in range(n):
-                d[i] -= dot * basis[r, i]
+        _project_out(basis, k, d)
         dn = 0.0
         for i in range(n):
             dn += d[i] * d[i]
