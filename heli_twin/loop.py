@@ -39,6 +39,7 @@ class LinearPlant:
         bd[3:, :] = np.eye(3)
         _, self._bd = zoh(a_c, bd, self.dt)
         self.v_op = params.v_op
+        self._v = np.full(2, params.v_op)
         self._x = np.zeros(6)
         self.time = 0.0
         self._ads = None
@@ -79,6 +80,7 @@ class LinearPlant:
     def step(self, u, duration: float) -> None:
         n = int(round(duration / self.dt))
         v = np.clip(self.v_op + np.asarray(u, dtype=float), -self.params.v_max, self.params.v_max)
+        self._v = v
         u_eff = v - self.v_op
         for _ in range(n):
             self._x = self._a @ self._x + self._b @ u_eff + self._bd @ self._disturbance()
@@ -86,7 +88,8 @@ class LinearPlant:
         self._x[0] = max(self._x[0], self.params.elevation_min_rad)  # the table
 
     def voltages(self) -> np.ndarray:
-        return np.zeros(2)
+        """Motor voltages applied by the last step, after saturation [V]."""
+        return self._v.copy()
 
 
 def make_plant(kind: str, params: HeliParams):

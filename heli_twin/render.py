@@ -92,7 +92,6 @@ class RigRenderer:
     def frame(self, x: np.ndarray, volts=(0.0, 0.0), ads_m: float = 0.0, push: np.ndarray | None = None,
               lines: list[str] | None = None) -> np.ndarray:
         """One RGB frame (H x W x 3, uint8) of the rig at state ``x``."""
-        mj = self._mujoco
         self.pose(x, ads_m)
         r = self._renderer
         r.update_scene(self.data, camera=self.camera)
@@ -111,7 +110,6 @@ class RigRenderer:
             n = np.linalg.norm(direction)
             if n > 0:
                 self._arrow(scene, origin - 0.25 * direction / n, origin, (1.0, 0.1, 0.9, 1), width=0.02)
-        del mj
         img = r.render()
         if lines:
             img = self._overlay(img, lines)
