@@ -60,23 +60,15 @@ class ExplicitMPC(MPCLaw):
         sol = self.solution
         if path is not None and path.exists():
             try:
-                with np.load(path, allow_pickle=False) as z:
-                    if str(z["problem_sha256"]) == self.problem.digest and int(z["m"]) == self.m:
-                        tree = SearchTree(z["node_ab"], z["child"], z["leaf_range"], z["leaf_items"],
-                                          np.hstack([sol.A, sol.b[:, None]]), sol.offsets.astype(np.int64),
-                                          np.ascontiguousarray(np.concatenate(
-                                              [sol.F[:, :self.m, :], sol.g[:, :self.m, None]], axis=2)),
-                                          {"from_cache": True},
-                                          box=np.vstack([sol.problem.theta_lb, sol.problem.theta_ub]))
-                        sol._tree = tree
-                        return tree
+                tree = SearchTree.load(path, sol, self.m)
+                if tree is not None:
+                    sol._tree = tree
+                    return tree
             except (OSError, ValueError, KeyError) as exc:
                 log.warning("ignoring cached search tree %s: %s", path, exc)
         tree = sol.build_tree(m=self.m)
         if path is not None:
-            np.savez_compressed(path, problem_sha256=np.array(self.problem.digest), m=np.array(self.m),
-                                node_ab=tree.node_ab, child=tree.child, leaf_range=tree.leaf_range,
-                                leaf_items=tree.leaf_items)
+            tree.save(path, self.problem.digest)
         return tree
 
     @property

@@ -124,8 +124,7 @@ def run(scenario: Scenario, controller, *, plant: str = "twin", profile: str | H
     n = int(round(duration / ts))
     t_arr = np.arange(n) * ts
     xs = np.empty((n, 6))
-    refs = np.empty((n, 3))
-    us = np.empty((n, 2))
+    refs = np.array([scenario.reference(t) for t in t_arr]).reshape(n, 3)
     volts = np.empty((n, 2))
     ads = np.zeros(n)
     times = []
@@ -134,7 +133,6 @@ def run(scenario: Scenario, controller, *, plant: str = "twin", profile: str | H
     clip = 0
     events = []
     ads_on = push_done = False
-    refs[:] = [scenario.reference(t) for t in t_arr]
     t_wall = time.perf_counter()
     for k in range(n):
         t = k * ts
@@ -163,7 +161,7 @@ def run(scenario: Scenario, controller, *, plant: str = "twin", profile: str | H
             ads[k] = sim.ads_position()
         sim.step((v0 - v_op, v1 - v_op), ts)
     wall = time.perf_counter() - t_wall
-    us[:] = volts - v_op
+    us = volts - v_op
     meta = {"scenario": scenario.name, "controller": controller_name or type(controller).__name__,
             "plant": plant, "profile": profile if isinstance(profile, str) else "custom",
             "ctrl_period_s": ctrl_period_s, "every_sample": every_sample, "clip_count": clip,

@@ -64,8 +64,8 @@ class HeliPlant:
             self._ads_act = self._actuator("ads_servo")
         self._push: tuple[int, np.ndarray, float] | None = None
         p = self.params
-        self._pod_geoms = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)
-                                    for g in ("front_collision", "back_collision")])
+        self._pod_geoms = tuple(mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)
+                                for g in ("front_collision", "back_collision"))
         self._pod_radius = p.pod_radius_m
         self._reach = (p.l_a + p.l_h, p.l_h)  # pod speed per unit elevation / pitch rate [m/rad]
         eps_acc = (2 * p.k_f * p.v_max * p.l_a + p.g * (p.m_t * p.l_a + p.m_w * p.l_w
@@ -79,7 +79,6 @@ class HeliPlant:
         self._ie = (int(self._qadr[0]), int(self._vadr[0]))  # elevation (qpos, qvel) index
         self._ip = (int(self._qadr[1]), int(self._vadr[1]))  # pitch
         self._it = (int(self._qadr[2]), int(self._vadr[2]))  # travel
-        self._pod_geoms = (int(self._pod_geoms[0]), int(self._pod_geoms[1]))
         self._v_op = p.v_op
         self._steps_cache: dict[float, int] = {}
         self._gate_until = -1.0
@@ -180,7 +179,7 @@ class HeliPlant:
             finite_vector(u, 2, "input u = [U_f, U_b] (V)")  # raises the precise error
         n = self._steps_cache.get(duration)
         if n is None:
-            n = self._steps_cache.setdefault(duration, self.steps(duration))
+            n = self._steps_cache[duration] = self.steps(duration)
         ctrl = self.data.ctrl
         ctrl[self._act_motor[0]] = self._v_op + u0
         ctrl[self._act_motor[1]] = self._v_op + u1

@@ -86,7 +86,7 @@ def build_region(prob: MPQP, active: tuple[int, ...], rng: np.random.Generator) 
     if np.any(rhs[tiny] < -ROW_TOL * scale):
         return None  # 0 <= negative: empty
     keep = ~tiny
-    rows, rhs, kind, norms = rows[keep] / norms[keep, None], rhs[keep] / norms[keep], kind[keep], norms[keep]
+    rows, rhs, kind = rows[keep] / norms[keep, None], rhs[keep] / norms[keep], kind[keep]
     # box test: rows that the parameter box alone satisfies are redundant
     lb, ub = prob.theta_lb, prob.theta_ub
     box_max = np.maximum(rows * lb, rows * ub).sum(axis=1)

@@ -5,11 +5,12 @@ facet of every region found is crossed:
 
 1. the neighbour's active set is guessed combinatorially (a multiplier that
    vanishes leaves the set, a constraint that becomes tight joins it); the guess
-   is accepted when its region is full-dimensional and holds the point just across
+   is accepted when an exact KKT check says it is optimal at the point just across
    the facet;
 2. otherwise (degeneracy: LICQ fails, weakly active constraints, thin or
-   lower-dimensional neighbours) the QP is solved at that point by proxsuite, its
-   active set polished exactly, and that region is taken.
+   lower-dimensional neighbours) the QP at that point is solved exactly by a
+   compiled dual active-set method warm-started from the region's active set
+   (proxsuite + an exact polish when that stalls), and that region is taken.
 
 Active sets are kept as frozensets in a hash map, so each is built once.
 """
@@ -55,17 +56,11 @@ def _start_point(prob: MPQP) -> np.ndarray:
     lb = np.concatenate([np.full(prob.n, -big), prob.theta_lb])
     ub = np.concatenate([np.full(prob.n, big), prob.theta_ub])
     ball = chebyshev(a / norms[:, None], prob.W / norms, lb, ub)
-    if ball is None:
+    if ball is None or ball[1] < -1e-12:  # empty, or only a "ball" of negative radius
         raise InfeasibleProblemError(
             "the mpQP is infeasible for every theta in the box: no (U, theta) satisfies "
             "G U <= W + E theta with theta_lb <= theta <= theta_ub; loosen the constraints or the box")
     center, radius = ball
-    if radius < -1e-12:
-        ball = None
-    if ball is None:
-        raise InfeasibleProblemError(
-            "the mpQP is infeasible for every theta in the box: no (U, theta) satisfies "
-            "G U <= W + E theta with theta_lb <= theta <= theta_ub; loosen the constraints or the box")
     if radius <= 1e-9:
         raise InfeasibleProblemError(
             "the feasible parameter set of the mpQP has no interior (radius "
@@ -132,11 +127,11 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
             else:
                 active.add(kind)
             guess = tuple(sorted(active))
-            j = known.get(frozenset(guess), -1)
-            if j >= 0 and regions[j].contains(out, tol=1e-9):
+            j = known.get(frozenset(guess))  # None: never built; -1: not a region
+            if j is not None and j >= 0 and regions[j].contains(out, tol=1e-9):
                 stats["guess_ok"] += 1
                 continue
-            if j < 0 and frozenset(guess) not in known and optimal_at(prob, out, guess):
+            if j is None and optimal_at(prob, out, guess):
                 if add(guess) >= 0:
                     stats["guess_ok"] += 1
                     continue

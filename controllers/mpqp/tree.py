@@ -106,7 +106,32 @@ class SearchTree:
                       self.region_ab, self.offsets, TOL, self.law, self._out, self.box)
         return r, self._out
 
-    # --- offline -----------------------------------------------------------------------
+    # --- construction and storage -------------------------------------------------------
+    @classmethod
+    def from_solution(cls, sol, m: int, node_ab, child, leaf_range, leaf_items,
+                      stats: dict) -> SearchTree:
+        """A tree over ``sol`` from its node arrays; the region rows, first-move laws
+        (first ``m`` entries of U*) and parameter box come from the solution."""
+        law, region_ab = _flat(sol, m)
+        box = np.vstack([sol.problem.theta_lb, sol.problem.theta_ub])
+        return cls(node_ab, child, leaf_range, leaf_items, region_ab, sol.offsets.astype(np.int64), law,
+                   stats, box=box)
+
+    def save(self, path, problem_sha256: str) -> None:
+        """The node arrays, tagged with the problem's digest and m (the rest is the solution's)."""
+        np.savez_compressed(path, problem_sha256=np.array(problem_sha256), m=np.array(self.law.shape[1]),
+                            node_ab=self.node_ab, child=self.child, leaf_range=self.leaf_range,
+                            leaf_items=self.leaf_items)
+
+    @classmethod
+    def load(cls, path, sol, m: int) -> SearchTree | None:
+        """The tree saved at ``path`` for ``sol``, or None when it belongs to another problem or m."""
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["problem_sha256"]) != sol.problem.digest or int(z["m"]) != m:
+                return None
+            return cls.from_solution(sol, m, z["node_ab"], z["child"], z["leaf_range"], z["leaf_items"],
+                                     {"from_cache": True})
+
     @classmethod
     def build(cls, sol, m: int | None = None, leaf_size: int = LEAF_SIZE, seed: int = 0) -> SearchTree:
         """Build the tree for ``sol``; ``m`` first-move entries define "same law" (default all)."""
@@ -114,8 +139,7 @@ class SearchTree:
         prob = sol.problem
         p = prob.p
         m = prob.n if m is None else int(m)
-        law = np.concatenate([sol.F[:, :m, :], sol.g[:, :m, None]], axis=2)
-        region_ab = np.hstack([sol.A, sol.b[:, None]])
+        law, region_ab = _flat(sol, m)
         rng = np.random.default_rng(seed)
         eye = np.eye(p)
         box_a = np.vstack([eye, -eye])
@@ -131,7 +155,6 @@ class SearchTree:
         def side(i: int, a: np.ndarray, b: float) -> int:
             """-1: region i in a'x <= b; +1: in a'x >= b; 0: cut."""
             rows, rhs = polys[i]
-            c0 = float(a @ centers[i])
             lp_count[0] += 1
             st, x = dense_lp.maximize(rows, rhs, a, centers[i], stop_above=b + TOL)
             above = st != dense_lp.OPTIMAL or a @ x > b + TOL
@@ -142,7 +165,6 @@ class SearchTree:
             below = st != dense_lp.OPTIMAL or a @ x < b - TOL
             if not below:
                 return 1
-            del c0
             return 0
 
         first_move = law.reshape(len(sol), -1)
@@ -207,9 +229,13 @@ class SearchTree:
                  "max_leaf": int(sizes.max(initial=0)), "lps": lp_count[0],
                  "build_time_s": time.perf_counter() - t0}
         log.info("search tree: %s", stats)
-        return cls(node_ab, child, leaf_range, leaf_items, np.ascontiguousarray(region_ab),
-                   sol.offsets.astype(np.int64), np.ascontiguousarray(law), stats,
-                   box=np.vstack([prob.theta_lb, prob.theta_ub]))
+        return cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
+
+
+def _flat(sol, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(first-move laws [F_i | g_i] (regions x m x p+1), region rows [A | b]) as contiguous arrays."""
+    law = np.ascontiguousarray(np.concatenate([sol.F[:, :m, :], sol.g[:, :m, None]], axis=2))
+    return law, np.ascontiguousarray(np.hstack([sol.A, sol.b[:, None]]))
 
 
 def _max_depth(child: np.ndarray) -> int:
