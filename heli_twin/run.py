@@ -130,20 +130,25 @@ def _video(traj, path: Path, opts: dict, poster: Path | None = None, other=None)
     return render.video(traj, path, poster=poster, poster_frame=frame, side_by_side=other, **opts)
 
 
+def _prepare_outputs(args) -> tuple[Path, dict, str]:
+    """Output folder, video options and extension, all checked before any simulation."""
+    out = _writable(args.out, "outputs")
+    opts = _video_options(args)
+    if not args.no_video:
+        from heli_twin import render
+
+        render.check_backend(args.gl)
+    return out, opts, ".gif" if args.gif else ".mp4"
+
+
 def _experiment(args) -> int:
     from heli_twin.plots import plot_comparison
 
     if args.duration is not None and (not math.isfinite(args.duration) or args.duration <= 0):
         raise InvalidInputError(f"--duration must be a positive number of seconds, got {args.duration}")
-    out = _writable(args.out, "outputs")
+    out, opts, ext = _prepare_outputs(args)
     plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
     json_path = _writable(args.json, "metrics") if args.json else None
-    opts = _video_options(args)
-    ext = ".gif" if args.gif else ".mp4"
-    if not args.no_video:
-        from heli_twin import render
-
-        render.check_backend(args.gl)
     traj = _run_one(args.command, args.controller, args.plant, args.profile, args.duration,
                     args.every_sample)
     metrics = traj.metrics()
@@ -162,13 +167,7 @@ def _experiment(args) -> int:
 def _all(args) -> int:
     from heli_twin.plots import plot_comparison
 
-    out = _writable(args.out, "outputs")
-    opts = _video_options(args)
-    ext = ".gif" if args.gif else ".mp4"
-    if not args.no_video:
-        from heli_twin import render
-
-        render.check_backend(args.gl)
+    out, opts, ext = _prepare_outputs(args)
     results, t0 = [], time.perf_counter()
     for name in SCENARIO_NAMES:
         trajs = {}
