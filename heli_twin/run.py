@@ -135,9 +135,9 @@ def _prepare_outputs(args) -> tuple[Path, dict, str]:
     out = _writable(args.out, "outputs")
     opts = _video_options(args)
     if not args.no_video:
-        from heli_twin import render
+        from heli_twin import gl  # imports no mujoco: --gl can still take effect
 
-        render.check_backend(args.gl)
+        gl.choose(args.gl)
     return out, opts, ".gif" if args.gif else ".mp4"
 
 

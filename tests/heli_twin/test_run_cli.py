@@ -55,3 +55,19 @@ def test_bad_video_options_exit_2(capsys):
     _fails_cleanly(["regulation", "--size", "big"], capsys, "WIDTHxHEIGHT")
     _fails_cleanly(["regulation", "--fps", "0"], capsys, "--fps")
     _fails_cleanly(["regulation", "--camera", "drone"], capsys, "follow")
+
+
+def test_gl_option_takes_effect_in_a_fresh_process(tmp_path):
+    """--gl picks the backend before mujoco is imported (a fresh process, as a user runs it)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    for backend in ("egl", "osmesa"):
+        proc = subprocess.run([sys.executable, "-m", "heli_twin.run", "regulation", "--gl", backend,
+                               "--plant", "linear", "--duration", "0.5", "--fps", "4", "--size", "64x48",
+                               "--out", str(tmp_path / backend)], env=env, capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 0, proc.stderr[-1000:]
+        assert (tmp_path / backend / "regulation_empc.mp4").stat().st_size > 0
