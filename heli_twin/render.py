@@ -144,34 +144,45 @@ def _push_at(traj, t: float) -> np.ndarray | None:
     return None
 
 
+def _rig_params(traj) -> HeliParams:
+    """The rig a trajectory was recorded on (profile, ADS installed or not)."""
+    profile = traj.meta.get("profile")
+    params = HeliParams.profile(profile if profile in ("paper", "lab") else "paper")
+    return params.replace(ads_installed=True) if np.any(traj.ads) else params
+
+
+def _duration(traj) -> float:
+    return float(traj.t[-1] + (traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0.0))
+
+
+def _frame_at(rr: RigRenderer, traj, t: float, title: str, has_ads: bool) -> np.ndarray:
+    """The frame of ``traj`` at simulated time ``t`` (the last sample at or before it)."""
+    i = min(int(np.searchsorted(traj.t, t + 1e-12, side="right") - 1), len(traj.t) - 1)
+    x, ref, v = traj.x[i], traj.ref[i], traj.volts[i]
+    deg = np.degrees
+    lines = [f"{title}  t = {t:6.2f} s",
+             f"eps {deg(x[0]):7.2f} deg  ref {deg(ref[0]):6.1f}",
+             f"p   {deg(x[1]):7.2f} deg",
+             f"lam {deg(x[2]):7.2f} deg  ref {deg(ref[2]):6.1f}",
+             f"V_f {v[0]:6.2f} V   V_b {v[1]:6.2f} V"]
+    push = _push_at(traj, t)
+    if push is not None:
+        lines.append("PUSH")
+    if has_ads:
+        lines.append(f"ADS {traj.ads[i] * 100:6.2f} cm")
+    return rr.frame(x, v, float(traj.ads[i]), push, lines)
+
+
 def frames(traj, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT, camera: str = "fixed",
            backend: str | None = None, title: str = ""):
     """Yield the video frames of ``traj`` (one per 1/fps s of simulated time)."""
     if fps <= 0 or not math.isfinite(fps):
         raise InvalidInputError(f"fps must be a positive number, got {fps!r}")
-    params = HeliParams.profile(traj.meta.get("profile", "paper") if traj.meta.get("profile") in
-                                ("paper", "lab") else "paper")
-    if np.any(traj.ads):
-        params = params.replace(ads_installed=True)
-    duration = float(traj.t[-1] + (traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0.0))
-    n = max(1, int(math.floor(duration * fps + 1e-9)))
-    with RigRenderer(params, width, height, camera, backend) as rr:
+    n = max(1, int(math.floor(_duration(traj) * fps + 1e-9)))
+    has_ads = bool(np.any(traj.ads))
+    with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
         for k in range(n):
-            t = k / fps
-            i = min(int(np.searchsorted(traj.t, t + 1e-12, side="right") - 1), len(traj.t) - 1)
-            x, ref, v = traj.x[i], traj.ref[i], traj.volts[i]
-            deg = np.degrees
-            lines = [f"{title}  t = {t:6.2f} s",
-                     f"eps {deg(x[0]):7.2f} deg  ref {deg(ref[0]):6.1f}",
-                     f"p   {deg(x[1]):7.2f} deg",
-                     f"lam {deg(x[2]):7.2f} deg  ref {deg(ref[2]):6.1f}",
-                     f"V_f {v[0]:6.2f} V   V_b {v[1]:6.2f} V"]
-            push = _push_at(traj, t)
-            if push is not None:
-                lines.append("PUSH")
-            if np.any(traj.ads):
-                lines.append(f"ADS {traj.ads[i] * 100:6.2f} cm")
-            yield rr.frame(x, v, float(traj.ads[i]), push, lines)
+            yield _frame_at(rr, traj, k / fps, title, has_ads)
 
 
 def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT,
@@ -202,8 +213,7 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
                                     ffmpeg_log_level="error", pixelformat="yuv420p")
     else:
         writer = imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
-    duration = float(traj.t[-1] + (traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0.0))
-    poster_at = poster_frame if poster_frame is not None else int(duration * fps) // 2
+    poster_at = poster_frame if poster_frame is not None else int(_duration(traj) * fps) // 2
     with writer:
         for count, parts in enumerate(zip(*streams)):
             img = np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
@@ -214,16 +224,20 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
     return path
 
 
-def poster(traj, path: str | Path, t: float | None = None, **kwargs) -> Path:
-    """One PNG frame of ``traj`` at time ``t`` (default: middle)."""
+def poster(traj, path: str | Path, t: float | None = None, *, width: int = WIDTH, height: int = HEIGHT,
+           camera: str = "fixed", backend: str | None = None, title: str = "") -> Path:
+    """One PNG frame of ``traj`` at time ``t`` (default: middle), rendered on its own."""
     import imageio.v2 as imageio
 
     path = Path(path)
-    t = float(traj.t[len(traj.t) // 2]) if t is None else t
-    fps = kwargs.pop("fps", FPS)
-    for k, img in enumerate(frames(traj, fps=fps, **kwargs)):
-        if k >= int(t * fps):
-            path.parent.mkdir(parents=True, exist_ok=True)
-            imageio.imwrite(path, img)
-            return path
-    raise InvalidInputError(f"t={t} s is beyond the trajectory")
+    t = float(traj.t[len(traj.t) // 2]) if t is None else float(t)
+    if not 0.0 <= t < _duration(traj):
+        raise InvalidInputError(f"t={t} s is outside the trajectory (0 to {_duration(traj):g} s)")
+    with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
+        img = _frame_at(rr, traj, t, title, bool(np.any(traj.ads)))
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        imageio.imwrite(path, img)
+    except OSError as exc:
+        raise ArtifactError(f"cannot write the poster to {path}: {exc.strerror}") from None
+    return path

@@ -75,3 +75,23 @@ def test_unwritable_path_and_unknown_backend(tmp_path):
         gl.choose("vulkan")
     with pytest.raises(ValueError, match="format"):
         render.video(traj, tmp_path / "v.avi")
+
+
+def test_poster_is_one_frame_at_the_given_time(tmp_path):
+    import imageio.v2 as imageio
+    import numpy as np
+
+    from heli_twin import render
+    from heli_twin.trajectory import Trajectory
+
+    t = np.arange(20) * 0.1
+    x = np.zeros((20, 6))
+    x[10:, 0] = np.radians(20.0)  # the arm rises at t = 1 s
+    traj = Trajectory(t, x, np.zeros((20, 3)), np.zeros((20, 2)), np.full((20, 2), 3.9), np.zeros(20),
+                      np.zeros(1, dtype=np.int64), {"profile": "paper"})
+    before = imageio.imread(render.poster(traj, tmp_path / "a.png", t=0.5, width=320, height=240))
+    after = imageio.imread(render.poster(traj, tmp_path / "b.png", t=1.5, width=320, height=240))
+    assert before.shape == (240, 320, 3)
+    assert np.abs(before.astype(int) - after.astype(int)).mean() > 0.5  # identical frames: 0
+    with pytest.raises(ValueError, match="outside the trajectory"):
+        render.poster(traj, tmp_path / "c.png", t=5.0)
