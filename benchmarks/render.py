@@ -27,7 +27,7 @@ SCRIPT = textwrap.dedent("""
         out["fps"] = n / (time.perf_counter() - t0)
     if sys.argv[1] == "video":
         sc = scenarios.get("regulation")
-        traj = loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="twin", duration_s=60.0)
+        traj = loop.run(sc, baselines.make("empc", sc), plant="twin", duration_s=60.0)
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             render.video(traj, d + "/r.mp4")

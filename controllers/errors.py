@@ -40,6 +40,10 @@ class SolverError(HeliTwinError, RuntimeError):
     """A numerical solver failed in a way the caller cannot fix by changing input."""
 
 
+class RegionLimitError(SolverError):
+    """An mpQP partition has more regions than the caller allowed (``max_regions``)."""
+
+
 class ArtifactError(HeliTwinError, OSError):
     """A saved artifact is missing, corrupted, of another schema, or of another problem."""
 

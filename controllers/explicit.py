@@ -20,6 +20,7 @@ from controllers.errors import ArtifactError, InvalidInputError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
 from controllers.mpqp import ExplicitSolution, solve
+from controllers.mpqp.solution import npz_path
 from controllers.mpqp.tree import SearchTree
 
 log = logging.getLogger(__name__)
@@ -30,22 +31,30 @@ class ExplicitMPC(MPCLaw):
     """Explicit MPC for ``spec``; the solution is cached at ``cache`` (an .npz path) if given."""
 
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
-                 cache: str | Path | None = None, search: str = "tree", progress: bool | None = None) -> None:
-        super().__init__(spec, reference)
+                 cache: str | Path | None = None, cache_dir: str | Path | None = None,
+                 search: str = "tree", progress: bool | None = None, period_s: float | None = None) -> None:
+        super().__init__(spec, reference, period_s=period_s)
         if search not in SEARCHES:
             raise InvalidInputError(f"search must be one of {SEARCHES}, got {search!r}")
+        if cache is not None and cache_dir is not None:
+            raise InvalidInputError("give cache (a file) or cache_dir (a folder), not both")
         self.search = search
         self.problem = spec.condense()
+        if cache_dir is not None:
+            cache = Path(cache_dir) / f"mpqp-{self.problem.digest[:24]}.npz"
+        #: where the solution is cached (``.npz`` added as ``save`` adds it), or None
+        self.cache_path = None if cache is None else npz_path(cache)
         t0 = time.perf_counter()
-        self.solution, self.from_cache = self._load_or_solve(cache, progress)
-        self.tree = self._load_or_build_tree(cache)
+        self.solution, self.from_cache = self._load_or_solve(progress)
+        self.tree = self._load_or_build_tree()
         self.offline_time_s = time.perf_counter() - t0
         self.outside_count = 0
         self._warned = False
 
     # --- offline -----------------------------------------------------------------------
-    def _load_or_solve(self, cache, progress) -> tuple[ExplicitSolution, bool]:
-        if cache is not None and Path(cache).exists():
+    def _load_or_solve(self, progress) -> tuple[ExplicitSolution, bool]:
+        cache = self.cache_path
+        if cache is not None and cache.exists():
             try:
                 return ExplicitSolution.load(cache, problem=self.problem), True
             except ArtifactError as exc:
@@ -55,17 +64,16 @@ class ExplicitMPC(MPCLaw):
             sol.save(cache)
         return sol, False
 
-    def _load_or_build_tree(self, cache) -> SearchTree:
-        path = None if cache is None else Path(cache).with_suffix(".tree.npz")
+    def _load_or_build_tree(self) -> SearchTree:
+        path = None if self.cache_path is None else self.cache_path.with_suffix(".tree.npz")
         sol = self.solution
         if path is not None and path.exists():
             try:
                 tree = SearchTree.load(path, sol, self.m)
-                if tree is not None:
-                    sol._tree = tree
-                    return tree
-            except (OSError, ValueError, KeyError) as exc:
-                log.warning("ignoring cached search tree %s: %s", path, exc)
+                sol._tree = tree
+                return tree
+            except ArtifactError as exc:
+                log.warning("rebuilding the search tree: %s", exc)
         tree = sol.build_tree(m=self.m)
         if path is not None:
             tree.save(path, self.problem.digest)

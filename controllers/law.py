@@ -19,8 +19,13 @@ from controllers.mpc import MPCSpec
 class MPCLaw:
     """Base of ExplicitMPC and OnlineMPC."""
 
-    def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None) -> None:
+    def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
+                 period_s: float | None = None) -> None:
+        if period_s is not None and not (math.isfinite(period_s) and period_s > 0):
+            raise InvalidInputError(f"period_s must be a positive number of seconds, got {period_s!r}")
         self.spec = spec
+        #: the period the law is called at [s] (the closed loop reads it); None: not stated
+        self.period_s = period_s
         self.m = int(spec.Bz.shape[1])
         self.tracking = bool(np.any(spec.Cu_z))
         self.nx = int(spec.Cx.shape[1]) if not self.tracking else int(np.count_nonzero(spec.Cx.any(axis=0)))

@@ -30,6 +30,7 @@ class LQRI:
         p = solve_continuous_are(aa, bb, q, r)
         self.K = np.linalg.solve(r, bb.T @ p)
         self.ci, self.dt, self.reference = ci, float(dt), reference
+        self.period_s = float(dt)  #: the period it is called at [s] (the closed loop reads it)
         self.ref_index = tuple(ref_index)
         self.n = n
         self.integral_limit = integral_limit

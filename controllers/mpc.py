@@ -10,7 +10,7 @@ Substituting Z = Sz z_0 + Sv V gives the mpQP in theta = z_0:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
@@ -41,7 +41,6 @@ class MPCSpec:
     theta_lb: np.ndarray
     theta_ub: np.ndarray
     terminal: tuple[np.ndarray, np.ndarray] | None = None
-    m_out: int = field(default=0)  #: entries of the first move that form the applied input
 
     def condense(self) -> MPQP:
         nz, nv, N = self.Bz.shape[0], self.Bz.shape[1], self.N
@@ -159,7 +158,7 @@ def regulation(A, B, Q, R, N, x_lb, x_ub, u_lb, u_ub, terminal_cost: str = "lqr"
                    u_lb=np.asarray(u_lb, float), u_ub=np.asarray(u_ub, float), Cx=np.eye(n),
                    x_lb=np.asarray(x_lb, float), x_ub=np.asarray(x_ub, float),
                    theta_lb=np.asarray(x_lb, float), theta_ub=np.asarray(x_ub, float),
-                   terminal=term, m_out=m)
+                   terminal=term)
 
 
 def tracking(A, B, C, Q, R, N, x_lb, x_ub, u_lb, u_ub, y_lb, y_ub) -> MPCSpec:
@@ -188,4 +187,4 @@ def tracking(A, B, C, Q, R, N, x_lb, x_ub, u_lb, u_ub, y_lb, y_ub) -> MPCSpec:
     return MPCSpec(Az=Az, Bz=Bz, Qz=Qz, Pz=Qz, R=R, N=int(N), Cu_z=Cu_z, Cu_v=np.eye(m),
                    u_lb=np.asarray(u_lb, float), u_ub=np.asarray(u_ub, float), Cx=Cx,
                    x_lb=np.asarray(x_lb, float), x_ub=np.asarray(x_ub, float),
-                   theta_lb=lb, theta_ub=ub, m_out=m)
+                   theta_lb=lb, theta_ub=ub)

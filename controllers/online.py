@@ -11,15 +11,16 @@ from collections.abc import Callable
 
 import numpy as np
 
+from controllers.errors import SolverError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
-from controllers.mpqp.qp import QPOracle
+from controllers.mpqp.qp import QPOracle, QPStatus
 
 
 class OnlineMPC(MPCLaw):
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
-                 exact: bool = True) -> None:
-        super().__init__(spec, reference)
+                 exact: bool = True, period_s: float | None = None) -> None:
+        super().__init__(spec, reference, period_s=period_s)
         self.problem = spec.condense()
         self._oracle = QPOracle(self.problem)
         self.exact = exact
@@ -30,10 +31,14 @@ class OnlineMPC(MPCLaw):
         self.infeasible_count = 0
 
     def first_move(self, theta: np.ndarray) -> np.ndarray | None:
-        if self.exact:
-            res = self._oracle.solve(theta)
-            return None if res is None else res[1][:self.m]
-        return self._oracle.solve_raw(theta)[:self.m]
+        """The first move at theta, or None where the QP is infeasible."""
+        if not self.exact:
+            return self._oracle.solve_raw(theta)[:self.m]
+        res = self._oracle.solve(theta)
+        if res.status is QPStatus.STALLED:
+            raise SolverError(f"the exact QP solve did not converge at theta={theta.tolist()}; the problem "
+                              "may be badly scaled (scale theta and U to order 1)")
+        return res.u[:self.m] if res.optimal else None
 
     def __call__(self, x, t: float = 0.0) -> np.ndarray:
         theta = self.theta(x, t)

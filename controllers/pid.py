@@ -36,6 +36,7 @@ class CascadePID:
             raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
         self.g = (collective, outer, inner)
         self.dt = float(dt)
+        self.period_s = float(dt)  #: the period it is called at [s] (the closed loop reads it)
         self.reference = reference
         self.idx = (c_pos, c_rate, o_pos, o_rate, i_pos, i_rate, ref_c, ref_o)
         self.inner_limit = float(inner_limit)

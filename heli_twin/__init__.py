@@ -1,10 +1,10 @@
-"""heli-twin: a MuJoCo digital twin of the Quanser 3-DOF helicopter, run under explicit MPC."""
+"""heli-twin: a MuJoCo digital twin of the Quanser 3-DOF helicopter, run under explicit MPC.
 
-from heli_twin.gl import default_backend
+Importing the package has no side effects: the OpenGL backend is chosen by the code that
+renders (``heli_twin.gl.choose``), and nothing heavy is loaded until it is used.
+"""
 
-default_backend()  # MUJOCO_GL must be set before any module imports mujoco
-
-from heli_twin.params import HeliParams  # noqa: E402
+from heli_twin.params import HeliParams
 
 __all__ = ["HeliParams"]
 __version__ = "0.1.0"

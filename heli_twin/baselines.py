@@ -1,5 +1,10 @@
 """The controllers of the experiments, bound to the helicopter (state order, gains, models).
 
+One registry, :data:`CONTROLLERS`: each entry knows its name, the period it runs at and
+how to build itself for a scenario and a design model (:class:`HeliParams`).  The
+command line, ``all``, the tests that sweep every combination and the README table
+are derived from it.
+
 * ``empc``: explicit MPC (regulation or Delta-u tracking law, as the scenario needs);
 * ``mpc``: the same MPC solved online by proxsuite;
 * ``pid``: Quanser-style cascade, elevation PID -> collective, travel PD -> pitch set-point,
@@ -10,22 +15,16 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.errors import unknown_name
-from controllers.explicit import ExplicitMPC
-from controllers.lqr import LQRI
-from controllers.online import OnlineMPC
-from controllers.pid import CascadePID, Gains
-from heli_twin.linear import continuous
+from heli_twin import design
+from heli_twin.cache import cache_dir
 from heli_twin.params import HeliParams
-from heli_twin.problems import regulation_spec, tracking_spec
+from heli_twin.registry import Registry
 from heli_twin.scenarios import Scenario
-
-CONTROLLERS = ("empc", "pid", "lqr", "mpc")
-CACHE_DIR = Path(__file__).resolve().parent.parent / ".cache"
 
 #: Cascade gains [Kp, Ki, Kd] (collective and differential in V per rad and V s per rad, the
 #: travel loop in rad of pitch per rad).  SPEC 2.4 quotes elevation [10, 0, 5], travel->pitch
@@ -34,36 +33,90 @@ CACHE_DIR = Path(__file__).resolve().parent.parent / ".cache"
 #: on the linear model: elevation [20, 2, 15] (zeta 0.6, integral for the ADS), travel [1, 0, 2]
 #: with the rig's negative sign (positive pitch turns travel negatively), pitch [20, 0, 6]
 #: (zeta 0.46, 4x faster than travel), pitch set-point limited to 15 deg.
-PID_GAINS = {"elevation": Gains(20.0, 2.0, 15.0), "travel": Gains(-1.0, 0.0, -2.0),
-             "pitch": Gains(20.0, 0.0, 6.0)}
+PID_GAINS = {"elevation": (20.0, 2.0, 15.0), "travel": (-1.0, 0.0, -2.0), "pitch": (20.0, 0.0, 6.0)}
 PITCH_SETPOINT_LIMIT = math.radians(15.0)
 LQR_Q = np.diag([100.0, 1.0, 10.0, 0.0, 0.0, 2.0, 10.0, 0.1])
 LQR_R = 0.05 * np.eye(2)
 
 
-def make(name: str, scenario: Scenario, *, dt: float, params: HeliParams | None = None):
-    """A controller for ``scenario`` (``dt``: the period it is called at, s)."""
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A registered controller: ``build(scenario, params, period_s)`` makes one."""
+
+    name: str
+    description: str
+    build: Callable[[Scenario, HeliParams, float], object]
+    at_sample_rate: bool = False  #: runs at the sensor rate (else at the design period)
+    in_all: bool = False  #: part of ``python -m heli_twin.run all``
+
+    def period_s(self, params: HeliParams, every_sample: bool = False) -> float:
+        """The period it is called at [s]: the sample period, or the design period design.TS."""
+        return 1.0 / params.sample_rate_hz if (self.at_sample_rate or every_sample) else design.TS
+
+
+CONTROLLERS: Registry[ControllerEntry] = Registry("controller")
+
+
+def _design_params(scenario: Scenario, params: HeliParams | None) -> HeliParams:
     params = params or HeliParams.profile("paper")  # the design model is the paper's
     if scenario.ads is not None:
         # the rig as installed: the ADS mass at mid-travel raises T_g (and V_op, the travel
         # coupling) by ~2.2x; a law designed without it is unstable in travel at Ts = 0.5 s
         params = params.replace(ads_installed=True)
-    tag = "_ads" if params.ads_installed else ""
-    ref = scenario.reference
-    if name == "empc":
-        if scenario.tracking:
-            return ExplicitMPC(tracking_spec(params), ref, cache=CACHE_DIR / f"tracking_N2{tag}.npz")
-        return ExplicitMPC(regulation_spec(params), cache=CACHE_DIR / f"regulation_N1{tag}.npz")
-    if name == "mpc":
-        if scenario.tracking:
-            return OnlineMPC(tracking_spec(params), ref)
-        return OnlineMPC(regulation_spec(params))
-    if name == "pid":
-        g = PID_GAINS
-        return CascadePID(g["elevation"], g["travel"], g["pitch"], dt=dt, reference=ref,
-                          c_pos=0, c_rate=3, o_pos=2, o_rate=5, i_pos=1, i_rate=4, ref_c=0, ref_o=2,
-                          inner_limit=PITCH_SETPOINT_LIMIT)
-    if name == "lqr":
-        a_c, b_c, _ = continuous(params)
-        return LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=dt, reference=ref, ref_index=(0, 1, 2))
-    raise unknown_name("controller", name, CONTROLLERS)
+    return params
+
+
+def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, every_sample: bool = False):
+    """The controller ``name`` for ``scenario``, designed on ``params`` (default: paper), called at
+    its registered period (or at every sample); the object's ``period_s`` says which."""
+    entry = CONTROLLERS.get(name)
+    params = _design_params(scenario, params)
+    return entry.build(scenario, params, entry.period_s(params, every_sample))
+
+
+def _mpc_spec(scenario: Scenario, params: HeliParams):
+    from heli_twin.problems import regulation_spec, tracking_spec
+
+    return tracking_spec(params) if scenario.tracking else regulation_spec(params)
+
+
+def _empc(scenario: Scenario, params: HeliParams, period_s: float):
+    from controllers.explicit import ExplicitMPC
+
+    ref = scenario.reference if scenario.tracking else None
+    return ExplicitMPC(_mpc_spec(scenario, params), ref, cache_dir=cache_dir(), period_s=period_s)
+
+
+def _mpc(scenario: Scenario, params: HeliParams, period_s: float):
+    from controllers.online import OnlineMPC
+
+    ref = scenario.reference if scenario.tracking else None
+    return OnlineMPC(_mpc_spec(scenario, params), ref, period_s=period_s)
+
+
+def _pid(scenario: Scenario, params: HeliParams, period_s: float):
+    from controllers.pid import CascadePID, Gains
+
+    g = {loop: Gains(*gains) for loop, gains in PID_GAINS.items()}
+    return CascadePID(g["elevation"], g["travel"], g["pitch"], dt=period_s,
+                      reference=scenario.reference, c_pos=0, c_rate=3, o_pos=2, o_rate=5, i_pos=1, i_rate=4,
+                      ref_c=0, ref_o=2, inner_limit=PITCH_SETPOINT_LIMIT)
+
+
+def _lqr(scenario: Scenario, params: HeliParams, period_s: float):
+    from controllers.lqr import LQRI
+    from heli_twin.linear import continuous
+
+    a_c, b_c, _ = continuous(params)
+    return LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=period_s, reference=scenario.reference,
+                ref_index=(0, 1, 2))
+
+
+CONTROLLERS.add("empc", ControllerEntry(
+    "empc", "explicit MPC (mpQP law, search tree), at the design period", _empc, in_all=True))
+CONTROLLERS.add("pid", ControllerEntry(
+    "pid", "Quanser-style cascade PID, at the sample rate", _pid, at_sample_rate=True, in_all=True))
+CONTROLLERS.add("lqr", ControllerEntry(
+    "lqr", "Quanser's LQR with integral action, at the sample rate", _lqr, at_sample_rate=True))
+CONTROLLERS.add("mpc", ControllerEntry(
+    "mpc", "the same MPC solved online by proxsuite, at the design period", _mpc))

@@ -76,7 +76,7 @@ def _qacc_at_hover(params: HeliParams, volts: np.ndarray) -> np.ndarray:
     d = plant.data
     d.ctrl[:2] = params.v_op + volts
     mujoco.mj_forward(plant.model, d)
-    return d.qacc[plant._vadr].copy()
+    return d.qacc[plant.qvel_index].copy()
 
 
 def step_accelerations(params: HeliParams, volts: float = 1.0) -> list[Check]:
@@ -146,16 +146,15 @@ def ads_torque(params: HeliParams, offset_m: float = 0.1) -> list[Check]:
     """Gravity torque of the ADS mass moved by ``offset_m`` from centre, at several eps."""
     plant = HeliPlant(params.replace(ads_installed=True))
     m, d = plant.model, plant.data
-    qads = plant._ads_joint[0]
+    elev = plant.qvel_index[0]
     rows = []
     for eps_deg in TRAVEL_ELEVATIONS_DEG:
         eps = math.radians(eps_deg)
         torques = []
         for dx in (0.0, offset_m):
-            plant.reset(np.array([eps, 0, 0, 0, 0, 0]))
-            d.qpos[qads] = dx
+            plant.set_pose([eps, 0.0, 0.0], ads_m=dx)
             mujoco.mj_forward(m, d)
-            torques.append(float(d.qfrc_bias[plant._vadr[0]]))
+            torques.append(float(d.qfrc_bias[elev]))
         analytic = params.ads_mass_kg * params.g * offset_m * math.cos(eps)
         rows.append(Check(f"ADS torque, dx={offset_m:g} m, eps={eps_deg:g} deg [N m]",
                           analytic, torques[1] - torques[0], 1e-6))

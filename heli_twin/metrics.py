@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from heli_twin.design import X_BOUND
+
 AXES = ("elevation", "pitch", "travel")
 BAND = 0.02
 MIN_BAND = math.radians(0.1)
@@ -63,15 +65,20 @@ def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start:
             "iae": float(np.abs(err).sum() * dt)}
 
 
-def compute(traj, bounds=None) -> dict:
-    from heli_twin.problems import X_BOUND
+def _disturbance_start(traj) -> float | None:
+    """The scenario's disturbance start (``Trajectory.disturbance_start_s``); for a trajectory
+    made by hand without a scenario, the first disturbance event it records."""
+    if getattr(traj, "scenario", None) is not None:
+        return traj.disturbance_start_s
+    starts = [ev["t"] for ev in traj.meta.get("events", []) if ev["event"] in ("ads_start", "push")]
+    return min(starts) if starts else None
 
+
+def compute(traj, bounds=None) -> dict:
+    """The metrics of a Trajectory; ``bounds`` the |x| bounds counted as constraint violations
+    (default the MPC problems' bounds, heli_twin.design.X_BOUND) [rad, rad/s]."""
     bounds = X_BOUND if bounds is None else np.asarray(bounds)
-    dist = None
-    for ev in traj.meta.get("events", []):
-        if ev["event"] in ("ads_start", "push"):
-            dist = ev["t"]
-            break
+    dist = _disturbance_start(traj)
     axes = {}
     for i, name in enumerate(AXES):
         axes[name] = axis_metrics(traj.t, traj.x[:, i], traj.ref[:, i], dist)

@@ -13,9 +13,21 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from controllers.errors import ArtifactError
 from heli_twin.params import HeliParams
 
-MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "heli3dof"
+
+def _model_dir() -> Path:
+    """The MJCF folder: package data in an installed wheel, the repository's models/ otherwise."""
+    here = Path(__file__).resolve().parent
+    for folder in (here / "_models" / "heli3dof", here.parent / "models" / "heli3dof"):
+        if (folder / "scene.xml").is_file():
+            return folder
+    raise ArtifactError(f"the MJCF files of the rig (heli3dof/scene.xml) are neither in {here / '_models'} "
+                        f"nor in {here.parent / 'models'}; reinstall heli-twin")
+
+
+MODEL_DIR = _model_dir()
 SCENE_XML = MODEL_DIR / "scene.xml"
 RIG_XML = MODEL_DIR / "heli3dof.xml"
 
@@ -23,6 +35,10 @@ RIG_XML = MODEL_DIR / "heli3dof.xml"
 PAPER_JOINTS = ("elevation", "pitch", "travel")
 ADS_CARRIAGE_HALF_M = 0.02  #: half length of the ADS carriage along the screw [m]
 ADS_SERVO_KV = 40.0  #: velocity-servo gain of the ADS carriage [N s/m]
+#: the counterweight's visual cylinder (radius, half length) [m] for 1.87 kg; it scales with
+#: the cube root of the mass so that a heavier weight is drawn bigger (visual only)
+COUNTERWEIGHT_SIZE_M = (0.045, 0.04)
+COUNTERWEIGHT_REF_KG = 1.87
 
 
 def load_spec(params: HeliParams, path: Path | str = SCENE_XML) -> mujoco.MjSpec:
@@ -50,6 +66,8 @@ def _apply_rig(spec: mujoco.MjSpec, p: HeliParams) -> None:
     spec.geom("arm").fromto = [-p.l_w, 0, 0, p.l_a, 0, 0]
     spec.body("counterweight").pos = [-p.l_w, 0.0, 0.0]
     spec.body("counterweight").mass = p.m_w
+    scale = (p.m_w / COUNTERWEIGHT_REF_KG) ** (1.0 / 3.0)
+    spec.geom("counterweight").size = [COUNTERWEIGHT_SIZE_M[0] * scale, COUNTERWEIGHT_SIZE_M[1] * scale, 0]
     spec.body("heli").pos = [p.l_a, 0.0, 0.0]
     spec.geom("fuselage").size = [0.03, p.l_h, 0.012]
     for pod, side, mass in (("front_pod", 1.0, p.m_f), ("back_pod", -1.0, p.m_b)):
@@ -128,3 +146,24 @@ def paper_state_index(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in PAPER_JOINTS]
     return (np.array([model.jnt_qposadr[j] for j in jid]),
             np.array([model.jnt_dofadr[j] for j in jid]))
+
+
+class RigPose:
+    """Sets the joint angles (and the ADS carriage) of a compiled twin for drawing.
+
+    ``pose(data, angles, ads_m)`` writes [eps, p, lambda] (rad) and the ADS offset (m) into
+    ``data.qpos``, zeroes the velocities and runs forward kinematics only.
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        self.qadr, self.vadr = paper_state_index(model)
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "ads")
+        self.ads_qadr = int(model.jnt_qposadr[jid]) if jid >= 0 else None
+
+    def pose(self, data: mujoco.MjData, angles, ads_m: float = 0.0) -> None:
+        data.qpos[self.qadr] = np.asarray(angles, dtype=float)[:3]
+        data.qvel[:] = 0.0
+        if self.ads_qadr is not None:
+            data.qpos[self.ads_qadr] = ads_m
+        mujoco.mj_kinematics(self.model, data)

@@ -123,6 +123,23 @@ class HeliParams:
             raise unknown_name("HeliParams field", sorted(unknown)[0], [f.name for f in fields(self)])
         return dataclasses.replace(self, **changes)
 
+    def to_dict(self) -> dict:
+        """Every field as plain data (JSON-safe, exact: floats keep every bit)."""
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+                for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> HeliParams:
+        """The HeliParams of :meth:`to_dict` (validated; unknown fields are an error)."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(data) - names
+        if unknown:
+            raise unknown_name("HeliParams field", sorted(unknown)[0], names)
+        values = dict(data)
+        if values.get("encoder_counts") is not None:
+            values["encoder_counts"] = tuple(int(c) for c in values["encoder_counts"])
+        return cls(**values)
+
     # --- derived quantities (paper eq. 1-8) ----------------------------------------
     @property
     def m_t(self) -> float:

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from controllers.errors import InvalidInputError, ShapeError, unknown_name
-from heli_twin.model import PAPER_JOINTS, compile_model, paper_state_index
+from heli_twin.model import PAPER_JOINTS, RigPose, compile_model, paper_state_index
 from heli_twin.params import HeliParams
 
 ADS_POSITION_GAIN = 20.0  #: outer position loop of the ADS carriage [1/s]
@@ -54,6 +54,7 @@ class HeliPlant:
         self.model = compile_model(self.params)
         self.data = mujoco.MjData(self.model)
         self._qadr, self._vadr = paper_state_index(self.model)
+        self._pose = RigPose(self.model)
         self._act_motor = np.array([self._actuator("motor_front"), self._actuator("motor_back")])
         self.dt = float(self.model.opt.timestep)
         self._ads_joint = None
@@ -129,6 +130,23 @@ class HeliPlant:
         """True state [eps, p, lambda, eps_dot, p_dot, lambda_dot] (rad, rad/s)."""
         qp, qv, ie, ip, it = self.data.qpos, self.data.qvel, self._ie, self._ip, self._it
         return np.array([qp[ie[0]], qp[ip[0]], qp[it[0]], qv[ie[1]], qv[ip[1]], qv[it[1]]])
+
+    def set_pose(self, angles, ads_m: float = 0.0) -> None:
+        """Put the rig at joint angles [eps, p, lambda] (rad), at rest, with the ADS carriage at
+        ``ads_m`` (m from the centre of its travel, when installed): positions for drawing or
+        for inspecting the model (forward kinematics only, no dynamics)."""
+        angles = finite_vector(angles, 3, "joint angles [eps, p, lambda] (rad)")
+        self._pose.pose(self.data, angles, float(finite_vector(ads_m, 1, "ADS offset [m]")[0]))
+
+    @property
+    def qvel_index(self) -> np.ndarray:
+        """Indices of [eps_dot, p_dot, lambda_dot] in ``data.qvel`` (and qacc, qfrc_*)."""
+        return self._vadr.copy()
+
+    @property
+    def ads_qpos_index(self) -> int | None:
+        """Index of the ADS carriage in ``data.qpos`` (None when the ADS is not installed)."""
+        return None if self._ads_joint is None else self._ads_joint[0]
 
     def voltages(self) -> np.ndarray:
         """Motor voltages applied now, after saturation [V]."""

@@ -1,19 +1,18 @@
 """Figures in the paper's style: eps, p, lambda (with references) and both voltages over time.
 
 Plot functions take ``axes=None`` (they make a figure) and return the axes; files are PNG.
+Figures are made with ``matplotlib.figure.Figure`` (no pyplot state, no backend switch), so
+importing this module changes nothing in a notebook and needs no display.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")  # headless: no display is ever needed
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from controllers.errors import ArtifactError  # noqa: E402
+from controllers.errors import ArtifactError
 
 LABELS = ("elevation [deg]", "pitch [deg]", "travel [deg]")
 
@@ -21,7 +20,7 @@ LABELS = ("elevation [deg]", "pitch [deg]", "travel [deg]")
 def plot_trajectory(traj, axes=None, title: str | None = None, color: str = "C0"):
     """Four stacked axes: eps, p, lambda (+ reference, dashed) and U_f, U_b (V, relative to V_op)."""
     if axes is None:
-        _, axes = plt.subplots(4, 1, figsize=(6, 8), sharex=True)
+        axes = Figure(figsize=(6, 8)).subplots(4, 1, sharex=True)
     t = traj.t
     for i, ax in enumerate(axes[:3]):
         ax.plot(t, np.degrees(traj.x[:, i]), color=color, lw=1.3, label="twin" if i == 0 else None)
@@ -45,7 +44,8 @@ def plot_trajectory(traj, axes=None, title: str | None = None, color: str = "C0"
 
 def plot_comparison(trajs: dict, path: str | Path | None = None, suptitle: str = ""):
     """Side by side (one column per controller, e.g. EMPC and PID), shared y ranges per row."""
-    fig, axes = plt.subplots(4, len(trajs), figsize=(5.2 * len(trajs), 8.5), sharex=True, squeeze=False)
+    fig = Figure(figsize=(5.2 * len(trajs), 8.5))
+    axes = fig.subplots(4, len(trajs), sharex=True, squeeze=False)
     for j, (name, traj) in enumerate(trajs.items()):
         plot_trajectory(traj, axes[:, j], title=name, color=f"C{j}")
     for i in range(4):
@@ -68,6 +68,4 @@ def save(fig, path: str | Path) -> Path:
         fig.savefig(path, dpi=110)
     except OSError as exc:
         raise ArtifactError(f"cannot write the plot {path}: {exc.strerror}") from None
-    finally:
-        plt.close(fig)
     return path

@@ -12,15 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.mpc import MPCSpec, regulation, tracking
+from heli_twin.design import TS, U_BOUND, X_BOUND, Q, R
 from heli_twin.linear import LinearModel
 from heli_twin.params import HeliParams
 
-X_BOUND = np.radians([27.5, 60.0, 360.0, 45.0, 45.0, 45.0])  #: |x| bounds [rad, rad/s]
-U_BOUND = 24.0  #: |u| bound [V]
-Q = np.diag([100.0, 1.0, 10.0, 0.0, 0.0, 2.0])
-R = 0.05 * np.eye(2)
-TS = 0.5  #: the paper's controller period [s]
-PAPER_REGIONS = {"regulation": 163, "tracking": 2453}
+__all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_spec"]
 
 
 def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 1,

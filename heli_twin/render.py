@@ -17,7 +17,6 @@ import numpy as np
 from controllers.errors import ArtifactError, InvalidInputError, RenderError
 from heli_twin import gl
 from heli_twin.params import HeliParams
-from heli_twin.plant import HeliPlant
 
 WIDTH, HEIGHT, FPS = 640, 480, 30
 ARROW_M_PER_V = 0.04  #: thrust arrow length per volt of motor voltage [m]
@@ -46,10 +45,14 @@ class RigRenderer:
         check_backend(backend)
         import mujoco
 
+        from heli_twin.model import RigPose, compile_model
+
         if width < 16 or height < 16:
             raise InvalidInputError(f"video size must be at least 16 x 16 pixels, got {width} x {height}")
-        self.plant = HeliPlant(params)
-        self.model, self.data = self.plant.model, self.plant.data
+        self.params = params
+        self.model = compile_model(params)  # what drawing needs: a model and its data, no simulator
+        self.data = mujoco.MjData(self.model)
+        self._pose = RigPose(self.model)
         self.model.vis.global_.offwidth = max(int(self.model.vis.global_.offwidth), width)
         self.model.vis.global_.offheight = max(int(self.model.vis.global_.offheight), height)
         self.model.vis.quality.offsamples = 0  # multisampling costs most under OSMesa
@@ -81,13 +84,8 @@ class RigRenderer:
             self._renderer = None
 
     def pose(self, x: np.ndarray, ads_m: float = 0.0) -> None:
-        p = self.plant
-        d = self.data
-        d.qpos[p._qadr] = x[:3]
-        d.qvel[:] = 0.0
-        if p._ads_joint is not None:
-            d.qpos[p._ads_joint[0]] = ads_m
-        self._mujoco.mj_kinematics(self.model, d)
+        """Pose the rig at [eps, p, lambda, ...] (rad) with the ADS carriage at ``ads_m`` (m)."""
+        self._pose.pose(self.data, x, ads_m)
 
     def frame(self, x: np.ndarray, volts=(0.0, 0.0), ads_m: float = 0.0, push: np.ndarray | None = None,
               lines: list[str] | None = None) -> np.ndarray:
@@ -138,21 +136,20 @@ class RigRenderer:
 
 
 def _push_at(traj, t: float) -> np.ndarray | None:
-    for ev in traj.meta.get("events", []):
-        if ev["event"] == "push" and ev["t"] <= t < ev["t"] + ev["duration_s"] + 0.3:
-            return np.array([0, 0, 0, *ev["torque_nm"]], dtype=float)
+    """The push wrench to draw at time ``t`` (while it acts and 0.3 s after), from the scenario."""
+    push = traj.scenario.push if traj.scenario is not None else None
+    if push is not None and push.start_s <= t < push.start_s + push.duration_s + 0.3 \
+            and push.start_s < traj.duration_s:
+        return push.wrench
     return None
 
 
 def _rig_params(traj) -> HeliParams:
-    """The rig a trajectory was recorded on (profile, ADS installed or not)."""
-    profile = traj.meta.get("profile")
-    params = HeliParams.profile(profile if profile in ("paper", "lab") else "paper")
-    return params.replace(ads_installed=True) if np.any(traj.ads) else params
-
-
-def _duration(traj) -> float:
-    return float(traj.t[-1] + (traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0.0))
+    """The rig a trajectory was recorded on (its stored HeliParams)."""
+    if traj.params is None:
+        raise InvalidInputError("this trajectory carries no rig (Trajectory.params is None); record it "
+                                "with loop.run or give params=HeliParams(...)")
+    return traj.params
 
 
 def _frame_at(rr: RigRenderer, traj, t: float, title: str, has_ads: bool) -> np.ndarray:
@@ -178,8 +175,8 @@ def frames(traj, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT, camer
     """Yield the video frames of ``traj`` (one per 1/fps s of simulated time)."""
     if fps <= 0 or not math.isfinite(fps):
         raise InvalidInputError(f"fps must be a positive number, got {fps!r}")
-    n = max(1, int(math.floor(_duration(traj) * fps + 1e-9)))
-    has_ads = bool(np.any(traj.ads))
+    n = max(1, int(math.floor(traj.duration_s * fps + 1e-9)))
+    has_ads = _rig_params(traj).ads_installed
     with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
         for k in range(n):
             yield _frame_at(rr, traj, k / fps, title, has_ads)
@@ -213,7 +210,7 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
                                     ffmpeg_log_level="error", pixelformat="yuv420p")
     else:
         writer = imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
-    poster_at = poster_frame if poster_frame is not None else int(_duration(traj) * fps) // 2
+    poster_at = poster_frame if poster_frame is not None else int(traj.duration_s * fps) // 2
     with writer:
         for count, parts in enumerate(zip(*streams)):
             img = np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
@@ -231,10 +228,10 @@ def poster(traj, path: str | Path, t: float | None = None, *, width: int = WIDTH
 
     path = Path(path)
     t = float(traj.t[len(traj.t) // 2]) if t is None else float(t)
-    if not 0.0 <= t < _duration(traj):
-        raise InvalidInputError(f"t={t} s is outside the trajectory (0 to {_duration(traj):g} s)")
+    if not 0.0 <= t < traj.duration_s:
+        raise InvalidInputError(f"t={t} s is outside the trajectory (0 to {traj.duration_s:g} s)")
     with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
-        img = _frame_at(rr, traj, t, title, bool(np.any(traj.ads)))
+        img = _frame_at(rr, traj, t, title, _rig_params(traj).ads_installed)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         imageio.imwrite(path, img)

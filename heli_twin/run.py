@@ -1,9 +1,9 @@
 """Command line: ``python -m heli_twin.run SUBCOMMAND ...``.
 
   fidelity                      physics-fidelity table (twin vs analytic model)
-  regulation|tracking|ads|interference [options]
-                                one experiment: plot, metrics, video
-  all                           the four experiments with EMPC and PID on the twin
+  SCENARIO [options]            one experiment: plot, metrics, video
+  all                           every scenario with the controllers marked for it, on the twin
+  list [--markdown]             the registered scenarios, controllers, plants and GL backends
 
 Errors are one line on stderr and exit code 2.
 """
@@ -21,13 +21,14 @@ import warnings
 from pathlib import Path
 
 from controllers.errors import HeliTwinError, InvalidInputError
+from heli_twin.baselines import CONTROLLERS
+from heli_twin.gl import BACKENDS
 from heli_twin.params import PROFILES
+from heli_twin.plants import PLANTS
+from heli_twin.scenarios import SCENARIOS
 
 log = logging.getLogger("heli_twin.run")
 RENDERS = Path("renders")
-SCENARIO_NAMES = ("regulation", "tracking", "ads", "interference")
-CONTROLLER_NAMES = ("empc", "pid", "lqr", "mpc")
-PLANT_NAMES = ("linear", "twin")
 
 
 class _UsageError(Exception):
@@ -44,7 +45,7 @@ class _Parser(argparse.ArgumentParser):
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=sorted(PROFILES), default="paper")
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
-    p.add_argument("--gl", choices=("osmesa", "egl"), default=None, help="offscreen OpenGL backend")
+    p.add_argument("--gl", choices=BACKENDS.names(), default=None, help="offscreen OpenGL backend")
     p.add_argument("--fps", type=int, default=30, help="video frames per second (default 30)")
     p.add_argument("--size", default="640x480", help="video size WIDTHxHEIGHT (default 640x480)")
     p.add_argument("--camera", choices=("fixed", "follow", "top"), default="fixed",
@@ -62,20 +63,52 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND", parser_class=_Parser)
     fid = sub.add_parser("fidelity", help="physics-fidelity table of the twin")
     fid.add_argument("--profile", choices=sorted(PROFILES), default="paper")
-    for name in SCENARIO_NAMES:
-        p = sub.add_parser(name, help=f"the {name} experiment")
-        p.add_argument("--controller", choices=CONTROLLER_NAMES, default="empc")
-        p.add_argument("--plant", choices=PLANT_NAMES, default="twin")
+    for name, sc in SCENARIOS.items():
+        p = sub.add_parser(name, help=sc.description)
+        p.add_argument("--controller", choices=CONTROLLERS.names(), default="empc")
+        p.add_argument("--plant", choices=PLANTS.names(), default="twin")
         p.add_argument("--duration", type=float, default=None, help="simulated seconds")
         p.add_argument("--json", default=None, help="write the metrics here")
         p.add_argument("--plot", default=None, help="write the figure here (PNG)")
         _common(p)
-    allp = sub.add_parser("all", help="the four experiments with EMPC and PID on the twin")
-    allp.add_argument("--plant", choices=PLANT_NAMES, default="twin")
+    allp = sub.add_parser("all", help="every scenario with the controllers marked for it, on the twin")
+    allp.add_argument("--plant", choices=PLANTS.names(), default="twin")
     allp.add_argument("--side-by-side", action="store_true",
                       help="also write <scenario>_empc_vs_pid.mp4 with both controllers side by side")
     _common(allp)
+    lst = sub.add_parser("list", help="the registered scenarios, controllers, plants and GL backends")
+    lst.add_argument("--markdown", action="store_true", help="as the README's Markdown tables")
     return parser
+
+
+def registry_tables(markdown: bool = False) -> str:
+    """The registries as tables (the README's are this text with --markdown)."""
+    from heli_twin.params import HeliParams
+
+    paper = HeliParams.profile("paper")
+    tables = [
+        ("scenario", ("duration [s]", "description"),
+         [(n, f"{sc.duration_s:g}", sc.description) for n, sc in SCENARIOS.items()]),
+        ("controller", ("period [s]", "in `all`", "description"),
+         [(n, f"{e.period_s(paper):g}", "yes" if e.in_all else "no", e.description)
+          for n, e in CONTROLLERS.items()]),
+        ("plant", ("description",), [(n, e.description) for n, e in PLANTS.items()]),
+        ("GL backend", ("library", "install"), [(n, b.library, b.install) for n, b in BACKENDS.items()]),
+    ]
+    out = []
+    for kind, cols, rows in tables:
+        head = (kind, *cols)
+        if markdown:
+            out.append("| " + " | ".join(head) + " |")
+            out.append("|" + "---|" * len(head))
+            out += ["| " + " | ".join(f"`{r[0]}`" if i == 0 else r[i] for i in range(len(r))) + " |"
+                    for r in rows]
+        else:
+            width = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
+            out.append("  ".join(str(h).ljust(w) for h, w in zip(head, width)))
+            out += ["  ".join(str(x).ljust(w) for x, w in zip(r, width)) for r in rows]
+        out.append("")
+    return "\n".join(out).rstrip() + "\n"
 
 
 def _writable(path: str | Path, what: str) -> Path:
@@ -93,19 +126,14 @@ def _writable(path: str | Path, what: str) -> Path:
 
 
 def _run_one(scenario_name: str, controller: str, plant: str, profile: str, duration, every_sample: bool):
-    from heli_twin import baselines, loop, scenarios
+    from heli_twin import baselines, loop
 
-    sc = scenarios.get(scenario_name)
-    every = every_sample or controller in ("pid", "lqr")  # the baselines run at the sample rate
-    params = PROFILES[profile]
-    ctrl = baselines.make(controller, sc, dt=1.0 / params.sample_rate_hz if every else 0.5)
+    sc = SCENARIOS.get(scenario_name)
+    ctrl = baselines.make(controller, sc, every_sample=every_sample)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # counted in outside_count instead
-        return loop.run(sc, ctrl, plant=plant, profile=profile, every_sample=every,
-                        duration_s=duration, controller_name=controller)
-
-
-POSTER_TIME_S = {"regulation": 1.5, "tracking": 14.0, "ads": 30.0, "interference": 20.1}
+        return loop.run(sc, ctrl, plant=plant, profile=profile, duration_s=duration,
+                        controller_name=controller)
 
 
 def _video_options(args) -> dict:
@@ -126,7 +154,7 @@ def _video(traj, path: Path, opts: dict, poster: Path | None = None, other=None)
 
     frame = None
     if poster is not None:
-        frame = int(POSTER_TIME_S.get(traj.meta.get("scenario"), 1.0) * opts["fps"])
+        frame = int(traj.scenario.poster_time_s * opts["fps"])
     return render.video(traj, path, poster=poster, poster_frame=frame, side_by_side=other, **opts)
 
 
@@ -169,9 +197,10 @@ def _all(args) -> int:
 
     out, opts, ext = _prepare_outputs(args)
     results, t0 = [], time.perf_counter()
-    for name in SCENARIO_NAMES:
+    in_all = [n for n, e in CONTROLLERS.items() if e.in_all]
+    for name in SCENARIOS:
         trajs = {}
-        for controller in ("empc", "pid"):
+        for controller in in_all:
             t1 = time.perf_counter()
             traj = _run_one(name, controller, args.plant, args.profile, None, args.every_sample)
             trajs[controller.upper()] = traj
@@ -180,13 +209,15 @@ def _all(args) -> int:
             msg = f"[{time.perf_counter() - t0:6.1f} s] {name:12s} {controller:4s} simulated in " \
                   f"{time.perf_counter() - t1:.1f} s"
             if not args.no_video:
-                poster = out / "posters" / f"{name}.png" if controller == "empc" else None
+                poster = out / "posters" / f"{name}.png" if controller == in_all[0] else None
                 path = _video(traj, out / f"{name}_{controller}{ext}", opts, poster)
                 msg += f", video {path}"
             print(msg, flush=True)
         plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
-        if args.side_by_side and not args.no_video:
-            path = _video(trajs["EMPC"], out / f"{name}_empc_vs_pid{ext}", opts, other=trajs["PID"])
+        if args.side_by_side and not args.no_video and len(in_all) >= 2:
+            first, second = in_all[:2]
+            path = _video(trajs[first.upper()], out / f"{name}_{first}_vs_{second}{ext}", opts,
+                          other=trajs[second.upper()])
             print(f"           side by side: {path}", flush=True)
     (out / "metrics.json").write_text(json.dumps(results, indent=2))
     print(format_table(results))
@@ -230,7 +261,7 @@ def _fidelity(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    valid = ", ".join(("fidelity", *SCENARIO_NAMES, "all"))
+    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list"))
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
@@ -246,6 +277,9 @@ def main(argv: list[str] | None = None) -> int:
             return _fidelity(args)
         if args.command == "all":
             return _all(args)
+        if args.command == "list":
+            print(registry_tables(args.markdown), end="")
+            return 0
         return _experiment(args)
     except HeliTwinError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -5,12 +5,13 @@ Angles are radians inside; the paper's degrees are converted here.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.errors import unknown_name
+from heli_twin.registry import Registry
 
 DEG = math.pi / 180.0
 
@@ -28,10 +29,18 @@ class ADS:
     amplitude_m: float = 0.10963
     freq_hz: float = 0.05
 
+    kind = "ads"
+
     def position(self, t: float) -> float:
+        """Carriage offset from the centre of its travel at time t [m]."""
         if t < self.start_s:
             return 0.0
         return self.amplitude_m * math.sin(2 * math.pi * self.freq_hz * (t - self.start_s))
+
+    def apply(self, plant) -> dict:
+        """Start the ADS on ``plant``; returns the event to record."""
+        plant.set_ads(self.position)
+        return {"t": self.start_s, "event": "ads_start"}
 
 
 @dataclass(frozen=True)
@@ -42,9 +51,22 @@ class Push:
     duration_s: float
     torque_nm: tuple[float, float, float]  #: world frame; -y lifts elevation, +z turns travel
 
+    kind = "push"
+
     @property
     def wrench(self) -> np.ndarray:
+        """[fx, fy, fz, tx, ty, tz] (N, N m)."""
         return np.array([0.0, 0.0, 0.0, *self.torque_nm])
+
+    def acting(self, t: float) -> bool:
+        """Whether the push acts at time t [s]."""
+        return self.start_s <= t < self.start_s + self.duration_s
+
+    def apply(self, plant) -> dict:
+        """Start the push on ``plant``; returns the event to record."""
+        plant.push(self.wrench, self.duration_s)
+        return {"t": self.start_s, "event": "push", "duration_s": self.duration_s,
+                "torque_nm": list(self.torque_nm)}
 
 
 @dataclass(frozen=True)
@@ -58,7 +80,7 @@ class Scenario:
     ads: ADS | None = None
     push: Push | None = None
     description: str = ""
-    extra: dict = field(default_factory=dict)
+    poster_time_s: float = 1.0  #: simulated time of the README poster frame [s]
 
     def reference(self, t: float) -> np.ndarray:
         """[eps_ref, p_ref, lambda_ref] at time t (rad)."""
@@ -67,33 +89,51 @@ class Scenario:
         return np.array([e, 0.0, lam])
 
     @property
+    def disturbances(self) -> tuple[ADS | Push, ...]:
+        """The scenario's disturbances in the order they start."""
+        return tuple(sorted((d for d in (self.ads, self.push) if d is not None), key=lambda d: d.start_s))
+
+    @property
     def disturbance_start_s(self) -> float | None:
-        if self.ads is not None:
-            return self.ads.start_s
-        if self.push is not None:
-            return self.push.start_s
-        return None
+        """When the first disturbance starts [s], or None."""
+        dist = self.disturbances
+        return dist[0].start_s if dist else None
+
+    def to_dict(self) -> dict:
+        """Plain data (JSON), exact: :meth:`from_dict` rebuilds an equal Scenario."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Scenario:
+        d = dict(data)
+        tup = lambda v: None if v is None else tuple(v)  # noqa: E731
+        d["x0"] = tuple(d["x0"])
+        d["eps_wave"], d["travel_wave"] = tup(d.get("eps_wave")), tup(d.get("travel_wave"))
+        d["ads"] = None if d.get("ads") is None else ADS(**d["ads"])
+        if d.get("push") is not None:
+            d["push"] = Push(**{**d["push"], "torque_nm": tuple(d["push"]["torque_nm"])})
+        return cls(**d)
 
 
 REST = (-27.5 * DEG, 0.0, -13.0 * DEG, 0.0, 0.0, 0.0)  #: the paper's x0: on the table, travel -13 deg
 
-SCENARIOS: dict[str, Scenario] = {
-    "regulation": Scenario("regulation", 30.0, REST,
-                           description="from the table (x0 of the paper) to hover (Fig. 4, 8)"),
-    "tracking": Scenario("tracking", 60.0, (0.0,) * 6, tracking=True,
-                         eps_wave=(7.5 * DEG, 0.04), travel_wave=(30.0 * DEG, 0.03),
-                         description="elevation +-7.5 deg at 0.04 Hz, travel +-30 deg at 0.03 Hz "
-                         "(Fig. 5, 11)"),
-    "ads": Scenario("ads", 60.0, REST, ads=ADS(start_s=20.0),
-                    description="regulate, then the ADS mass moves 0.10963 m at 0.05 Hz (Fig. 9)"),
-    "interference": Scenario("interference", 40.0, REST,
-                             push=Push(start_s=20.0, duration_s=0.2, torque_nm=(0.0, -1.5, 1.0)),
-                             description="regulate, then a push knocks elevation and travel (Fig. 10)"),
-}
+#: The paper's four experiments (SPEC section 3); ``all`` runs them in this order.
+SCENARIOS: Registry[Scenario] = Registry("scenario")
+for _sc in (
+    Scenario("regulation", 30.0, REST, poster_time_s=1.5,
+             description="from the table (x0 of the paper) to hover (Fig. 4, 8)"),
+    Scenario("tracking", 60.0, (0.0,) * 6, tracking=True, poster_time_s=14.0,
+             eps_wave=(7.5 * DEG, 0.04), travel_wave=(30.0 * DEG, 0.03),
+             description="elevation +-7.5 deg at 0.04 Hz, travel +-30 deg at 0.03 Hz (Fig. 5, 11)"),
+    Scenario("ads", 60.0, REST, ads=ADS(start_s=20.0), poster_time_s=30.0,
+             description="regulate, then the ADS mass moves 0.10963 m at 0.05 Hz (Fig. 9)"),
+    Scenario("interference", 40.0, REST, poster_time_s=20.1,
+             push=Push(start_s=20.0, duration_s=0.2, torque_nm=(0.0, -1.5, 1.0)),
+             description="regulate, then a push knocks elevation and travel (Fig. 10)"),
+):
+    SCENARIOS.add(_sc.name, _sc)
 
 
 def get(name: str) -> Scenario:
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        raise unknown_name("scenario", name, SCENARIOS) from None
+    """The registered scenario ``name`` (UnknownNameError listing the valid ones)."""
+    return SCENARIOS.get(name)

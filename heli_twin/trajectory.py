@@ -1,17 +1,24 @@
-"""Trajectory: what a closed-loop run recorded, saved as npz + JSON manifest."""
+"""Trajectory: what a closed-loop run recorded, with the rig and the scenario it ran with.
+
+Saved as an npz archive with a verified JSON manifest (``controllers.mpqp.artifact``):
+the arrays, the run's meta data, the full :class:`HeliParams` and the scenario (its
+references and disturbances), so that a saved run is re-drawn and re-measured from
+what it was, not from a profile name.
+"""
 
 from __future__ import annotations
 
-import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from controllers.errors import ArtifactError
+from controllers.mpqp import artifact
+from heli_twin.params import HeliParams
+from heli_twin.scenarios import Scenario
 
-SCHEMA = "heli-twin.trajectory/1"
+SCHEMA = "heli-twin.trajectory/2"
 ARRAYS = ("t", "x", "ref", "u", "volts", "ads", "ctrl_time_ns")
 
 
@@ -19,7 +26,8 @@ ARRAYS = ("t", "x", "ref", "u", "volts", "ads", "ctrl_time_ns")
 class Trajectory:
     """Samples at the sensor rate: time t (s), true state x (rad, rad/s), reference ref (rad),
     control u = [U_f, U_b] relative to V_op and motor voltages volts (V), ADS offset (m),
-    and the wall time of each controller call (ns)."""
+    and the wall time of each controller call (ns); ``params`` the rig it ran on and
+    ``scenario`` what it ran."""
 
     t: np.ndarray
     x: np.ndarray
@@ -29,6 +37,19 @@ class Trajectory:
     ads: np.ndarray
     ctrl_time_ns: np.ndarray
     meta: dict = field(default_factory=dict)  #: scenario, controller, plant, profile, counts, events
+    params: HeliParams | None = None
+    scenario: Scenario | None = None
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated time covered [s] (samples times the sample period)."""
+        return float(self.t[-1] + (self.t[1] - self.t[0] if len(self.t) > 1 else 0.0)) if len(self.t) else 0.0
+
+    @property
+    def disturbance_start_s(self) -> float | None:
+        """When the scenario's first disturbance started [s]; None if none started in this run."""
+        start = self.scenario.disturbance_start_s if self.scenario is not None else None
+        return start if start is not None and start < self.duration_s else None
 
     def metrics(self, bounds=None) -> dict:
         from heli_twin.metrics import compute
@@ -36,29 +57,23 @@ class Trajectory:
         return compute(self, bounds)
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        manifest = {"schema": SCHEMA, "meta": self.meta}
+        extra = {"params": None if self.params is None else self.params.to_dict(),
+                 "scenario": None if self.scenario is None else self.scenario.to_dict()}
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            np.savez_compressed(path, manifest=np.array(json.dumps(manifest, default=float)),
-                                **{k: getattr(self, k) for k in ARRAYS})
-        except OSError as exc:
-            raise ArtifactError(f"cannot write the trajectory to {path}: {exc.strerror}") from None
-        return path
+            return artifact.write(Path(path), SCHEMA, {k: getattr(self, k) for k in ARRAYS}, "trajectory",
+                                  meta=self.meta, **extra)
+        except (TypeError, ValueError) as exc:
+            raise ArtifactError(f"cannot save the trajectory's meta data as JSON: {exc}") from None
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                manifest = json.loads(str(z["manifest"]))
-                arrays = {k: z[k] for k in ARRAYS}
-        except FileNotFoundError:
-            raise ArtifactError(f"no trajectory at {path}") from None
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
-            raise ArtifactError(f"{path} is not a readable trajectory ({exc})") from None
-        if manifest.get("schema") != SCHEMA:
-            raise ArtifactError(f"{path} has schema {manifest.get('schema')!r}, expected {SCHEMA!r}")
+        manifest, arrays = artifact.read(path, SCHEMA, "trajectory", ARRAYS)
         n = len(arrays["t"])
         if any(len(arrays[k]) != n for k in ("x", "ref", "u", "volts", "ads")):
             raise ArtifactError(f"{path} is corrupted: arrays of different lengths")
-        return cls(**arrays, meta=manifest.get("meta", {}))
+        try:
+            params = None if manifest.get("params") is None else HeliParams.from_dict(manifest["params"])
+            scenario = None if manifest.get("scenario") is None else Scenario.from_dict(manifest["scenario"])
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ArtifactError(f"{path} holds a rig or scenario this version cannot read: {exc}") from None
+        return cls(**arrays, meta=manifest.get("meta", {}), params=params, scenario=scenario)

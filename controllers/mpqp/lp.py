@@ -16,8 +16,16 @@ from highspy._core import _Highs  # the bare binding: highspy.Highs adds callbac
 INF = 1e30  # HiGHS' infinity (kHighsInf)
 
 
+_BANNER_SILENCED = False
+
+
 def _silent_first_instance() -> None:
-    """HiGHS prints a banner when its first instance is made; send it to /dev/null."""
+    """HiGHS prints a banner when its first instance is made; send it to /dev/null (once, on
+    first use, not at import)."""
+    global _BANNER_SILENCED
+    if _BANNER_SILENCED:
+        return
+    _BANNER_SILENCED = True
     sys.stdout.flush()
     saved = os.dup(1)
     null = os.open(os.devnull, os.O_WRONLY)
@@ -30,10 +38,8 @@ def _silent_first_instance() -> None:
         os.close(saved)
 
 
-_silent_first_instance()
-
-
 def _highs() -> _Highs:
+    _silent_first_instance()
     h = _Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")

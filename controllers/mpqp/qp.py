@@ -8,16 +8,43 @@ proxsuite is confirmed by an LP (HiGHS).
 
 from __future__ import annotations
 
+import enum
+from dataclasses import dataclass
+
 import numpy as np
 import proxsuite
-from scipy.linalg import qr
-from scipy.optimize import nnls
 
-from controllers.errors import SolverError
 from controllers.mpqp.dual_kernel import gi_solve
+from controllers.mpqp.kkt import independent_support, kkt
 from controllers.mpqp.lp import feasible_point
 from controllers.mpqp.problem import MPQP
 
+
+class QPStatus(enum.Enum):
+    """Outcome of one exact QP solve."""
+
+    OPTIMAL = "optimal"  #: exact optimum with an independent optimal active set
+    INFEASIBLE = "infeasible"  #: no U satisfies the constraints at this theta
+    STALLED = "stalled"  #: the method hit its iteration limit (degeneracy): no answer
+
+
+@dataclass(frozen=True)
+class QPResult:
+    """The outcome of a QP solve at one theta; ``active``, ``u`` and ``lam`` (multipliers on the
+    active set) are set when the status is OPTIMAL."""
+
+    status: QPStatus
+    active: tuple[int, ...] = ()
+    u: np.ndarray | None = None
+    lam: np.ndarray | None = None
+
+    @property
+    def optimal(self) -> bool:
+        return self.status is QPStatus.OPTIMAL
+
+
+INFEASIBLE = QPResult(QPStatus.INFEASIBLE)
+STALLED = QPResult(QPStatus.STALLED)
 ACTIVE_TOL = 1e-7  #: slack below which a constraint is taken as active (scaled by row norm)
 POLISH_ITERS = 500
 
@@ -46,8 +73,9 @@ class QPOracle:
         self._qp.solve()
         return np.array(self._qp.results.x)
 
-    def solve(self, theta: np.ndarray) -> tuple[tuple[int, ...], np.ndarray, np.ndarray] | None:
-        """(active set, U*, multipliers on the active set) at ``theta``, or None if infeasible."""
+    def solve(self, theta: np.ndarray) -> QPResult:
+        """The exact optimum at ``theta`` (OPTIMAL), INFEASIBLE, or STALLED when the polish did not
+        converge (a badly scaled or heavily degenerate problem)."""
         prob = self.prob
         rhs = prob.W + prob.E @ theta
         qp = self._qp
@@ -57,82 +85,16 @@ class QPOracle:
         if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
             point = feasible_point(prob.G, rhs)
             if point is None:
-                return None
+                return INFEASIBLE
             guess = point
         else:
             guess = np.array(qp.results.x)
         slack = (rhs - prob.G @ guess) / self._row_norm
         active = np.nonzero(slack <= ACTIVE_TOL * max(1.0, np.abs(rhs).max()))[0]
-        out = polish(prob, theta, active, guess)
-        if out is None:
-            raise SolverError(f"the active-set polish did not converge at theta={theta.tolist()}; "
-                              "the problem may be badly scaled (scale theta and U to order 1)")
-        return out
+        return polish(prob, theta, active, guess)
 
 
-def kkt(prob: MPQP, theta: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """U and multipliers of the equality-constrained QP with ``active`` (independent rows)."""
-    if active.size == 0:
-        return -prob.HiF @ theta, np.zeros(0)
-    s = prob.GHiG[np.ix_(active, active)]
-    lam = -np.linalg.solve(s, prob.W[active] + (prob.E[active] + prob.GHiF[active]) @ theta)
-    u = -prob.HiF @ theta - prob.H_inv @ prob.G[active].T @ lam
-    return u, lam
-
-
-def independent(prob: MPQP, rows: np.ndarray) -> bool:
-    """Whether constraint rows ``rows`` are linearly independent (LICQ), via the Cholesky
-    factor of G_A H^-1 G_A' (positive definite exactly when they are)."""
-    if rows.size == 0:
-        return True
-    if rows.size > prob.n:
-        return False
-    s = prob.GHiG[np.ix_(rows, rows)]
-    try:
-        chol = np.linalg.cholesky(s)
-    except np.linalg.LinAlgError:
-        return False
-    # d_k^2 / s_kk = squared sine of the angle (H^-1 metric) between row k and the earlier rows;
-    # a row whose own size is negligible against the others counts as dependent too
-    piv = np.diag(chol) ** 2
-    diag = np.diag(s)
-    return bool((piv / np.maximum(diag, 1e-300)).min() > 1e-12 and piv.min() > 1e-14 * diag.max())
-
-
-def optimal_at(prob: MPQP, theta: np.ndarray, active: tuple[int, ...], tol: float = 1e-9) -> bool:
-    """Whether ``active`` (independent rows) is an optimal active set at ``theta`` (exact KKT)."""
-    a = np.asarray(active, dtype=int)
-    if a.size > prob.n or not independent(prob, a):
-        return False
-    try:
-        u, lam = kkt(prob, theta, a)
-    except np.linalg.LinAlgError:
-        return False
-    rhs = prob.W + prob.E @ theta
-    scale = max(1.0, float(np.abs(rhs).max()))
-    return bool((lam.size == 0 or lam.min() >= -tol * scale) and np.all(prob.G @ u <= rhs + tol * scale))
-
-
-def independent_support(prob: MPQP, theta: np.ndarray, u: np.ndarray,
-                        candidates: np.ndarray) -> np.ndarray:
-    """Among active ``candidates`` at ``u``, a linearly independent subset carrying
-    non-negative multipliers (NNLS on the stationarity condition gives a basic solution)."""
-    if candidates.size == 0:
-        return candidates
-    r = -(prob.H @ u + prob.F.T @ theta)
-    lam, _ = nnls(prob.G[candidates].T, r)
-    support = candidates[lam > 1e-12 * max(1.0, lam.max(initial=0.0))]
-    if support.size:
-        gs = prob.G[support]
-        rank = np.linalg.matrix_rank(gs, tol=1e-10 * max(1.0, np.abs(gs).max()))
-        if rank < support.size:
-            _, _, piv = qr(gs.T, pivoting=True, mode="economic")
-            support = np.sort(support[piv[:rank]])
-    return support
-
-
-def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> tuple[
-        tuple[int, ...], np.ndarray, np.ndarray] | None:
+def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> QPResult:
     """Primal active-set method (Nocedal & Wright, Alg. 16.3) from a near-optimal point.
 
     ``x0`` is (nearly) feasible and ``guess`` the constraints tight there; the working
@@ -158,8 +120,8 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
             if mu.size == 0 or mu.min() >= -1e-12 * max(1.0, np.abs(mu).max()):
                 u, lam = kkt(prob, theta, work)  # exact re-solve on the final set
                 if np.max(prob.G @ u - rhs, initial=-np.inf) > 1e3 * tol:
-                    return None
-                return tuple(int(i) for i in work), u, lam
+                    return STALLED
+                return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), u, lam)
             work = np.delete(work, int(np.argmin(mu)))
             continue
         rate = prob.G @ step
@@ -175,87 +137,26 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
         x = x + alpha * step
         if block >= 0:
             work = np.sort(np.append(work, block))
-    return None
+    return STALLED
 
 
-def dual_active_set(prob: MPQP, theta: np.ndarray, start: tuple[int, ...],
-                    max_iter: int = 200) -> tuple[tuple[int, ...], np.ndarray, np.ndarray] | None | str:
-    """Compiled Goldfarb-Idnani (see :func:`dual_active_set_py`); same contract."""
+def dual_active_set(prob: MPQP, theta: np.ndarray, start: tuple[int, ...], max_iter: int = 200) -> QPResult:
+    """Goldfarb-Idnani dual active-set method (compiled), warm-started from ``start``.
+
+    Exact (KKT solves on the working set).  ``start`` is first reduced until its
+    multipliers at ``theta`` are non-negative (a dual-feasible start), then violated
+    constraints are added one at a time, with partial steps dropping constraints whose
+    multipliers reach zero.  INFEASIBLE when a violated row no multiplier change can fix,
+    STALLED on the iteration limit.  (tests/controllers/reference_qp.py holds the same
+    method in plain Python, the tests' reference.)
+    """
     status, work, x, lam = gi_solve(prob.H_inv, prob.G, prob.GHi, prob.GHiG, prob.GHiF, prob.HiF,
                                     prob.W, prob.E, np.ascontiguousarray(theta, dtype=float),
                                     np.asarray(start, dtype=np.int64), max_iter)
     if status == 1:
-        return None
+        return INFEASIBLE
     if status == 2:
-        return "fail"
-    return tuple(int(i) for i in work), x, lam
+        return STALLED
+    return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), x, lam)
 
 
-def dual_active_set_py(prob: MPQP, theta: np.ndarray, start: tuple[int, ...],
-                       max_iter: int = 200) -> tuple[tuple[int, ...], np.ndarray, np.ndarray] | None | str:
-    """Goldfarb-Idnani dual active-set method, warm-started from ``start``.
-
-    Exact (KKT solves on the working set).  ``start`` is first reduced until its
-    multipliers at ``theta`` are non-negative (a dual-feasible start), then violated
-    constraints are added one at a time, with partial steps dropping constraints
-    whose multipliers reach zero.  Returns (active, U, multipliers), None when the QP
-    is infeasible (a violated row that no multiplier change can fix), or "fail" on
-    an iteration limit.
-    """
-    rhs = prob.W + prob.E @ theta
-    tol = 1e-10 * max(1.0, float(np.abs(rhs).max()))
-    work = np.array(sorted(start), dtype=int)
-    if not independent(prob, work):
-        work = np.zeros(0, dtype=int)
-    for _ in range(work.size + 1):  # dual-feasible start
-        x, lam = kkt(prob, theta, work)
-        if lam.size == 0 or lam.min() >= 0.0:
-            break
-        work = np.delete(work, int(np.argmin(lam)))
-    Hi = prob.H_inv
-    for _ in range(max_iter):
-        viol = prob.G @ x - rhs
-        if work.size:
-            viol[work] = -np.inf
-        j = int(np.argmax(viol))
-        if viol[j] <= tol:
-            return tuple(int(i) for i in work), x, lam
-        lam_j = 0.0
-        for _inner in range(prob.n + prob.q + 1):
-            gj = prob.G[j]
-            if work.size:
-                r = np.linalg.solve(prob.GHiG[np.ix_(work, work)], prob.GHi[work] @ gj)
-                z = -(Hi @ gj - Hi @ prob.G[work].T @ r)
-            else:
-                r = np.zeros(0)
-                z = -(Hi @ gj)
-            gz = float(gj @ z)  # < 0 unless gj depends on the working rows
-            t2 = (float(gj @ x) - rhs[j]) / -gz if gz < -1e-10 * max(1.0, float(gj @ gj)) else np.inf
-            pos = np.nonzero(r > 1e-14)[0]
-            if pos.size:
-                ratios = lam[pos] / r[pos]
-                kk = int(np.argmin(ratios))
-                t1, drop = float(ratios[kk]), int(pos[kk])
-            else:
-                t1, drop = np.inf, -1
-            if not np.isfinite(t1) and not np.isfinite(t2):
-                return None  # infeasible
-            t = min(t1, t2)
-            if np.isfinite(t2):
-                x = x + t * z
-            lam = lam - t * r
-            lam_j += t
-            if t2 <= t1:
-                work = np.append(work, j)
-                lam = np.append(lam, lam_j)
-                order = np.argsort(work)
-                work, lam = work[order], lam[order]
-                break
-            work = np.delete(work, drop)
-            lam = np.delete(lam, drop)
-        else:
-            return "fail"
-        # refresh exactly on the new working set (removes drift)
-        x, lam = kkt(prob, theta, work)
-        lam = np.maximum(lam, 0.0) if lam.size and lam.min() > -1e-9 else lam
-    return "fail"

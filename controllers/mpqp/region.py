@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.mpqp import dense_lp
+from controllers.mpqp.kkt import affine_law
 from controllers.mpqp.lp import Polytope, chebyshev
 from controllers.mpqp.problem import MPQP
-from controllers.mpqp.qp import independent
 
 RADIUS_TOL = 1e-7  #: Chebyshev radius below which a region counts as lower-dimensional
 ROW_TOL = 1e-9  #: slack tolerance of half-space tests on unit-norm rows
@@ -46,26 +46,6 @@ class CriticalRegion:
 
     def law(self, theta: np.ndarray) -> np.ndarray:
         return self.F @ theta + self.g
-
-
-def affine_law(prob: MPQP, active: tuple[int, ...]):
-    """(F_A, g_A, L_lam, l_lam) for an independent active set, or None if LICQ fails."""
-    a = np.asarray(active, dtype=int)
-    if a.size == 0:
-        return -prob.HiF, np.zeros(prob.n), np.zeros((0, prob.p)), np.zeros(0)
-    if not independent(prob, a):
-        return None
-    ga = prob.G[a]
-    s = prob.GHiG[np.ix_(a, a)]
-    try:
-        lam_F = -np.linalg.solve(s, prob.E[a] + prob.GHiF[a])
-        lam_g = -np.linalg.solve(s, prob.W[a])
-    except np.linalg.LinAlgError:
-        return None
-    hig = prob.H_inv @ ga.T
-    F = -prob.HiF - hig @ lam_F
-    g = -hig @ lam_g
-    return F, g, lam_F, lam_g
 
 
 def build_region(prob: MPQP, active: tuple[int, ...], rng: np.random.Generator) -> CriticalRegion | None:

@@ -9,29 +9,19 @@ package versions); loading verifies all of it.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import platform
-import zipfile
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from controllers.errors import ArtifactError, InvalidInputError, ShapeError
+from controllers.mpqp import artifact
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.region import CriticalRegion
 
-SCHEMA = "heli-twin.mpqp-solution/1"
+SCHEMA = "heli-twin.mpqp-solution/2"
+PROBLEM_ARRAYS = ("H", "F", "G", "W", "E", "theta_lb", "theta_ub")
 LOCATE_TOL = 1e-9  #: slack allowed on unit-norm region rows when locating a point
 GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that region's law
-
-
-def _version(pkg: str) -> str:
-    try:
-        return metadata.version(pkg)
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 class ExplicitSolution:
@@ -155,51 +145,25 @@ class ExplicitSolution:
 
     # --- storage ---------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
-        arrays = {name: np.ascontiguousarray(getattr(self, name)) for name in self.ARRAYS}
-        manifest = {
-            "schema": SCHEMA,
-            "problem_sha256": self.problem.digest,
-            "arrays_sha256": _digest(arrays),
-            "n_regions": len(self),
-            "shape": {"n": self.problem.n, "p": self.problem.p, "q": self.problem.q},
-            "info": {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool))},
-            "versions": {"python": platform.python_version(), "numpy": np.__version__,
-                         "heli-twin": _version("heli-twin"), "proxsuite": _version("proxsuite"),
-                         "highspy": _version("highspy")},
-        }
-        problem = {name: getattr(self.problem, name) for name in ("H", "F", "G", "W", "E",
-                                                                    "theta_lb", "theta_ub")}
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            np.savez_compressed(path, manifest=np.array(json.dumps(manifest)),
-                                **arrays, **{f"problem_{k}": v for k, v in problem.items()})
-        except OSError as exc:
-            raise ArtifactError(f"cannot write the explicit solution to {path}: {exc.strerror}") from None
-        return path
+        """Write the solution (atomically) with its problem and a verified manifest; ``.npz``
+        is added to ``path`` when it has another suffix."""
+        path = npz_path(path)
+        arrays = {name: getattr(self, name) for name in self.ARRAYS}
+        arrays.update({f"problem_{k}": getattr(self.problem, k) for k in PROBLEM_ARRAYS})
+        info = {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool))}
+        return artifact.write(path, SCHEMA, arrays, "explicit solution", problem_sha256=self.problem.digest,
+                              n_regions=len(self),
+                              shape={"n": self.problem.n, "p": self.problem.p, "q": self.problem.q},
+                              info=info, versions=artifact.versions("heli-twin", "numpy", "proxsuite",
+                                                                    "highspy"))
 
     @classmethod
     def load(cls, path: str | Path, problem: MPQP | None = None) -> ExplicitSolution:
         """Load a saved solution; refuse a corrupted file, another schema, or another problem."""
-        path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                manifest = json.loads(str(z["manifest"]))
-                arrays = {name: z[name] for name in cls.ARRAYS}
-                stored = {k[len("problem_"):]: z[k] for k in z.files if k.startswith("problem_")}
-        except FileNotFoundError:
-            raise ArtifactError(f"no explicit solution at {path}") from None
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError, EOFError) as exc:
-            raise ArtifactError(f"{path} is not a readable explicit solution ({exc}); delete it "
-                                "and solve again") from None
-        if manifest.get("schema") != SCHEMA:
-            raise ArtifactError(f"{path} has schema {manifest.get('schema')!r}, this version reads "
-                                f"{SCHEMA!r}; solve the problem again")
-        if _digest(arrays) != manifest.get("arrays_sha256"):
-            raise ArtifactError(f"{path} is corrupted (array checksum mismatch); delete it and solve again")
-        stored_prob = MPQP(**stored)
+        path = npz_path(path)
+        names = cls.ARRAYS + tuple(f"problem_{k}" for k in PROBLEM_ARRAYS)
+        manifest, arrays = artifact.read(path, SCHEMA, "explicit solution", names)
+        stored_prob = MPQP(**{k: arrays.pop(f"problem_{k}") for k in PROBLEM_ARRAYS})
         if stored_prob.digest != manifest.get("problem_sha256"):
             raise ArtifactError(f"{path} is corrupted (problem checksum mismatch)")
         if problem is not None and problem.digest != stored_prob.digest:
@@ -208,12 +172,7 @@ class ExplicitSolution:
         return cls(problem or stored_prob, arrays=arrays, info=manifest.get("info", {}))
 
 
-def _digest(arrays: dict[str, np.ndarray]) -> str:
-    h = hashlib.sha256()
-    for name in sorted(arrays):
-        a = np.ascontiguousarray(arrays[name])
-        h.update(name.encode())
-        h.update(str(a.dtype).encode())
-        h.update(str(a.shape).encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
+def npz_path(path: str | Path) -> Path:
+    """``path`` with the ``.npz`` suffix that ``np.savez`` would add (so save and load agree)."""
+    path = Path(path)
+    return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")

@@ -19,10 +19,13 @@ import time
 import numpy as np
 from numba import njit
 
-from controllers.mpqp import dense_lp
+from controllers.errors import ArtifactError
+from controllers.mpqp import artifact, dense_lp
 
 log = logging.getLogger(__name__)
 
+SCHEMA = "heli-twin.search-tree/1"
+NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items")
 LEAF_SIZE = 12
 N_CANDIDATES = 24
 MAX_DEPTH = 64
@@ -118,118 +121,134 @@ class SearchTree:
                    stats, box=box)
 
     def save(self, path, problem_sha256: str) -> None:
-        """The node arrays, tagged with the problem's digest and m (the rest is the solution's)."""
-        np.savez_compressed(path, problem_sha256=np.array(problem_sha256), m=np.array(self.law.shape[1]),
-                            node_ab=self.node_ab, child=self.child, leaf_range=self.leaf_range,
-                            leaf_items=self.leaf_items)
+        """The node arrays (atomically) with a verified manifest: schema, the problem's digest and
+        m (the region rows and laws are the solution's)."""
+        artifact.write(path, SCHEMA, {k: getattr(self, k) for k in NODE_ARRAYS}, "search tree",
+                       problem_sha256=problem_sha256, m=int(self.law.shape[1]),
+                       stats={k: v for k, v in self.stats.items() if isinstance(v, (int, float))})
 
     @classmethod
-    def load(cls, path, sol, m: int) -> SearchTree | None:
-        """The tree saved at ``path`` for ``sol``, or None when it belongs to another problem or m."""
-        with np.load(path, allow_pickle=False) as z:
-            if str(z["problem_sha256"]) != sol.problem.digest or int(z["m"]) != m:
-                return None
-            return cls.from_solution(sol, m, z["node_ab"], z["child"], z["leaf_range"], z["leaf_items"],
-                                     {"from_cache": True})
+    def load(cls, path, sol, m: int) -> SearchTree:
+        """The tree saved at ``path`` for ``sol``; ArtifactError when it is unreadable, tampered
+        with, or belongs to another problem or m."""
+        manifest, arrays = artifact.read(path, SCHEMA, "search tree", NODE_ARRAYS)
+        if manifest.get("problem_sha256") != sol.problem.digest or manifest.get("m") != m:
+            raise ArtifactError(f"{path} is the search tree of another problem or first-move size")
+        node_ab, child, leaf_range, leaf_items = (arrays[k] for k in NODE_ARRAYS)
+        n_nodes, p = node_ab.shape[0], sol.problem.p
+        ok = (node_ab.ndim == 2 and node_ab.shape[1] == p + 1 and child.shape == (n_nodes, 2)
+              and leaf_range.ndim == 2 and leaf_range.shape[1] == 2
+              and np.all(child < n_nodes) and np.all(child >= -leaf_range.shape[0])
+              and np.all((leaf_range >= 0) & (leaf_range <= leaf_items.size))
+              and np.all((leaf_items >= 0) & (leaf_items < len(sol))))
+        if not ok:
+            raise ArtifactError(f"{path} is not a consistent search tree for this solution")
+        return cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items,
+                                 {**manifest.get("stats", {}), "from_cache": True})
 
     @classmethod
     def build(cls, sol, m: int | None = None, leaf_size: int = LEAF_SIZE, seed: int = 0) -> SearchTree:
         """Build the tree for ``sol``; ``m`` first-move entries define "same law" (default all)."""
         t0 = time.perf_counter()
-        prob = sol.problem
-        p = prob.p
-        m = prob.n if m is None else int(m)
-        law, region_ab = _flat(sol, m)
-        rng = np.random.default_rng(seed)
-        eye = np.eye(p)
-        box_a = np.vstack([eye, -eye])
-        box_b = np.concatenate([prob.theta_ub, -prob.theta_lb])
-        polys = []
-        for i in range(len(sol)):
-            lo, hi = sol.offsets[i], sol.offsets[i + 1]
-            polys.append((np.vstack([sol.A[lo:hi], box_a]), np.concatenate([sol.b[lo:hi], box_b])))
-        centers = sol.center
-        radii = sol.radius
-        lp_count = [0]
-
-        def side(i: int, a: np.ndarray, b: float) -> int:
-            """-1: region i in a'x <= b; +1: in a'x >= b; 0: cut."""
-            rows, rhs = polys[i]
-            lp_count[0] += 1
-            st, x = dense_lp.maximize(rows, rhs, a, centers[i], stop_above=b + TOL)
-            above = st != dense_lp.OPTIMAL or a @ x > b + TOL
-            if not above:
-                return -1
-            lp_count[0] += 1
-            st, x = dense_lp.maximize(rows, rhs, -a, centers[i], stop_above=-b + TOL)
-            below = st != dense_lp.OPTIMAL or a @ x < b - TOL
-            if not below:
-                return 1
-            return 0
-
-        first_move = law.reshape(len(sol), -1)
-        nodes_ab: list[np.ndarray] = []
-        children: list[list[int]] = []
-        leaves: list[np.ndarray] = []
-
-        def make_leaf(items: np.ndarray) -> int:
-            leaves.append(items)
-            return -len(leaves)
-
-        def same_law(items: np.ndarray) -> bool:
-            ref = first_move[items[0]]
-            return bool(np.all(np.abs(first_move[items] - ref) <= 1e-9 * (1 + np.abs(ref))))
-
-        def grow(items: np.ndarray, depth: int) -> int:
-            if items.size <= leaf_size or depth >= MAX_DEPTH or same_law(items):
-                return make_leaf(items)
-            picks = rng.choice(items, size=min(items.size, 8), replace=False)
-            cand = np.vstack([region_ab[sol.offsets[i]:sol.offsets[i + 1]] for i in picks])
-            if cand.shape[0] > N_CANDIDATES:
-                cand = cand[rng.choice(cand.shape[0], N_CANDIDATES, replace=False)]
-            # signed distance of each region's Chebyshev ball to each candidate: a ball that
-            # crosses the hyperplane proves a cut, so the estimate counts it on both sides
-            score = centers[items] @ cand[:, :p].T - cand[:, p]  # (regions x candidates)
-            rad = radii[items][:, None]
-            cut = (np.abs(score) <= rad).sum(axis=0)
-            left = (score < -rad).sum(axis=0)
-            right = items.size - left - cut
-            balance = np.maximum(left, right) + cut
-            for k in np.argsort(balance, kind="stable")[:3]:
-                a_b = cand[int(k)]
-                sides = np.array([side(int(i), a_b[:p], float(a_b[p])) for i in items])
-                li, ri = items[sides <= 0], items[sides >= 0]
-                if max(li.size, ri.size) <= 0.9 * items.size:
-                    break
-            else:
-                return make_leaf(items)  # no hyperplane tried splits well enough
-            idx = len(nodes_ab)
-            nodes_ab.append(a_b)
-            children.append([0, 0])
-            children[idx][0] = grow(li, depth + 1)
-            children[idx][1] = grow(ri, depth + 1)
-            return idx
-
-        root_items = np.arange(len(sol))
-        if len(sol) == 0:
-            root = make_leaf(root_items)
-        else:
-            root = grow(root_items, 0)
-        if root < 0:  # the whole partition is one leaf: a node that always goes left
-            nodes_ab.append(np.concatenate([np.zeros(p), [1.0]]))
-            children.append([root, root])
-        node_ab = np.array(nodes_ab, dtype=float).reshape(-1, p + 1)
-        child = np.array(children, dtype=np.int64).reshape(-1, 2)
-        leaf_items = np.concatenate(leaves).astype(np.int64) if leaves else np.zeros(0, np.int64)
-        sizes = np.array([len(x) for x in leaves], dtype=np.int64)
-        ends = np.cumsum(sizes)
-        leaf_range = np.stack([ends - sizes, ends], axis=1).astype(np.int64)
-        depth = _max_depth(child)
-        stats = {"nodes": int(node_ab.shape[0]), "leaves": len(leaves), "depth": depth,
-                 "max_leaf": int(sizes.max(initial=0)), "lps": lp_count[0],
+        m = sol.problem.n if m is None else int(m)
+        builder = _Builder(sol, m, leaf_size, np.random.default_rng(seed))
+        node_ab, child, leaf_range, leaf_items = builder.run()
+        sizes = leaf_range[:, 1] - leaf_range[:, 0]
+        stats = {"nodes": int(node_ab.shape[0]), "leaves": int(leaf_range.shape[0]),
+                 "depth": _max_depth(child), "max_leaf": int(sizes.max(initial=0)), "lps": builder.lps,
                  "build_time_s": time.perf_counter() - t0}
         log.info("search tree: %s", stats)
         return cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
+
+
+class _Builder:
+    """Grows the tree top-down: at each node, the candidate facet hyperplane that splits the
+    node's regions most evenly (estimated from Chebyshev balls, decided exactly by LPs)."""
+
+    def __init__(self, sol, m: int, leaf_size: int, rng: np.random.Generator) -> None:
+        prob = sol.problem
+        self.sol, self.p, self.leaf_size, self.rng = sol, prob.p, leaf_size, rng
+        law, self.region_ab = _flat(sol, m)
+        self.first_move = law.reshape(len(sol), -1)
+        eye = np.eye(prob.p)
+        box_a, box_b = np.vstack([eye, -eye]), np.concatenate([prob.theta_ub, -prob.theta_lb])
+        self.polys = [(np.vstack([sol.A[lo:hi], box_a]), np.concatenate([sol.b[lo:hi], box_b]))
+                      for lo, hi in zip(sol.offsets[:-1], sol.offsets[1:])]
+        self.lps = 0
+        self.nodes: list[np.ndarray] = []
+        self.children: list[list[int]] = []
+        self.leaves: list[np.ndarray] = []
+
+    def run(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(node_ab, child, leaf_range, leaf_items) of the whole tree."""
+        p = self.p
+        root = self._leaf(np.arange(0)) if len(self.sol) == 0 else self._grow(np.arange(len(self.sol)), 0)
+        if root < 0:  # the whole partition is one leaf: a node that always goes left
+            self.nodes.append(np.concatenate([np.zeros(p), [1.0]]))
+            self.children.append([root, root])
+        node_ab = np.array(self.nodes, dtype=float).reshape(-1, p + 1)
+        child = np.array(self.children, dtype=np.int64).reshape(-1, 2)
+        leaf_items = np.concatenate(self.leaves).astype(np.int64) if self.leaves else np.zeros(0, np.int64)
+        sizes = np.array([len(x) for x in self.leaves], dtype=np.int64)
+        ends = np.cumsum(sizes)
+        leaf_range = np.stack([ends - sizes, ends], axis=1).astype(np.int64).reshape(-1, 2)
+        return node_ab, child, leaf_range, leaf_items
+
+    def _leaf(self, items: np.ndarray) -> int:
+        self.leaves.append(items)
+        return -len(self.leaves)
+
+    def _same_law(self, items: np.ndarray) -> bool:
+        ref = self.first_move[items[0]]
+        return bool(np.all(np.abs(self.first_move[items] - ref) <= 1e-9 * (1 + np.abs(ref))))
+
+    def _side(self, i: int, a: np.ndarray, b: float) -> int:
+        """-1: region i lies in a'x <= b; +1: in a'x >= b; 0: the hyperplane cuts it (exact LPs)."""
+        rows, rhs = self.polys[i]
+        center = self.sol.center[i]
+        self.lps += 1
+        st, x = dense_lp.maximize(rows, rhs, a, center, stop_above=b + TOL)
+        if not (st != dense_lp.OPTIMAL or a @ x > b + TOL):
+            return -1
+        self.lps += 1
+        st, x = dense_lp.maximize(rows, rhs, -a, center, stop_above=-b + TOL)
+        if not (st != dense_lp.OPTIMAL or a @ x < b - TOL):
+            return 1
+        return 0
+
+    def _ranked_candidates(self, items: np.ndarray) -> list[np.ndarray]:
+        """Up to three facet hyperplanes of sampled regions, best estimated balance first."""
+        sol, p = self.sol, self.p
+        picks = self.rng.choice(items, size=min(items.size, 8), replace=False)
+        cand = np.vstack([self.region_ab[sol.offsets[i]:sol.offsets[i + 1]] for i in picks])
+        if cand.shape[0] > N_CANDIDATES:
+            cand = cand[self.rng.choice(cand.shape[0], N_CANDIDATES, replace=False)]
+        # signed distance of each region's Chebyshev ball to each candidate: a ball that
+        # crosses the hyperplane proves a cut, so the estimate counts it on both sides
+        score = sol.center[items] @ cand[:, :p].T - cand[:, p]  # (regions x candidates)
+        rad = sol.radius[items][:, None]
+        cut = (np.abs(score) <= rad).sum(axis=0)
+        left = (score < -rad).sum(axis=0)
+        balance = np.maximum(left, items.size - left - cut) + cut
+        return [cand[int(k)] for k in np.argsort(balance, kind="stable")[:3]]
+
+    def _grow(self, items: np.ndarray, depth: int) -> int:
+        if items.size <= self.leaf_size or depth >= MAX_DEPTH or self._same_law(items):
+            return self._leaf(items)
+        p = self.p
+        for a_b in self._ranked_candidates(items):
+            sides = np.array([self._side(int(i), a_b[:p], float(a_b[p])) for i in items])
+            li, ri = items[sides <= 0], items[sides >= 0]
+            if max(li.size, ri.size) <= 0.9 * items.size:
+                break
+        else:
+            return self._leaf(items)  # no hyperplane tried splits well enough
+        idx = len(self.nodes)
+        self.nodes.append(a_b)
+        self.children.append([0, 0])
+        self.children[idx][0] = self._grow(li, depth + 1)
+        self.children[idx][1] = self._grow(ri, depth + 1)
+        return idx
 
 
 def _flat(sol, m: int) -> tuple[np.ndarray, np.ndarray]:

@@ -8,9 +8,10 @@ import pytest
 
 from controllers.errors import ArtifactError
 from controllers.mpqp import MPQP, ExplicitSolution, solve
-from controllers.mpqp.qp import dual_active_set, dual_active_set_py
-from controllers.mpqp.solution import GAP_TOL
+from controllers.mpqp.qp import QPStatus, dual_active_set
+from controllers.mpqp.solution import GAP_TOL, SCHEMA
 from tests.controllers.conftest import exact, random_problem
+from tests.controllers.reference_qp import dual_active_set_py
 
 N_POINTS = 10_000
 
@@ -116,14 +117,14 @@ def test_compiled_and_python_dual_active_set_agree():
         for _ in range(100):
             th = rng.uniform(-1, 1, 3)
             a, b = dual_active_set(prob, th, ()), dual_active_set_py(prob, th, ())
-            if isinstance(a, str) or isinstance(b, str):
+            if QPStatus.STALLED in (a.status, b.status):
                 fails += 1  # iteration limit / dependent set: the solver falls back to proxsuite
                 continue
-            if a is None or b is None:
-                assert a is None and b is None and exact(prob, th) is None
+            if not a.optimal or not b.optimal:
+                assert a.status is b.status is QPStatus.INFEASIBLE and exact(prob, th) is None
                 continue
-            np.testing.assert_allclose(a[1], b[1], atol=1e-9)
-            np.testing.assert_allclose(a[1], exact(prob, th), atol=1e-7)
+            np.testing.assert_allclose(a.u, b.u, atol=1e-9)
+            np.testing.assert_allclose(a.u, exact(prob, th), atol=1e-7)
     assert fails <= 5
 
 
@@ -160,7 +161,7 @@ def test_load_refuses_corrupted_other_schema_and_other_problem(random_solutions,
     with pytest.raises(ArtifactError, match="schema"):
         ExplicitSolution.load(other)
     # tampered arrays
-    arrays["manifest"] = np.array(json.dumps({**manifest, "schema": "heli-twin.mpqp-solution/1"}))
+    arrays["manifest"] = np.array(json.dumps({**manifest, "schema": SCHEMA}))
     arrays["g"] = arrays["g"] + 1.0
     np.savez_compressed(other, **arrays)
     with pytest.raises(ArtifactError, match="checksum"):

@@ -6,25 +6,33 @@ import pytest
 
 from controllers.errors import InvalidInputError, UnknownNameError
 from heli_twin import baselines, loop, scenarios
+from heli_twin.baselines import CONTROLLERS
 from heli_twin.metrics import axis_metrics
+from heli_twin.plants import PLANTS
+from heli_twin.scenarios import SCENARIOS
 from heli_twin.trajectory import Trajectory
 
-SHORT = {"regulation": 12.0, "tracking": 12.0, "ads": 30.0, "interference": 35.0}
+
+def short(sc) -> float:
+    """A shortened run: 12 s; half an ADS period (10 s) of the ADS; 15 s past a push."""
+    start = sc.disturbance_start_s
+    if start is None:
+        return 12.0
+    return start + (0.5 / sc.ads.freq_hz if sc.ads is not None else 15.0)
 
 
 def _run(name, controller, plant, duration=None, **kw):
     sc = scenarios.get(name)
-    every = controller in ("pid", "lqr")
-    ctrl = baselines.make(controller, sc, dt=0.002 if every else 0.5)
+    ctrl = baselines.make(controller, sc)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return loop.run(sc, ctrl, plant=plant, every_sample=every, controller_name=controller,
-                        duration_s=duration or SHORT[name], **kw)
+        return loop.run(sc, ctrl, plant=plant, controller_name=controller,
+                        duration_s=duration or short(sc), **kw)
 
 
-@pytest.mark.parametrize("plant", ["linear", "twin"])
-@pytest.mark.parametrize("controller", ["empc", "pid", "lqr", "mpc"])
-@pytest.mark.parametrize("name", ["regulation", "tracking", "ads", "interference"])
+@pytest.mark.parametrize("plant", PLANTS.names())
+@pytest.mark.parametrize("controller", CONTROLLERS.names())
+@pytest.mark.parametrize("name", SCENARIOS.names())
 def test_every_scenario_and_controller_converges(name, controller, plant):
     traj = _run(name, controller, plant)
     assert np.all(np.abs(traj.volts) <= 24.0 + 1e-12)
@@ -59,8 +67,9 @@ def test_same_seed_same_trajectory():
 
 def test_law_every_sample_option_runs_at_500_hz():
     sc = scenarios.get("regulation")
-    runs = [loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="linear", duration_s=2.0,
-                     every_sample=every) for every in (True, False)]
+    runs = [loop.run(sc, baselines.make("empc", sc, every_sample=every), plant="linear", duration_s=2.0)
+            for every in (True, False)]
+    assert runs[0].meta["ctrl_period_s"] == 0.002 and runs[1].meta["ctrl_period_s"] == 0.5
     assert len(runs[0].ctrl_time_ns) == 1000 and len(runs[1].ctrl_time_ns) == 4
     # held (ZOH) input changes only at the 0.5 s controller instants
     changes = np.nonzero(np.any(np.diff(runs[1].u, axis=0) != 0, axis=1))[0] + 1
@@ -70,13 +79,15 @@ def test_law_every_sample_option_runs_at_500_hz():
 def test_controller_period_must_be_a_multiple_of_the_sample_period():
     sc = scenarios.get("regulation")
     with pytest.raises(InvalidInputError, match="whole multiple"):
-        loop.run(sc, baselines.make("empc", sc, dt=0.5), ctrl_period_s=0.003)
+        loop.run(sc, baselines.make("empc", sc), ctrl_period_s=0.003)
     with pytest.raises(InvalidInputError, match="duration"):
-        loop.run(sc, baselines.make("empc", sc, dt=0.5), duration_s=-1)
+        loop.run(sc, baselines.make("empc", sc), duration_s=-1)
     with pytest.raises(UnknownNameError, match="twin"):
-        loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="hardware")
+        loop.run(sc, baselines.make("empc", sc), plant="hardware")
     with pytest.raises(UnknownNameError, match="empc"):
-        baselines.make("fuzzy", sc, dt=0.5)
+        baselines.make("fuzzy", sc)
+    with pytest.raises(InvalidInputError, match="states no period"):
+        loop.run(sc, lambda x, t: np.zeros(2))
     with pytest.raises(UnknownNameError, match="regulation"):
         scenarios.get("loop-the-loop")
 

@@ -24,7 +24,7 @@ SCRIPT = textwrap.dedent("""
     out["moved"] = float(np.abs(a.astype(int) - c.astype(int)).mean())
     out["shape"] = list(a.shape)
     sc = scenarios.get("regulation")
-    traj = loop.run(sc, baselines.make("empc", sc, dt=0.5), plant="linear", duration_s=2.0)
+    traj = loop.run(sc, baselines.make("empc", sc), plant="linear", duration_s=2.0)
     path = render.video(traj, sys.argv[1], fps=15, width=320, height=240)
     frames = iio.imread(path, plugin="pyav") if False else None
     import imageio.v2 as imageio
@@ -66,7 +66,8 @@ def test_unwritable_path_and_unknown_backend(tmp_path):
     from heli_twin.trajectory import Trajectory
 
     traj = Trajectory(np.arange(3) * 0.1, np.zeros((3, 6)), np.zeros((3, 3)), np.zeros((3, 2)),
-                      np.zeros((3, 2)), np.zeros(3), np.zeros(1, dtype=np.int64), {})
+                      np.zeros((3, 2)), np.zeros(3), np.zeros(1, dtype=np.int64), {},
+                      params=render.HeliParams.profile("paper"))
     blocker = tmp_path / "f"
     blocker.write_text("x")
     with pytest.raises(ArtifactError, match="cannot write"):
@@ -88,7 +89,7 @@ def test_poster_is_one_frame_at_the_given_time(tmp_path):
     x = np.zeros((20, 6))
     x[10:, 0] = np.radians(20.0)  # the arm rises at t = 1 s
     traj = Trajectory(t, x, np.zeros((20, 3)), np.zeros((20, 2)), np.full((20, 2), 3.9), np.zeros(20),
-                      np.zeros(1, dtype=np.int64), {"profile": "paper"})
+                      np.zeros(1, dtype=np.int64), {}, params=render.HeliParams.profile("paper"))
     before = imageio.imread(render.poster(traj, tmp_path / "a.png", t=0.5, width=320, height=240))
     after = imageio.imread(render.poster(traj, tmp_path / "b.png", t=1.5, width=320, height=240))
     assert before.shape == (240, 320, 3)

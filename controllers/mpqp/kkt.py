@@ -1,0 +1,96 @@
+"""The exact KKT algebra of one active set, shared by the QP oracle and the regions.
+
+For an independent active set A (LICQ), the equality-constrained QP gives
+    lambda(theta) = L_lam theta + l_lam,   U(theta) = F_A theta + g_A;
+:func:`kkt` evaluates them at one theta, :func:`affine_law` returns them as affine maps,
+:func:`independent` decides LICQ and :func:`optimal_at` checks optimality exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import qr
+from scipy.optimize import nnls
+
+from controllers.mpqp.problem import MPQP
+
+
+def kkt(prob: MPQP, theta: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """U and multipliers of the equality-constrained QP with ``active`` (independent rows)."""
+    if active.size == 0:
+        return -prob.HiF @ theta, np.zeros(0)
+    s = prob.GHiG[np.ix_(active, active)]
+    lam = -np.linalg.solve(s, prob.W[active] + (prob.E[active] + prob.GHiF[active]) @ theta)
+    u = -prob.HiF @ theta - prob.H_inv @ prob.G[active].T @ lam
+    return u, lam
+
+
+def independent(prob: MPQP, rows: np.ndarray) -> bool:
+    """Whether constraint rows ``rows`` are linearly independent (LICQ), via the Cholesky
+    factor of G_A H^-1 G_A' (positive definite exactly when they are)."""
+    if rows.size == 0:
+        return True
+    if rows.size > prob.n:
+        return False
+    s = prob.GHiG[np.ix_(rows, rows)]
+    try:
+        chol = np.linalg.cholesky(s)
+    except np.linalg.LinAlgError:
+        return False
+    # d_k^2 / s_kk = squared sine of the angle (H^-1 metric) between row k and the earlier rows;
+    # a row whose own size is negligible against the others counts as dependent too
+    piv = np.diag(chol) ** 2
+    diag = np.diag(s)
+    return bool((piv / np.maximum(diag, 1e-300)).min() > 1e-12 and piv.min() > 1e-14 * diag.max())
+
+
+def optimal_at(prob: MPQP, theta: np.ndarray, active: tuple[int, ...], tol: float = 1e-9) -> bool:
+    """Whether ``active`` (independent rows) is an optimal active set at ``theta`` (exact KKT)."""
+    a = np.asarray(active, dtype=int)
+    if a.size > prob.n or not independent(prob, a):
+        return False
+    try:
+        u, lam = kkt(prob, theta, a)
+    except np.linalg.LinAlgError:
+        return False
+    rhs = prob.W + prob.E @ theta
+    scale = max(1.0, float(np.abs(rhs).max()))
+    return bool((lam.size == 0 or lam.min() >= -tol * scale) and np.all(prob.G @ u <= rhs + tol * scale))
+
+
+def affine_law(prob: MPQP, active: tuple[int, ...]):
+    """(F_A, g_A, L_lam, l_lam) for an independent active set, or None if LICQ fails."""
+    a = np.asarray(active, dtype=int)
+    if a.size == 0:
+        return -prob.HiF, np.zeros(prob.n), np.zeros((0, prob.p)), np.zeros(0)
+    if not independent(prob, a):
+        return None
+    ga = prob.G[a]
+    s = prob.GHiG[np.ix_(a, a)]
+    try:
+        lam_F = -np.linalg.solve(s, prob.E[a] + prob.GHiF[a])
+        lam_g = -np.linalg.solve(s, prob.W[a])
+    except np.linalg.LinAlgError:
+        return None
+    hig = prob.H_inv @ ga.T
+    F = -prob.HiF - hig @ lam_F
+    g = -hig @ lam_g
+    return F, g, lam_F, lam_g
+
+
+def independent_support(prob: MPQP, theta: np.ndarray, u: np.ndarray,
+                        candidates: np.ndarray) -> np.ndarray:
+    """Among active ``candidates`` at ``u``, a linearly independent subset carrying
+    non-negative multipliers (NNLS on the stationarity condition gives a basic solution)."""
+    if candidates.size == 0:
+        return candidates
+    r = -(prob.H @ u + prob.F.T @ theta)
+    lam, _ = nnls(prob.G[candidates].T, r)
+    support = candidates[lam > 1e-12 * max(1.0, lam.max(initial=0.0))]
+    if support.size:
+        gs = prob.G[support]
+        rank = np.linalg.matrix_rank(gs, tol=1e-10 * max(1.0, np.abs(gs).max()))
+        if rank < support.size:
+            _, _, piv = qr(gs.T, pivoting=True, mode="economic")
+            support = np.sort(support[piv[:rank]])
+    return support

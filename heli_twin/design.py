@@ -1,0 +1,15 @@
+"""The design choices of the paper's MPC problems (section 3.3), in one place.
+
+Only numbers (numpy), so that metrics and the command line can read them without
+loading the solver stack.  Angles in rad, rates in rad/s, voltages in V.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TS = 0.5  #: the paper's controller (design) period [s]
+X_BOUND = np.radians([27.5, 60.0, 360.0, 45.0, 45.0, 45.0])  #: |x| bounds [rad, rad/s]
+U_BOUND = 24.0  #: |u| bound [V]
+Q = np.diag([100.0, 1.0, 10.0, 0.0, 0.0, 2.0])  #: the paper's "diag([100110002])"
+R = 0.05 * np.eye(2)  #: input (or Delta-u) weight [1/V^2]
