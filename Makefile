@@ -33,11 +33,13 @@ $(PEERS): $(STAMP)
 	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,peers]'
 	@touch $@
 
+# make bench                      every subject (under 15 minutes on 2 cores)
+# make bench BENCH="mpqp online"  only these (names: python -m benchmarks --help)
 bench: setup $(PEERS)
-	@$(PY) -m benchmarks
+	@$(PY) -m benchmarks $(BENCH)
 
 lint: setup
 	@$(PY) -m ruff check .
 
 clean:
-	rm -rf $(VENV) renders/*.mp4 renders/*.gif renders/*.png renders/*.json .pytest_cache
+	rm -rf $(VENV) build renders/*.mp4 renders/*.gif renders/*.png renders/*.json .pytest_cache

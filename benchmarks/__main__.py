@@ -10,6 +10,9 @@ SUBJECTS = ("twin", "mpqp", "online", "loop", "render")
 
 def main(argv: list[str] | None = None) -> int:
     names = (argv if argv is not None else sys.argv[1:]) or list(SUBJECTS)
+    if any(n in ("-h", "--help") for n in names):
+        print(f"usage: python -m benchmarks [SUBJECT ...]; subjects: {', '.join(SUBJECTS)}")
+        return 0
     for name in names:
         if name not in SUBJECTS:
             print(f"error: unknown benchmark {name!r}; valid: {', '.join(SUBJECTS)}", file=sys.stderr)

@@ -15,16 +15,19 @@ import numpy as np
 from controllers.mpqp import solve
 from heli_twin.problems import regulation_spec, tracking_spec
 
-PPOPT_LIMIT_S = 180.0
 N_POINTS = 10_000
 
 
 def problems():
-    yield "regulation Ts=0.5 N=1 (P=LQR)", regulation_spec().condense()
-    yield "regulation Ts=0.5 N=1 (P=Q)", regulation_spec(terminal_cost="q").condense()
-    yield "tracking Ts=0.5 N=2", tracking_spec().condense()
-    yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense()
-    yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense()
+    """(name, problem, PPOPT algorithms, PPOPT time limit [s]): on the two large laws PPOPT's graph
+    algorithm gets a short limit (it found nothing within 180 s on earlier runs), so the whole
+    benchmark stays within 15 minutes; the ratio is then a lower bound."""
+    both = ("graph", "combinatorial")
+    yield "regulation Ts=0.5 N=1 (P=LQR)", regulation_spec().condense(), both, 180.0
+    yield "regulation Ts=0.5 N=1 (P=Q)", regulation_spec(terminal_cost="q").condense(), both, 180.0
+    yield "tracking Ts=0.5 N=2", tracking_spec().condense(), both, 180.0
+    yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense(), ("graph",), 60.0
+    yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense(), ("graph",), 60.0
 
 
 def _ppopt_worker(prob, algorithm, points, queue):
@@ -45,13 +48,13 @@ def _ppopt_worker(prob, algorithm, points, queue):
     queue.put((elapsed, len(sol.critical_regions), laws))
 
 
-def run_ppopt(prob, algorithm, points, limit=PPOPT_LIMIT_S):
+def run_ppopt(prob, algorithm, points, limit):
     ctx = mp.get_context("fork")
     queue = ctx.Queue()
     proc = ctx.Process(target=_ppopt_worker, args=(prob, algorithm, points, queue))
     proc.start()
     try:
-        return queue.get(timeout=limit + 60)
+        return queue.get(timeout=limit + 20)  # + the law evaluation at the points
     except Exception:
         return None
     finally:
@@ -68,7 +71,7 @@ def main() -> None:
     except ImportError:
         have_ppopt = False
         print("PPOPT is not installed (pip install -e '.[peers]'): our figures only")
-    for name, prob in problems():
+    for name, prob, algorithms, limit in problems():
         t0 = time.perf_counter()
         sol = solve(prob, progress=False)
         ours = time.perf_counter() - t0
@@ -77,11 +80,11 @@ def main() -> None:
             continue
         points = rng.uniform(prob.theta_lb, prob.theta_ub, size=(N_POINTS, prob.p))
         best = None
-        for algorithm in ("graph", "combinatorial"):
-            res = run_ppopt(prob, algorithm, points)
+        for algorithm in algorithms:
+            res = run_ppopt(prob, algorithm, points, limit)
             if res is None:
-                print(f"  PPOPT {algorithm:13s}: no result within {PPOPT_LIMIT_S:.0f} s "
-                      f"(ratio > {PPOPT_LIMIT_S / ours:.1f}x)", flush=True)
+                print(f"  PPOPT {algorithm:13s}: no result within {limit:.0f} s "
+                      f"(ratio > {limit / ours:.1f}x)", flush=True)
                 continue
             elapsed, count, laws = res
             diffs, only_one = [], 0

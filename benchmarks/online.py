@@ -6,17 +6,14 @@ condensed QP by proxsuite (warm-started workspace, no polish) and by daqp.
 
 from __future__ import annotations
 
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 from controllers.explicit import ExplicitMPC
 from controllers.mpqp.qp import QPOracle
+from heli_twin.cache import cache_dir
 from heli_twin.problems import tracking_spec
-
-CACHE = Path(".cache")
 
 
 def _time(fn, points) -> tuple[float, float]:
@@ -29,10 +26,8 @@ def _time(fn, points) -> tuple[float, float]:
 
 
 def main() -> None:
-    CACHE.mkdir(exist_ok=True)
     ref = lambda t: np.zeros(3)  # noqa: E731
-    with tempfile.TemporaryDirectory():
-        empc = ExplicitMPC(tracking_spec(), ref, cache=CACHE / "tracking_N2.npz")
+    empc = ExplicitMPC(tracking_spec(), ref, cache_dir=cache_dir())
     sol = empc.solution
     prob = sol.problem
     rng = np.random.default_rng(0)
@@ -57,6 +52,7 @@ def main() -> None:
     tree_med = results[rows[0][0]][0]
     print(f"tracking partition: {len(sol)} regions, tree {empc.tree.stats}")
     for name, (med, p99) in results.items():
-        print(f"  {name:36s} median {med:8.2f} us  p99 {p99:8.2f} us  ratio to tree {med / tree_med:7.1f}x")
-    print(f"  target: tree median <= 5 us ({'met' if tree_med <= 5 else 'NOT met'}), >= 20x faster than "
-          f"proxsuite ({'met' if results[rows[2][0]][0] / tree_med >= 20 else 'NOT met'})")
+        print(f"  {name:36s} median {med:8.2f} us  p99 {p99:8.2f} us  = {med / tree_med:7.1f}x the tree")
+    ratio = results[rows[2][0]][0] / tree_med
+    print(f"  tree vs online proxsuite, same run: {ratio:.1f}x faster (target >= 20x: "
+          f"{'met' if ratio >= 20 else 'NOT met'})")

@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.errors import InvalidInputError
 from heli_twin.params import HeliParams
-from heli_twin.plants import Plant, amplifier, make_plant
+from heli_twin.plants import Plant, amplifier, check_plant, make_plant
 from heli_twin.scenarios import Scenario
 from heli_twin.sensors import Sensors
 from heli_twin.trajectory import Trajectory
@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 def _params(plant, profile) -> HeliParams:
     if isinstance(plant, str):
         return profile if isinstance(profile, HeliParams) else HeliParams.profile(profile)
-    return plant.params
+    return check_plant(plant).params
 
 
 def _period(controller, ctrl_period_s: float | None, ts: float) -> int:

@@ -17,6 +17,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from controllers.errors import InvalidInputError
 from heli_twin.linear import continuous, zoh
 from heli_twin.params import HeliParams
 from heli_twin.registry import Registry
@@ -136,14 +137,20 @@ PLANTS.add("linear", PlantEntry("linear", "the discrete linear model at the samp
 PLANTS.add("twin", PlantEntry("twin", "the MuJoCo twin (the paper's hardware in the loop)", _twin))
 
 
+def check_plant(plant: object) -> Plant:
+    """``plant`` if it has the Plant interface, else InvalidInputError saying what is missing."""
+    if not isinstance(plant, Plant):
+        missing = sorted(n for n in Plant.__protocol_attrs__ if not hasattr(plant, n)) \
+            if hasattr(Plant, "__protocol_attrs__") else []
+        hint = f" (missing: {', '.join(missing)})" if missing else ""
+        raise InvalidInputError(f"plant must be one of {', '.join(PLANTS)} or an object with the Plant "
+                                f"interface (reset, state, step, voltages, set_ads, push, ...), got "
+                                f"{type(plant).__name__}{hint}")
+    return plant
+
+
 def make_plant(plant: str | Plant, params: HeliParams) -> Plant:
     """A plant from a registered name (built for ``params``) or a Plant object (as it is)."""
     if isinstance(plant, str):
         return PLANTS.get(plant).build(params)
-    if not isinstance(plant, Plant):
-        from controllers.errors import InvalidInputError
-
-        raise InvalidInputError(f"plant must be one of {', '.join(PLANTS)} or an object with the Plant "
-                                f"interface (reset, state, step, voltages, set_ads, push, ...), "
-                                f"got {type(plant).__name__}")
-    return plant
+    return check_plant(plant)

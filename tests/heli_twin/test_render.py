@@ -96,3 +96,31 @@ def test_poster_is_one_frame_at_the_given_time(tmp_path):
     assert np.abs(before.astype(int) - after.astype(int)).mean() > 0.5  # identical frames: 0
     with pytest.raises(ValueError, match="outside the trajectory"):
         render.poster(traj, tmp_path / "c.png", t=5.0)
+
+
+def _frame_of(traj, t):
+    from heli_twin import render
+
+    with render.RigRenderer(render._rig_params(traj), 320, 240) as rr:
+        return render._frame_at(rr, traj, t, "", render._rig_params(traj).ads_installed).astype(int)
+
+
+def test_the_rig_of_the_trajectory_is_drawn():
+    """A custom rig (a lighter counterweight) is drawn as itself, not as `paper`, and a 10 s ADS run
+    (the ADS starts at 20 s) still shows its carriage: both come from Trajectory.params."""
+    import numpy as np
+
+    from heli_twin import baselines, loop, scenarios
+    from heli_twin.params import HeliParams
+
+    sc = scenarios.get("regulation")
+    paper = loop.run(sc, baselines.make("pid", sc), plant="linear", duration_s=1.0)
+    light = loop.run(sc, baselines.make("pid", sc), plant="linear",
+                     profile=HeliParams.profile("paper", m_w=1.2), duration_s=1.0)
+    same_state = light.__class__(**{**light.__dict__, "x": paper.x})  # only the rig differs
+    assert np.abs(_frame_of(paper, 0.5) - _frame_of(same_state, 0.5)).mean() > 0.05
+    ads = scenarios.get("ads")
+    short = loop.run(ads, baselines.make("pid", ads), plant="linear", duration_s=10.0)
+    assert short.params.ads_installed and not np.any(short.ads)
+    bare = short.__class__(**{**short.__dict__, "params": short.params.replace(ads_installed=False)})
+    assert np.abs(_frame_of(short, 5.0) - _frame_of(bare, 5.0)).mean() > 0.05

@@ -1,0 +1,67 @@
+"""A wheel built from the repository runs every subcommand from any folder, as a new user runs it."""
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """The wheel, installed (not editable) into a temporary target folder."""
+    wheels = tmp_path_factory.mktemp("wheel")
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+                            "--disable-pip-version-check", "-w", str(wheels), str(ROOT)],
+                           capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr[-3000:]
+    assert "Deprecat" not in build.stdout + build.stderr  # no setuptools deprecation warnings
+    (wheel,) = wheels.glob("heli_twin-*.whl")
+    target = tmp_path_factory.mktemp("site")
+    inst = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-compile",
+                           "--disable-pip-version-check", "--target", str(target), str(wheel)],
+                          capture_output=True, text=True, timeout=600)
+    assert inst.returncode == 0, inst.stderr[-3000:]
+    return wheel, target
+
+
+def _run(target: Path, cwd: Path, cache: Path, *argv: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MUJOCO_GL")}
+    env.update(PYTHONPATH=str(target), HELI_TWIN_CACHE=str(cache))
+    return subprocess.run([sys.executable, *argv], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_wheel_carries_the_models(installed):
+    wheel, _ = installed
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "heli_twin/_models/heli3dof/scene.xml" in names
+    assert "heli_twin/_models/heli3dof/heli3dof.xml" in names
+    assert not any(n.startswith(("tests/", "benchmarks/")) for n in names)
+
+
+def test_installed_package_runs_from_another_folder(installed, tmp_path):
+    _, target = installed
+    cwd, cache = tmp_path / "elsewhere", tmp_path / "cache"
+    cwd.mkdir()
+    where = _run(target, cwd, cache, "-c", "import heli_twin, heli_twin.model as m; "
+                                            "print(heli_twin.__file__); print(m.MODEL_DIR)")
+    assert where.returncode == 0, where.stderr[-2000:]
+    pkg, models = where.stdout.split()
+    assert Path(pkg).is_relative_to(target) and Path(models).is_relative_to(target)
+    fid = _run(target, cwd, cache, "-m", "heli_twin.run", "fidelity")
+    assert fid.returncode == 0, fid.stderr[-2000:]
+    assert "18 of 18 checks pass" in fid.stdout
+    exp = _run(target, cwd, cache, "-m", "heli_twin.run", "tracking", "--plant", "twin", "--duration", "3",
+               "--no-video", "--out", str(tmp_path / "out"))
+    assert exp.returncode == 0, exp.stderr[-2000:]
+    assert (tmp_path / "out" / "tracking_empc.png").stat().st_size > 10_000
+    # the law and its tree went to the cache folder, not into the installed package
+    cached = sorted(p.name for p in cache.iterdir())
+    assert any(n.endswith(".tree.npz") for n in cached) and len(cached) == 2, cached
+    assert not list(target.rglob("*.npz"))
+    print(fid.stdout)
