@@ -23,10 +23,6 @@ from scipy.linalg import expm
 from controllers.errors import InvalidInputError
 from heli_twin.params import HeliParams
 
-STATE_NAMES = ("elevation", "pitch", "travel", "elevation_rate", "pitch_rate", "travel_rate")
-N_STATES = 6
-N_INPUTS = 2
-
 
 def continuous(params: HeliParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous-time (A_c, B_c, C) of the linearized rig."""

@@ -143,11 +143,6 @@ class HeliPlant:
         """Indices of [eps_dot, p_dot, lambda_dot] in ``data.qvel`` (and qacc, qfrc_*)."""
         return self._vadr.copy()
 
-    @property
-    def ads_qpos_index(self) -> int | None:
-        """Index of the ADS carriage in ``data.qpos`` (None when the ADS is not installed)."""
-        return None if self._ads_joint is None else self._ads_joint[0]
-
     def voltages(self) -> np.ndarray:
         """Motor voltages applied now, after saturation [V]."""
         return np.clip(self.data.ctrl[self._act_motor], -self.params.v_max, self.params.v_max)

@@ -58,10 +58,6 @@ class Push:
         """[fx, fy, fz, tx, ty, tz] (N, N m)."""
         return np.array([0.0, 0.0, 0.0, *self.torque_nm])
 
-    def acting(self, t: float) -> bool:
-        """Whether the push acts at time t [s]."""
-        return self.start_s <= t < self.start_s + self.duration_s
-
     def apply(self, plant) -> dict:
         """Start the push on ``plant``; returns the event to record."""
         plant.push(self.wrench, self.duration_s)
