@@ -48,6 +48,10 @@ class ArtifactError(HeliTwinError, OSError):
     """A saved artifact is missing, corrupted, of another schema, or of another problem."""
 
 
+class CompilerError(HeliTwinError, RuntimeError):
+    """No C compiler was found, or generated C code did not compile."""
+
+
 class RenderError(HeliTwinError, RuntimeError):
     """Offscreen rendering is unavailable or failed (missing OpenGL library, ...)."""
 

@@ -21,6 +21,7 @@ from controllers.mpqp.region import CriticalRegion
 SCHEMA = "heli-twin.mpqp-solution/2"
 PROBLEM_ARRAYS = ("H", "F", "G", "W", "E", "theta_lb", "theta_ub")
 LOCATE_TOL = 1e-9  #: slack allowed on unit-norm region rows when locating a point
+NEAREST_TIE = 1e-9  #: violations this close count as a tie in ``nearest`` (lowest index wins)
 GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that region's law
 
 
@@ -110,9 +111,15 @@ class ExplicitSolution:
         return self.locate_sequential(theta)
 
     def nearest(self, theta) -> tuple[int, float]:
-        """The region whose half-spaces theta violates least, and that violation."""
+        """The region whose half-spaces theta violates least, and that violation.
+
+        Regions whose violations differ by less than NEAREST_TIE (round-off: often they share
+        the violated row) are tied, and the lowest index wins, so that the result does not
+        depend on the order of floating-point operations (generated C code picks the same).
+        """
         v = self.violations(theta)
-        i = int(np.argmin(v))
+        least = float(v.min())
+        i = int(np.argmax(v <= least + NEAREST_TIE))
         return i, float(v[i])
 
     def evaluate(self, theta) -> np.ndarray | None:

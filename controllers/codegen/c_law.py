@@ -1,0 +1,253 @@
+"""C99 for a first-move law and its search tree: ``PREFIX.h`` and ``PREFIX.c``.
+
+The generated code is self-contained: ``static const`` arrays, no heap, no libm, no global
+that changes, ``<stdint.h>`` only.  It evaluates exactly what the Python tree evaluates
+(the same node and region rows, the same tolerances, the same order of operations), so a
+double build returns the same region and the same move to round-off:
+
+    int PREFIX_evaluate(const PREFIX_real *theta, PREFIX_real *u);
+
+returns the region index (>= 0) and writes the first move into ``u``; returns -1 when theta
+lies in no region (outside the box, or in a gap of the partition) and then writes the law of
+the nearest region (the one whose half-spaces theta violates least, as
+``ExplicitMPC.first_move`` does); returns -1 with ``u`` = 0 when theta holds NaN or inf.
+Doubles are written as C99 hexadecimal literals (bit-exact); the float build rounds them.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from controllers.errors import ArtifactError, InvalidInputError
+from controllers.mpqp.firstmove import FirstMoveLaw
+
+REALS = ("double", "float")
+TOL = {"double": 1e-9, "float": 1e-6}  #: region-row slack (the Python tree uses 1e-9)
+BOX_TOL = {"double": 1e-12, "float": 1e-6}  #: box slack (the Python tree uses 1e-12)
+NEAREST_TIE = {"double": 1e-9, "float": 1e-5}  #: ExplicitSolution.nearest's tie tolerance
+
+
+@dataclass
+class CCode:
+    """Generated C: the header and source text, with the figures of what they hold."""
+
+    prefix: str
+    real: str
+    header: str
+    source: str
+    stats: dict = field(default_factory=dict)
+
+    def write(self, folder: str | Path, extra_header: str = "", extra_source: str = "") -> tuple[Path, Path]:
+        """Write ``PREFIX.h`` and ``PREFIX.c`` into ``folder`` (``extra_*`` appended, e.g. a
+        controller step around the law); returns their paths."""
+        folder = Path(folder)
+        h, c = folder / f"{self.prefix}.h", folder / f"{self.prefix}.c"
+        guard = f"{self.prefix.upper()}_H"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            h.write_text(self.header.replace(f"#endif /* {guard} */\n", extra_header + f"#endif /* {guard} */\n"))
+            c.write_text(self.source + extra_source)
+        except OSError as exc:
+            raise ArtifactError(f"cannot write the C code to {folder}: {exc.strerror or exc}") from None
+        return h, c
+
+
+def _literal(value: float, real: str) -> str:
+    if real == "double":
+        v = float(value)
+        return "0.0" if v == 0.0 else v.hex()
+    f = float(np.float32(value))
+    text = f"{f:.9g}"
+    return text + ("f" if any(ch in text for ch in ".e") else ".0f")
+
+
+def _array(ctype: str, name: str, values: np.ndarray, real: str | None = None, per_line: int = 6) -> str:
+    flat = np.asarray(values).ravel()
+    if flat.size == 0:  # C forbids empty arrays: one unused element
+        flat = np.zeros(1, dtype=flat.dtype)
+    dims = f"[{flat.size}]"  # flat (row-major): C99 with -Wextra wants braces per dimension otherwise
+    items = [_literal(v, real) for v in flat] if real else [str(int(v)) for v in flat]
+    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return f"static const {ctype} {name}{dims} = {{\n  " + ",\n  ".join(lines) + "\n};\n"
+
+
+def _int_type(values: np.ndarray) -> str:
+    lo, hi = (int(values.min()), int(values.max())) if np.size(values) else (0, 0)
+    for ctype, a, b in (("int8_t", -128, 127), ("uint8_t", 0, 255), ("int16_t", -32768, 32767),
+                        ("uint16_t", 0, 65535), ("int32_t", -2 ** 31, 2 ** 31 - 1)):
+        if a <= lo and hi <= b:
+            return ctype
+    return "int64_t"
+
+
+def _check_prefix(prefix: str) -> str:
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", prefix or ""):
+        raise InvalidInputError(f"the C prefix must be an identifier (letters, digits, _), got {prefix!r}")
+    return prefix
+
+
+def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double") -> CCode:
+    """C code for ``law`` located by ``tree`` (a SearchTree over the same regions)."""
+    prefix = _check_prefix(prefix)
+    if real not in REALS:
+        raise InvalidInputError(f"real must be one of {REALS}, got {real!r}")
+    p, m, n_regions = law.p, law.m, len(law)
+    if tree.region_ab.shape[0] != law.A.shape[0] or tree.law.shape[0] != n_regions:
+        raise InvalidInputError("the search tree was built over other regions than this law")
+    starts = tree.leaf_range[:, 0]
+    if tree.leaf_range.size and not np.array_equal(starts[1:], tree.leaf_range[:-1, 1]):
+        raise InvalidInputError("the tree's leaves are not stored contiguously")
+    leaf_start = np.concatenate([starts, tree.leaf_range[-1:, 1]]) if tree.leaf_range.size else np.zeros(1)
+    P = prefix
+    arrays = {
+        "box_lo": (law.theta_lb, True), "box_hi": (law.theta_ub, True),
+        "node_ab": (tree.node_ab, True), "node_child": (tree.child, False),
+        "leaf_start": (leaf_start, False), "leaf_items": (tree.leaf_items, False),
+        "region_ab": (np.hstack([law.A, law.b[:, None]]), True), "region_start": (law.offsets, False),
+        "region_law": (law.law_of, False), "law": (law.laws, True),
+    }
+    if law.clamp:
+        arrays.update(bound_ab=(law.bounds, True), bound_comp=(law.bound_comp, False),
+                      bound_upper=(law.bound_upper.astype(np.int64), False))
+    data, nbytes = [], 0
+    real_size = 8 if real == "double" else 4
+    for name, (values, is_real) in arrays.items():
+        ctype = f"{P}_real" if is_real else _int_type(np.asarray(values))
+        data.append(_array(ctype, f"{P}_{name}", values, real if is_real else None))
+        size = real_size if is_real else int(re.search(r"\d+", ctype).group()) // 8
+        nbytes += max(np.size(values), 1) * size
+    stats = {"regions": n_regions, "laws": int(law.laws.shape[0]), "nodes": int(tree.node_ab.shape[0]),
+             "leaves": int(tree.leaf_range.shape[0]), "depth": int(tree.stats.get("depth", 0)),
+             "rows": int(law.A.shape[0]), "data_bytes": nbytes, "real": real, "clamp": bool(law.clamp)}
+    return CCode(prefix, real, _header(P, real, p, m, n_regions, stats),
+                 _source(P, real, p, law.clamp, law.bounds.shape[0], "".join(data)), stats)
+
+
+def _header(P: str, real: str, p: int, m: int, n_regions: int, stats: dict) -> str:
+    guard = f"{P.upper()}_H"
+    return f"""/* {P}.h: explicit MPC first-move law, generated by heli-twin (controllers.codegen).
+ * {n_regions} regions, {stats['laws']} distinct laws, search tree of {stats['nodes']} nodes
+ * (depth {stats['depth']}), {stats['data_bytes']} bytes of {real} data{', first move clamped into its bounds'
+                                                                     if stats['clamp'] else ''}.
+ * Self-contained C99: static const data, no heap, no libm, no mutable globals.
+ */
+#ifndef {guard}
+#define {guard}
+
+#define {P}_N_THETA {p}
+#define {P}_N_U {m}
+#define {P}_N_REGIONS {n_regions}
+
+typedef {real} {P}_real;
+
+/* The first move u (N_U entries) of the explicit law at the parameter theta (N_THETA entries).
+ * Returns the index (>= 0) of the region holding theta.  Returns -1 when theta lies in no
+ * region (outside the parameter box, or in a gap of the partition): u is then the law of the
+ * nearest region, the one whose half-spaces theta violates least (as the Python controller
+ * does).  Returns -1 with u set to 0 when theta holds NaN or inf. */
+int {P}_evaluate(const {P}_real *theta, {P}_real *u);
+
+#endif /* {guard} */
+"""
+
+
+def _source(P: str, real: str, p: int, clamp: bool, n_bounds: int, data: str) -> str:
+    p1 = p + 1  # row length of the [a | b] and [F | g] arrays
+    clamp_code = f"""
+static void {P}_clamp(const {P}_real *theta, {P}_real *u)
+{{
+  int k, i;
+  for (k = 0; k < {n_bounds}; ++k) {{
+    {P}_real v = {P}_bound_ab[k * {p1} + {p}];
+    for (i = 0; i < {p}; ++i) v += {P}_bound_ab[k * {p1} + i] * theta[i];
+    if ({P}_bound_upper[k]) {{
+      if (u[{P}_bound_comp[k]] > v) u[{P}_bound_comp[k]] = v;
+    }} else if (u[{P}_bound_comp[k]] < v) {{
+      u[{P}_bound_comp[k]] = v;
+    }}
+  }}
+}}
+""" if clamp else ""
+    return f"""/* {P}.c: generated by heli-twin (controllers.codegen); see {P}.h. */
+#include <stdint.h>
+#include "{P}.h"
+
+{data}
+#define {P}_TOL (({P}_real){TOL[real]!r})
+#define {P}_BOX_TOL (({P}_real){BOX_TOL[real]!r})
+#define {P}_NEAREST_TIE (({P}_real){NEAREST_TIE[real]!r})
+{clamp_code}
+static void {P}_law_at(int r, const {P}_real *theta, {P}_real *u)
+{{
+  int j, i;
+  const int k = (int){P}_region_law[r];
+  for (j = 0; j < {P}_N_U; ++j) {{
+    {P}_real s = {P}_law[(k * {P}_N_U + j) * {p1} + {p}];
+    for (i = 0; i < {p}; ++i) s += {P}_law[(k * {P}_N_U + j) * {p1} + i] * theta[i];
+    u[j] = s;
+  }}{f'''
+  {P}_clamp(theta, u);''' if clamp else ''}
+}}
+
+static {P}_real {P}_violation(int r, const {P}_real *theta)
+{{
+  int row, i;
+  {P}_real worst = -1e30;
+  for (row = (int){P}_region_start[r]; row < (int){P}_region_start[r + 1]; ++row) {{
+    {P}_real s = -{P}_region_ab[row * {p1} + {p}];
+    for (i = 0; i < {p}; ++i) s += {P}_region_ab[row * {p1} + i] * theta[i];
+    if (s > worst) worst = s;
+  }}
+  return worst;
+}}
+
+static int {P}_locate(const {P}_real *theta)
+{{
+  int node = 0, k, i;
+  for (i = 0; i < {p}; ++i) {{
+    if (!({P}_box_lo[i] - {P}_BOX_TOL <= theta[i] && theta[i] <= {P}_box_hi[i] + {P}_BOX_TOL)) return -1;
+  }}
+  while (node >= 0) {{
+    {P}_real s = -{P}_node_ab[node * {p1} + {p}];
+    for (i = 0; i < {p}; ++i) s += {P}_node_ab[node * {p1} + i] * theta[i];
+    node = s <= 0 ? (int){P}_node_child[2 * node] : (int){P}_node_child[2 * node + 1];
+  }}
+  node = -node - 1;
+  for (k = (int){P}_leaf_start[node]; k < (int){P}_leaf_start[node + 1]; ++k) {{
+    const int r = (int){P}_leaf_items[k];
+    if ({P}_violation(r, theta) <= {P}_TOL) return r;
+  }}
+  return -1;
+}}
+
+int {P}_evaluate(const {P}_real *theta, {P}_real *u)
+{{
+  int i, r, best;
+  {P}_real least = 1e30;
+  for (i = 0; i < {p}; ++i) {{
+    if (!(theta[i] - theta[i] == 0)) {{ /* NaN or inf */
+      for (r = 0; r < {P}_N_U; ++r) u[r] = 0;
+      return -1;
+    }}
+  }}
+  r = {P}_locate(theta);
+  if (r >= 0) {{
+    {P}_law_at(r, theta, u);
+    return r;
+  }}
+  for (r = 0; r < {P}_N_REGIONS; ++r) {{
+    const {P}_real v = {P}_violation(r, theta);
+    if (v < least) least = v;
+  }}
+  /* ties (violations within NEAREST_TIE, round-off) go to the lowest index, as in Python */
+  for (best = 0; best < {P}_N_REGIONS - 1; ++best) {{
+    if ({P}_violation(best, theta) <= least + {P}_NEAREST_TIE) break;
+  }}
+  {P}_law_at(best, theta, u);
+  return -1;
+}}
+"""
