@@ -119,7 +119,8 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
 """
     theta = "for (i = 0; i < 3; ++i) {\n      theta[i] = angles[i];\n      theta[3 + i] = c->z[i][1];\n    }"
     if tracking:
-        theta += "\n    theta[6] = c->u[0]; theta[7] = c->u[1];\n    for (i = 0; i < 3; ++i) theta[8 + i] = ref[i];"
+        theta += ("\n    theta[6] = c->u[0];\n    theta[7] = c->u[1];"
+                  "\n    for (i = 0; i < 3; ++i) theta[8 + i] = ref[i];")
     apply = ("c->u[0] += du[0]; c->u[1] += du[1];" if tracking else "c->u[0] = du[0]; c->u[1] = du[1];")
     source = f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */

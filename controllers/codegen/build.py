@@ -39,7 +39,8 @@ def compile_c(sources: list[str | Path], output: str | Path, *, shared: bool = T
 class CLaw:
     """A compiled ``PREFIX_evaluate`` called from Python: ``law(theta) -> (region, u)``."""
 
-    def __init__(self, library: str | Path, prefix: str, n_theta: int, n_u: int, real: str = "double") -> None:
+    def __init__(self, library: str | Path, prefix: str, n_theta: int, n_u: int,
+                 real: str = "double") -> None:
         self._lib = ctypes.CDLL(str(library))
         self.dtype = np.float64 if real == "double" else np.float32
         ptr = ctypes.POINTER(ctypes.c_double if real == "double" else ctypes.c_float)

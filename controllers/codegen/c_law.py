@@ -49,7 +49,8 @@ class CCode:
         guard = f"{self.prefix.upper()}_H"
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            h.write_text(self.header.replace(f"#endif /* {guard} */\n", extra_header + f"#endif /* {guard} */\n"))
+            end = f"#endif /* {guard} */\n"
+            h.write_text(self.header.replace(end, extra_header + end))
             c.write_text(self.source + extra_source)
         except OSError as exc:
             raise ArtifactError(f"cannot write the C code to {folder}: {exc.strerror or exc}") from None
