@@ -49,7 +49,7 @@ class ArtifactError(HeliTwinError, OSError):
 
 
 class CompilerError(HeliTwinError, RuntimeError):
-    """No C compiler was found, or generated C code did not compile."""
+    """No C compiler was found, or generated C code did not compile or run."""
 
 
 class RenderError(HeliTwinError, RuntimeError):

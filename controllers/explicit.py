@@ -99,14 +99,14 @@ class ExplicitMPC(MPCLaw):
         else:
             r = sol.locate_sequential(theta)
             if r >= 0:
-                return sol.F[r, :self.m] @ theta + sol.g[r, :self.m], r
+                return self.tree.law_at(theta, r), r
         i, _ = sol.nearest(theta)
         self.outside_count += 1
         if not self._warned:
             self._warned = True
             warnings.warn(f"theta lies in no critical region (outside the feasible set or the box); "
                           f"using the nearest region's law (region {i})", RuntimeWarning, stacklevel=3)
-        return sol.F[i, :self.m] @ theta + sol.g[i, :self.m], -1
+        return self.tree.law_at(theta, i), -1
 
     def __call__(self, x, t: float = 0.0) -> np.ndarray:
         theta = self.theta(x, t)

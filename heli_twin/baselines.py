@@ -57,7 +57,9 @@ class ControllerEntry:
 CONTROLLERS: Registry[ControllerEntry] = Registry("controller")
 
 
-def _design_params(scenario: Scenario, params: HeliParams | None) -> HeliParams:
+def design_params(scenario: Scenario, params: HeliParams | None = None) -> HeliParams:
+    """The design model of the controllers for ``scenario`` (default the paper's; the ADS
+    installed when the scenario runs it)."""
     params = params or HeliParams.profile("paper")  # the design model is the paper's
     if scenario.ads is not None:
         # the rig as installed: the ADS mass at mid-travel raises T_g (and V_op, the travel
@@ -70,7 +72,7 @@ def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, eve
     """The controller ``name`` for ``scenario``, designed on ``params`` (default: paper), called at
     its registered period (or at every sample); the object's ``period_s`` says which."""
     entry = CONTROLLERS.get(name)
-    params = _design_params(scenario, params)
+    params = design_params(scenario, params)
     return entry.build(scenario, params, entry.period_s(params, every_sample))
 
 

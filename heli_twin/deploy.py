@@ -60,19 +60,24 @@ def first_move_law(controller, reduce: str = "none") -> tuple[FirstMoveLaw, obje
 
 
 def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: str = "double",
-           reduce: str = "none", params: HeliParams | None = None) -> Export:
-    """Write ``PREFIX.h`` and ``PREFIX.c`` for the ``regulation`` or ``tracking`` law."""
+           reduce: str = "none", rig: HeliParams | None = None, design: HeliParams | None = None) -> Export:
+    """Write ``PREFIX.h`` and ``PREFIX.c`` for the ``regulation`` or ``tracking`` law.
+
+    The law is the one the closed loop runs (designed on ``design``, default the paper's model);
+    the controller step uses ``rig``'s sample rate and derivative filter (default ``lab``: the
+    real rig's encoders) and the design model's quiescent voltage.
+    """
     from heli_twin import baselines
 
     if name not in LAWS:
         raise _bad("law", name, LAWS)
-    params = params or HeliParams.profile("paper")
     scenario = SCENARIOS.get(name)
-    ctrl = baselines.make("empc", scenario, params=params)
+    model = baselines.design_params(scenario, design)
+    ctrl = baselines.make("empc", scenario, params=model)
     law, tree = first_move_law(ctrl, reduce)
     prefix = prefix or f"empc_{name}"
     code = generate(law, tree, prefix=prefix, real=real)
-    extra_h, extra_c = step_code(prefix, real, params, ctrl)
+    extra_h, extra_c = step_code(prefix, real, rig or HeliParams.profile("lab"), ctrl, model.v_op)
     h, c = code.write(out_dir, extra_h, extra_c)
     return Export(h, c, code, law, ctrl)
 
@@ -87,8 +92,9 @@ def _lit(x: float, real: str) -> str:
     return float(x).hex() if real == "double" else f"{float(np.float32(x)):.9g}f"
 
 
-def step_code(prefix: str, real: str, params: HeliParams, ctrl) -> tuple[str, str]:
-    """(header, source) text of the controller step for ``ctrl`` (an ExplicitMPC)."""
+def step_code(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
+    """(header, source) text of the controller step for ``ctrl`` (an ExplicitMPC) on a rig with
+    ``params``' sample rate and derivative filter; ``v_op`` the design model's quiescent voltage."""
     P = prefix
     ts = 1.0 / params.sample_rate_hz
     every = int(round(design.TS / ts)) if ctrl.period_s is None else int(round(ctrl.period_s / ts))
@@ -99,7 +105,7 @@ def step_code(prefix: str, real: str, params: HeliParams, ctrl) -> tuple[str, st
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
 #define {P}_SAMPLE_S {_lit(ts, "double")} /* sample period [s] ({params.sample_rate_hz:g} Hz) */
 #define {P}_CTRL_EVERY {every} /* samples per law evaluation (the design period, zero-order hold) */
-#define {P}_V_OP {_lit(params.v_op, "double")} /* quiescent voltage per motor of the design model [V] */
+#define {P}_V_OP {_lit(v_op, "double")} /* quiescent voltage per motor of the design model [V] */
 #define {P}_V_MAX {_lit(params.v_max, "double")} /* amplifier saturation [V] */
 
 typedef struct {{

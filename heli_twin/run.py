@@ -4,6 +4,9 @@
   SCENARIO [options]            one experiment: plot, metrics, video
   all                           every scenario with the controllers marked for it, on the twin
   list [--markdown]             the registered scenarios, controllers, plants and GL backends
+  export regulation|tracking    the explicit law and its controller step as C99 (NAME.h, NAME.c)
+  partition regulation|tracking --dims NAME,NAME
+                                a 2-D slice of the law's partition (PNG)
 
 Errors are one line on stderr and exit code 2.
 """
@@ -78,6 +81,23 @@ def build_parser() -> argparse.ArgumentParser:
     _common(allp)
     lst = sub.add_parser("list", help="the registered scenarios, controllers, plants and GL backends")
     lst.add_argument("--markdown", action="store_true", help="as the README's Markdown tables")
+    from heli_twin.deploy import LAWS, REDUCTIONS
+
+    exp = sub.add_parser("export", help="the explicit law and its controller step as C99")
+    exp.add_argument("law", choices=LAWS)
+    exp.add_argument("--out", default=str(RENDERS / "export"), help="output folder (default renders/export)")
+    exp.add_argument("--float", action="store_true", help="float data and arithmetic (default double)")
+    exp.add_argument("--prefix", default=None, help="C name prefix and file name (default empc_LAW)")
+    exp.add_argument("--reduce", choices=REDUCTIONS, default="none",
+                     help="complexity reduction: clip saturated regions, merge equal-law regions")
+    exp.add_argument("--profile", choices=sorted(PROFILES), default="lab",
+                     help="rig whose sample rate and derivative filter the step uses (default lab)")
+    part = sub.add_parser("partition", help="a 2-D slice of an explicit law's partition (PNG)")
+    part.add_argument("law", choices=LAWS)
+    part.add_argument("--dims", required=True, help="two parameter names, e.g. eps,lambda")
+    part.add_argument("--at", action="append", metavar="NAME=VALUE",
+                      help="fix a parameter of the slice (deg, deg/s or V); default the box centre")
+    part.add_argument("--out", default=None, help="PNG path (default renders/partition_LAW_X_Y.png)")
     return parser
 
 
@@ -247,6 +267,35 @@ def format_table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _export(args) -> int:
+    from heli_twin import deploy
+
+    out = _writable(args.out, "C code")
+    ex = deploy.export(args.law, out, prefix=args.prefix, real="float" if args.float else "double",
+                       reduce=args.reduce, rig=PROFILES[args.profile])
+    st = ex.code.stats
+    for path in (ex.header, ex.source):
+        print(f"{path}  {path.stat().st_size:>10,d} bytes")
+    print(f"{st['regions']} regions, {st['laws']} distinct laws, tree {st['nodes']} nodes (depth "
+          f"{st['depth']}), {st['data_bytes']:,d} bytes of {st['real']} data; compile with: "
+          f"cc -std=c99 -O2 -c {ex.source}")
+    return 0
+
+
+def _partition(args) -> int:
+    from heli_twin import baselines, partition
+
+    scenario = SCENARIOS.get(args.law)
+    dims, fixed = partition.parse_slice(scenario.tracking, args.dims, args.at)
+    names = [n for n, _ in partition.parameters(scenario.tracking)]
+    out = _writable(args.out or RENDERS / f"partition_{args.law}_{names[dims[0]]}_{names[dims[1]]}.png",
+                    "plot")
+    ctrl = baselines.make("empc", scenario)
+    path, _ = partition.plot(ctrl, dims, fixed, out, title=f"{args.law} law")
+    print(f"partition slice: {path}")
+    return 0
+
+
 def _fidelity(args) -> int:
     from heli_twin.fidelity import format_table as fid_table
     from heli_twin.fidelity import run_all
@@ -261,7 +310,7 @@ def _fidelity(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list"))
+    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list", "export", "partition"))
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
@@ -280,6 +329,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "list":
             print(registry_tables(args.markdown), end="")
             return 0
+        if args.command == "export":
+            return _export(args)
+        if args.command == "partition":
+            return _partition(args)
         return _experiment(args)
     except HeliTwinError as exc:
         print(f"error: {exc}", file=sys.stderr)

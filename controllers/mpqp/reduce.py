@@ -128,9 +128,11 @@ def merge(law: FirstMoveLaw) -> FirstMoveLaw:
                         break
                 if changed:
                     break
-        regions = [r for r in regions if r[4] != k] + group
-    regions.sort(key=lambda r: tuple(r[2]))  # a deterministic order
-    out = law.with_regions([tuple(r) for r in regions])
+        if len(group) < int(np.sum(law.law_of == k)):  # merged: the group replaces its members
+            first = next(n for n, r in enumerate(regions) if r[4] == k)
+            rest = [r for r in regions if r[4] != k]
+            regions = rest[:first] + group + rest[first:]
+    out = law.with_regions([tuple(r) for r in regions])  # unmerged regions keep their order
     out.stats = {**law.stats, "merged": merges, "regions": len(out), "laws": int(out.laws.shape[0])}
     return out
 

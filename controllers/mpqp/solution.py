@@ -139,6 +139,13 @@ class ExplicitSolution:
                 return None
         return self.F[i] @ t + self.g[i]
 
+    def plot_slice(self, dims, fixed=None, ax=None, **kwargs):
+        """The 2-D slice of the partition through ``fixed`` (default: the box centre) in the two
+        parameters ``dims``, regions coloured by first-move law (see controllers.mpqp.plot)."""
+        from controllers.mpqp.plot import plot_slice
+
+        return plot_slice(self, dims, fixed, ax, **kwargs)
+
     def build_tree(self, **kwargs):
         """Build (and keep) the binary search tree used by :meth:`locate`."""
         from controllers.mpqp.tree import SearchTree

@@ -102,6 +102,10 @@ class SearchTree:
         return int(_walk(theta, self.node_ab, self.child, self.leaf_range, self.leaf_items,
                          self.region_ab, self.offsets, TOL))
 
+    def law_at(self, theta: np.ndarray, region: int) -> np.ndarray:
+        """The first move of ``region``'s law at theta (the compiled kernel the walk uses)."""
+        return _first_move(np.ascontiguousarray(theta, dtype=float), self.law, int(region))
+
     def evaluate(self, theta: np.ndarray) -> tuple[int, np.ndarray]:
         """(region, first m entries of U*) at theta; region -1 in no region, -2 outside the box
         (u is then stale)."""

@@ -2,9 +2,7 @@ import numpy as np
 import pytest
 from qpsolvers import solve_qp
 
-from controllers.explicit import ExplicitMPC
 from controllers.mpqp import MPQP, solve
-from heli_twin.problems import regulation_spec, tracking_spec
 
 
 def exact(prob: MPQP, theta: np.ndarray):
@@ -19,17 +17,6 @@ def random_problem(seed: int, n: int = 3, p: int = 3, q: int = 10) -> MPQP:
     H = M @ M.T + 0.5 * np.eye(n)
     return MPQP(H, rng.standard_normal((p, n)), rng.standard_normal((q, n)), rng.uniform(0.5, 1.5, q),
                 rng.standard_normal((q, p)), -np.ones(p), np.ones(p))
-
-
-@pytest.fixture(scope="session")
-def reg_empc(tmp_path_factory):
-    return ExplicitMPC(regulation_spec(), cache=tmp_path_factory.mktemp("cache") / "reg.npz")
-
-
-@pytest.fixture(scope="session")
-def track_empc(tmp_path_factory):
-    ref = lambda t: np.radians([7.5, 0.0, 30.0])  # noqa: E731
-    return ExplicitMPC(tracking_spec(), ref, cache=tmp_path_factory.mktemp("cache") / "track.npz")
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,121 @@
+"""A C driver for generated laws: evaluates a file of parameters, for tests (sanitizer builds) and
+for timing.
+
+    driver THETA_FILE OUT_FILE [REPEAT]
+
+THETA_FILE holds n x N_THETA doubles (raw, native order); OUT_FILE receives, per point, the
+region (as a double) and the N_U entries of u.  With REPEAT > 0 it also times every call
+(``clock_gettime``, its own overhead subtracted) over REPEAT passes and prints
+``median_ns p99_ns`` on stdout.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from controllers.codegen.build import compile_c
+from controllers.errors import CompilerError
+
+
+def source(prefix: str) -> str:
+    P = prefix
+    return f"""#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "{P}.h"
+
+static double now_ns(void)
+{{
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
+}}
+
+static int cmp(const void *a, const void *b)
+{{
+  const double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}}
+
+int main(int argc, char **argv)
+{{
+  FILE *f;
+  long n, k, j, rep, repeat = argc > 3 ? atol(argv[3]) : 0;
+  double *theta, *out, *times, t0, overhead;
+  {P}_real th[{P}_N_THETA], u[{P}_N_U];
+  volatile double sink = 0;
+  if (argc < 3) return 2;
+  f = fopen(argv[1], "rb");
+  if (!f) return 3;
+  fseek(f, 0, SEEK_END);
+  n = ftell(f) / (long)(sizeof(double) * {P}_N_THETA);
+  fseek(f, 0, SEEK_SET);
+  theta = malloc(sizeof(double) * (size_t)(n * {P}_N_THETA + 1));
+  out = malloc(sizeof(double) * (size_t)(n * ({P}_N_U + 1) + 1));
+  times = malloc(sizeof(double) * (size_t)(n * (repeat > 0 ? repeat : 1) + 1));
+  if (!theta || !out || !times || fread(theta, sizeof(double), (size_t)(n * {P}_N_THETA), f)
+      != (size_t)(n * {P}_N_THETA)) return 4;
+  fclose(f);
+  for (k = 0; k < n; ++k) {{
+    for (j = 0; j < {P}_N_THETA; ++j) th[j] = ({P}_real)theta[k * {P}_N_THETA + j];
+    out[k * ({P}_N_U + 1)] = (double){P}_evaluate(th, u);
+    for (j = 0; j < {P}_N_U; ++j) out[k * ({P}_N_U + 1) + 1 + j] = (double)u[j];
+  }}
+  f = fopen(argv[2], "wb");
+  if (!f || fwrite(out, sizeof(double), (size_t)(n * ({P}_N_U + 1)), f) != (size_t)(n * ({P}_N_U + 1)))
+    return 5;
+  fclose(f);
+  if (repeat > 0) {{
+    for (k = 0; k < n; ++k) {{ t0 = now_ns(); times[k] = now_ns() - t0; }}
+    qsort(times, (size_t)n, sizeof(double), cmp);
+    overhead = times[n / 2];
+    for (rep = 0; rep < repeat; ++rep) {{
+      for (k = 0; k < n; ++k) {{
+        for (j = 0; j < {P}_N_THETA; ++j) th[j] = ({P}_real)theta[k * {P}_N_THETA + j];
+        t0 = now_ns();
+        sink += {P}_evaluate(th, u);
+        times[rep * n + k] = now_ns() - t0 - overhead;
+      }}
+    }}
+    qsort(times, (size_t)(n * repeat), sizeof(double), cmp);
+    printf("%.1f %.1f\\n", times[n * repeat / 2], times[(long)(0.99 * (double)(n * repeat))]);
+  }}
+  free(theta);
+  free(out);
+  free(times);
+  return sink < -1e300;
+}}
+"""
+
+
+def build(prefix: str, law_source: str | Path, folder: str | Path, *, sanitize: bool = False,
+          name: str | None = None) -> Path:
+    """Compile the driver with the generated law in ``folder`` (its header beside the source)."""
+    from controllers.codegen.build import SANITIZE, STRICT
+
+    folder = Path(folder)
+    driver = folder / f"{prefix}_driver.c"
+    driver.write_text(source(prefix))
+    exe = folder / (name or f"{prefix}_driver{'_asan' if sanitize else ''}")
+    flags = STRICT + (SANITIZE if sanitize else ())
+    return compile_c([driver, law_source], exe, shared=False, flags=flags, extra=(f"-I{folder}",))
+
+
+def run(exe: str | Path, thetas: np.ndarray, n_u: int, folder: str | Path, repeat: int = 0,
+        env: dict | None = None):
+    """(regions, u, timing or None, stderr) of the driver over ``thetas``."""
+    import subprocess
+
+    folder = Path(folder)
+    inp, out = folder / "theta.bin", folder / "out.bin"
+    np.ascontiguousarray(thetas, dtype=np.float64).tofile(inp)
+    proc = subprocess.run([str(exe), str(inp), str(out), str(repeat)], capture_output=True, text=True,
+                          env=env, timeout=600)
+    if proc.returncode != 0:
+        raise CompilerError(f"{exe} exited {proc.returncode}: {proc.stderr[-3000:]}")
+    res = np.fromfile(out, dtype=np.float64).reshape(-1, n_u + 1)
+    timing = tuple(float(v) for v in proc.stdout.split()) if repeat else None
+    return res[:, 0].astype(int), res[:, 1:], timing, proc.stderr

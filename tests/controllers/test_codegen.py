@@ -1,0 +1,153 @@
+"""Generated C, compiled with the system compiler and checked against the Python law."""
+
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+from controllers.codegen import generate, harness
+from controllers.codegen.build import CLaw, compile_c
+from controllers.mpqp.firstmove import FirstMoveLaw
+from controllers.mpqp.tree import SearchTree
+
+N_RANDOM = 100_000
+
+
+@pytest.fixture(scope="module")
+def built(reg_empc, track_empc, tmp_path_factory):
+    """Per law: the controller, its FirstMoveLaw, and the double and float builds."""
+    folder = tmp_path_factory.mktemp("c")
+    out = {}
+    for name, ctrl in (("reg", reg_empc), ("track", track_empc)):
+        law = FirstMoveLaw.from_solution(ctrl.solution, ctrl.m)
+        libs = {}
+        for real in ("double", "float"):
+            prefix = f"{name}_{real}"
+            code = generate(law, ctrl.tree, prefix=prefix, real=real)
+            _, src = code.write(folder)
+            libs[real] = (CLaw(compile_c([src], folder / f"{prefix}.so"), prefix, law.p, law.m, real), src)
+        out[name] = (ctrl, law, libs, folder)
+    return out
+
+
+def _python(ctrl, theta):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        du, r = ctrl.first_move(np.ascontiguousarray(theta))
+    return r, du
+
+
+def _facet_points(sol, eps):
+    """Points on each facet's hyperplane near its region's centre, ``eps`` either side."""
+    pts = []
+    for i in range(len(sol)):
+        reg = sol.region(i)
+        for a, b in zip(reg["A"], reg["b"]):
+            c = reg["center"] + (b - a @ reg["center"]) * a
+            pts += [c + eps * a, c - eps * a]
+    return np.clip(np.array(pts), sol.problem.theta_lb, sol.problem.theta_ub)
+
+
+def _random(sol, n, seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(n, sol.problem.p))
+
+
+def _compare(c_law, ctrl, pts):
+    """(C regions, C moves, Python regions, Python moves) at the points."""
+    out = [(*c_law(th), *_python(ctrl, th)) for th in pts]
+    return (np.array([o[0] for o in out]), np.array([o[1] for o in out]),
+            np.array([max(o[2], -1) for o in out]), np.array([o[3] for o in out]))
+
+
+@pytest.mark.parametrize("name", ["reg", "track"])
+def test_double_build_equals_python(built, name):
+    ctrl, law, libs, _ = built[name]
+    pts = np.vstack([_random(ctrl.solution, N_RANDOM, 0), _facet_points(ctrl.solution, 1e-9)])
+    r_c, u_c, r_py, u_py = _compare(libs["double"][0], ctrl, pts)
+    assert np.array_equal(r_c, r_py), np.nonzero(r_c != r_py)[0][:5]
+    assert np.abs(u_c - u_py).max() <= 1e-12
+    assert (r_c >= 0).mean() > 0.2  # the test exercises the regions, not only the fallback
+
+
+@pytest.mark.parametrize("name", ["reg", "track"])
+def test_float_build_within_1e4_volt_away_from_facets(built, name):
+    ctrl, law, libs, _ = built[name]
+    sol = ctrl.solution
+    keep = []
+    for th in _random(sol, 30_000, 1):
+        r = ctrl.tree.locate(th)
+        if r >= 0:
+            a, b = law.region(r)
+            if np.max(a @ th - b, initial=-np.inf) <= -1e-5:  # at least 1e-5 from its facets
+                keep.append(th)
+    assert len(keep) > 3000
+    _, u_f, _, u_py = _compare(libs["float"][0], ctrl, keep)
+    assert np.abs(u_f - u_py).max() <= 1e-4
+
+
+@pytest.mark.parametrize("name", ["reg", "track"])
+def test_nan_and_inf_return_minus_one(built, name):
+    ctrl, law, libs, _ = built[name]
+    for real in ("double", "float"):
+        for bad in (np.nan, np.inf, -np.inf):
+            th = 0.5 * (ctrl.solution.problem.theta_lb + ctrl.solution.problem.theta_ub)
+            th[law.p // 2] = bad
+            r, u = libs[real][0](th)
+            assert r == -1 and np.all(u == 0.0)
+
+
+@pytest.mark.parametrize("name", ["reg", "track"])
+def test_sanitizer_build_runs_clean(built, name):
+    """-fsanitize=address,undefined on the same points: no report, the same answers."""
+    ctrl, law, libs, folder = built[name]
+    src = libs["double"][1]
+    exe = harness.build(src.stem, src, folder, sanitize=True)
+    pts = np.vstack([_random(ctrl.solution, 20_000, 2), _facet_points(ctrl.solution, 1e-9),
+                     [np.full(law.p, np.nan)]])
+    regions, us, _, stderr = harness.run(exe, pts, law.m, folder)
+    assert stderr == ""
+    for th, r, u in zip(pts[:2000], regions, us):
+        r_c, u_c = libs["double"][0](th)
+        assert r == r_c and np.array_equal(u, u_c)
+    assert regions[-1] == -1
+
+
+def test_generated_code_is_self_contained(built):
+    _, law, libs, folder = built["track"]
+    src = libs["double"][1].read_text()
+    header = libs["double"][1].with_suffix(".h").read_text()
+    assert re.findall(r"#include\s*[<\"]([^>\"]+)", src) == ["stdint.h", "track_double.h"]
+    assert "malloc" not in src and "math.h" not in src
+    globals_ = re.findall(r"^(static const|static|\w[\w ]*\*?\s*\w+\s*\[)", src, flags=re.M)
+    assert all(g == "static const" or g == "static" for g in globals_)
+    for macro, value in (("N_THETA", law.p), ("N_U", law.m), ("N_REGIONS", len(law))):
+        assert f"#define track_double_{macro} {value}" in header
+    assert "int track_double_evaluate(const track_double_real *theta, track_double_real *u);" in header
+
+
+@pytest.mark.parametrize("name", ["reg", "track"])
+def test_reductions_keep_the_law(built, name):
+    """Clipping, merging and both leave the first move unchanged at 10^5 points (1e-9 V)."""
+    ctrl, law, libs, _ = built[name]
+    pts = _random(ctrl.solution, N_RANDOM, 3)
+    r0 = np.array([ctrl.tree.locate(th) for th in pts])
+    feasible = r0 >= 0
+    base = np.array([law.law_at(r, th) for r, th in zip(r0[feasible], pts[feasible])])
+    for reduced in (law.clip(), law.merge(), law.clip().merge()):
+        same = len(reduced) == len(law) and np.array_equal(reduced.A, law.A)
+        tree = ctrl.tree if same else SearchTree.build(reduced, m=reduced.m)  # same regions: same tree
+        assert len(reduced) <= len(law) and reduced.laws.shape[0] <= law.laws.shape[0]
+        r = np.array([tree.locate(th) for th in pts])
+        assert np.array_equal(r >= 0, feasible)
+        moves = np.array([reduced.law_at(k, th) for k, th in zip(r[feasible], pts[feasible])])
+        assert np.abs(moves - base).max() <= 1e-9
+
+
+def test_law_sharing_groups_equal_first_moves(track_empc):
+    law = FirstMoveLaw.from_solution(track_empc.solution, track_empc.m)
+    sol = track_empc.solution
+    assert law.laws.shape[0] < len(sol)  # some regions share a first move
+    full = np.concatenate([sol.F[:, :2, :], sol.g[:, :2, None]], axis=2)
+    np.testing.assert_allclose(law.laws[law.law_of], full, rtol=0, atol=1e-12)
