@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-SUBJECTS = ("twin", "mpqp", "online", "loop", "render")
+SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render")
 
 
 def main(argv: list[str] | None = None) -> int:

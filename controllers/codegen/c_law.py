@@ -194,16 +194,42 @@ static void {P}_law_at(int r, const {P}_real *theta, {P}_real *u)
   {P}_clamp(theta, u);''' if clamp else ''}
 }}
 
+/* a'theta - b of the row [a | b] at ab: four interleaved partial sums ((s0 + s1) + (s2 + s3)),
+ * the order the Python tree uses, so both round alike (and four independent add chains) */
+static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *theta)
+{{
+  {P}_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int i = 0;
+  for (; i + 3 < {p}; i += 4) {{
+    s0 += ab[i] * theta[i];
+    s1 += ab[i + 1] * theta[i + 1];
+    s2 += ab[i + 2] * theta[i + 2];
+    s3 += ab[i + 3] * theta[i + 3];
+  }}
+  if (i < {p}) s0 += ab[i] * theta[i];
+  if (i + 1 < {p}) s1 += ab[i + 1] * theta[i + 1];
+  if (i + 2 < {p}) s2 += ab[i + 2] * theta[i + 2];
+  return ((s0 + s1) + (s2 + s3)) - ab[{p}];
+}}
+
 static {P}_real {P}_violation(int r, const {P}_real *theta)
 {{
-  int row, i;
+  int row;
   {P}_real worst = -1e30;
   for (row = (int){P}_region_start[r]; row < (int){P}_region_start[r + 1]; ++row) {{
-    {P}_real s = -{P}_region_ab[row * {p1} + {p}];
-    for (i = 0; i < {p}; ++i) s += {P}_region_ab[row * {p1} + i] * theta[i];
+    const {P}_real s = {P}_slack({P}_region_ab + row * {p1}, theta);
     if (s > worst) worst = s;
   }}
   return worst;
+}}
+
+static int {P}_inside(int r, const {P}_real *theta)
+{{
+  int row;
+  for (row = (int){P}_region_start[r]; row < (int){P}_region_start[r + 1]; ++row) {{
+    if ({P}_slack({P}_region_ab + row * {p1}, theta) > {P}_TOL) return 0;
+  }}
+  return 1;
 }}
 
 static int {P}_locate(const {P}_real *theta)
@@ -213,14 +239,13 @@ static int {P}_locate(const {P}_real *theta)
     if (!({P}_box_lo[i] - {P}_BOX_TOL <= theta[i] && theta[i] <= {P}_box_hi[i] + {P}_BOX_TOL)) return -1;
   }}
   while (node >= 0) {{
-    {P}_real s = -{P}_node_ab[node * {p1} + {p}];
-    for (i = 0; i < {p}; ++i) s += {P}_node_ab[node * {p1} + i] * theta[i];
-    node = s <= 0 ? (int){P}_node_child[2 * node] : (int){P}_node_child[2 * node + 1];
+    node = {P}_slack({P}_node_ab + node * {p1}, theta) <= 0 ? (int){P}_node_child[2 * node]
+                                                           : (int){P}_node_child[2 * node + 1];
   }}
   node = -node - 1;
   for (k = (int){P}_leaf_start[node]; k < (int){P}_leaf_start[node + 1]; ++k) {{
     const int r = (int){P}_leaf_items[k];
-    if ({P}_violation(r, theta) <= {P}_TOL) return r;
+    if ({P}_inside(r, theta)) return r;
   }}
   return -1;
 }}

@@ -33,23 +33,39 @@ TOL = 1e-9
 
 
 @njit(cache=True)
-def _walk(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol):  # pragma: no cover
+def _slack(ab, row, theta):  # pragma: no cover
+    """a'theta - b of row ``row`` of ``ab`` = [a | b], summed in four interleaved partial sums
+    ((s0 + s1) + (s2 + s3), s_k over the entries i = k mod 4): four independent add chains,
+    and the order the generated C code uses, so both round alike."""
     p = theta.shape[0]
+    s0 = s1 = s2 = s3 = 0.0
+    i = 0
+    while i + 3 < p:
+        s0 += ab[row, i] * theta[i]
+        s1 += ab[row, i + 1] * theta[i + 1]
+        s2 += ab[row, i + 2] * theta[i + 2]
+        s3 += ab[row, i + 3] * theta[i + 3]
+        i += 4
+    if i < p:
+        s0 += ab[row, i] * theta[i]
+    if i + 1 < p:
+        s1 += ab[row, i + 1] * theta[i + 1]
+    if i + 2 < p:
+        s2 += ab[row, i + 2] * theta[i + 2]
+    return ((s0 + s1) + (s2 + s3)) - ab[row, p]
+
+
+@njit(cache=True)
+def _walk(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol):  # pragma: no cover
     node = 0
     while node >= 0:
-        s = -node_ab[node, p]
-        for i in range(p):
-            s += node_ab[node, i] * theta[i]
-        node = child[node, 0] if s <= 0.0 else child[node, 1]
+        node = child[node, 0] if _slack(node_ab, node, theta) <= 0.0 else child[node, 1]
     leaf = -node - 1
     for k in range(leaf_range[leaf, 0], leaf_range[leaf, 1]):
         r = leaf_items[k]
         inside = True
         for row in range(offsets[r], offsets[r + 1]):
-            s = -region_ab[row, p]
-            for i in range(p):
-                s += region_ab[row, i] * theta[i]
-            if s > tol:
+            if _slack(region_ab, row, theta) > tol:
                 inside = False
                 break
         if inside:
@@ -199,7 +215,8 @@ class _Builder:
         return node_ab, child, leaf_range, leaf_items
 
     def _leaf(self, items: np.ndarray) -> int:
-        self.leaves.append(items)
+        # the largest regions (Chebyshev radius) first: a point is found after fewer checks
+        self.leaves.append(items[np.argsort(-self.sol.radius[items], kind="stable")])
         return -len(self.leaves)
 
     def _same_law(self, items: np.ndarray) -> bool:
@@ -221,20 +238,30 @@ class _Builder:
         return 0
 
     def _ranked_candidates(self, items: np.ndarray) -> list[np.ndarray]:
-        """Up to three facet hyperplanes of sampled regions, best estimated balance first."""
+        """Up to three facet hyperplanes of sampled regions, best estimated balance first, then two
+        coordinate hyperplanes through the median of the regions' centres: any hyperplane is
+        correct (the regions it cuts go to both sides), and these split clusters of thin regions
+        that every facet cuts."""
         sol, p = self.sol, self.p
         picks = self.rng.choice(items, size=min(items.size, 8), replace=False)
         cand = np.vstack([self.region_ab[sol.offsets[i]:sol.offsets[i + 1]] for i in picks])
         if cand.shape[0] > N_CANDIDATES:
             cand = cand[self.rng.choice(cand.shape[0], N_CANDIDATES, replace=False)]
-        # signed distance of each region's Chebyshev ball to each candidate: a ball that
-        # crosses the hyperplane proves a cut, so the estimate counts it on both sides
-        score = sol.center[items] @ cand[:, :p].T - cand[:, p]  # (regions x candidates)
-        rad = sol.radius[items][:, None]
+        axes = np.hstack([np.eye(p), np.median(sol.center[items], axis=0)[:, None]])
+        return ([cand[k] for k in self._by_balance(items, cand)[:3]]
+                + [axes[k] for k in self._by_balance(items, axes)[:2]])
+
+    def _by_balance(self, items: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """Candidates ordered by their estimated split: the signed distance of each region's
+        Chebyshev ball to each candidate (a ball the hyperplane crosses proves a cut, so the
+        estimate counts it on both sides)."""
+        p = self.p
+        score = self.sol.center[items] @ cand[:, :p].T - cand[:, p]  # (regions x candidates)
+        rad = self.sol.radius[items][:, None]
         cut = (np.abs(score) <= rad).sum(axis=0)
         left = (score < -rad).sum(axis=0)
         balance = np.maximum(left, items.size - left - cut) + cut
-        return [cand[int(k)] for k in np.argsort(balance, kind="stable")[:3]]
+        return np.argsort(balance, kind="stable")
 
     def _grow(self, items: np.ndarray, depth: int) -> int:
         if items.size <= self.leaf_size or depth >= MAX_DEPTH or self._same_law(items):
