@@ -99,7 +99,8 @@ def main() -> None:
                 st = code.stats
                 sizes.append((name, label, real, st["regions"], st["laws"], st["nodes"], st["depth"],
                               st["data_bytes"], text, data))
-    print("\nlaw        reduction   real    regions  laws  nodes  depth  data bytes  object text  object data"[:110])
+    print("\nlaw        reduction   real    regions  laws  nodes  depth  data bytes  object text  "
+          "object data")
     for row in sizes:
         print(f"{row[0]:10s} {row[1]:11s} {row[2]:6s} {row[3]:8d} {row[4]:5d} {row[5]:6d} {row[6]:6d} "
               f"{row[7]:11,d} {row[8]:12,d} {row[9]:12,d}")
