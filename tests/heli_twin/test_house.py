@@ -46,7 +46,7 @@ def test_registry_refuses_duplicates_and_lists_valid_names():
 def test_cli_choices_come_from_the_registries():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    assert set(SCENARIOS.names()) | {"fidelity", "all", "list"} == set(sub.choices)
+    assert set(SCENARIOS.names()) | {"fidelity", "all", "list", "export", "partition"} == set(sub.choices)
     exp = {a.dest: a for a in sub.choices["regulation"]._actions}
     assert tuple(exp["controller"].choices) == CONTROLLERS.names()
     assert tuple(exp["plant"].choices) == PLANTS.names()
