@@ -5,17 +5,19 @@ from __future__ import annotations
 import importlib
 import sys
 
-SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render")
+SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render")  #: the default run (< 15 min)
+EXTRA = ("mpqp_large",)  #: by name only: the tracking N=3 and Ts=0.05 N=5 laws (~10 min)
 
 
 def main(argv: list[str] | None = None) -> int:
     names = (argv if argv is not None else sys.argv[1:]) or list(SUBJECTS)
     if any(n in ("-h", "--help") for n in names):
-        print(f"usage: python -m benchmarks [SUBJECT ...]; subjects: {', '.join(SUBJECTS)}")
+        print(f"usage: python -m benchmarks [SUBJECT ...]; subjects: {', '.join(SUBJECTS + EXTRA)} "
+              f"(default: {', '.join(SUBJECTS)})")
         return 0
     for name in names:
-        if name not in SUBJECTS:
-            print(f"error: unknown benchmark {name!r}; valid: {', '.join(SUBJECTS)}", file=sys.stderr)
+        if name not in SUBJECTS + EXTRA:
+            print(f"error: unknown benchmark {name!r}; valid: {', '.join(SUBJECTS + EXTRA)}", file=sys.stderr)
             return 2
         print(f"\n=== benchmark: {name} ===", flush=True)
         importlib.import_module(f"benchmarks.{name}").main()

@@ -19,15 +19,33 @@ N_POINTS = 10_000
 
 
 def problems():
-    """(name, problem, PPOPT algorithms, PPOPT time limit [s]): on the two large laws PPOPT's graph
-    algorithm gets a short limit (it found nothing within 180 s on earlier runs), so the whole
-    benchmark stays within 15 minutes; the ratio is then a lower bound."""
+    """(name, problem, PPOPT algorithms, PPOPT time limit [s]) of the default run."""
     both = ("graph", "combinatorial")
     yield "regulation Ts=0.5 N=1 (P=LQR)", regulation_spec().condense(), both, 180.0
     yield "regulation Ts=0.5 N=1 (P=Q)", regulation_spec(terminal_cost="q").condense(), both, 180.0
     yield "tracking Ts=0.5 N=2", tracking_spec().condense(), both, 180.0
-    yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense(), ("graph",), 60.0
-    yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense(), ("graph",), 60.0
+
+
+def large_problems():
+    """The two large laws (``make bench BENCH=mpqp_large``, about 10 minutes here): ours only, as
+    time per region beside the N=2 law's; PPOPT found nothing within 180 s on either earlier."""
+    yield "tracking Ts=0.5 N=2", tracking_spec().condense()
+    yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense()
+    yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense()
+
+
+def main_large() -> None:
+    solve(regulation_spec().condense(), progress=False)  # load the compiled kernels first
+    base = None
+    for name, prob in large_problems():
+        t0 = time.perf_counter()
+        sol = solve(prob, progress=False)
+        elapsed = time.perf_counter() - t0
+        per = elapsed / len(sol) * 1e3
+        base = base or per
+        print(f"{name}: ours {len(sol)} regions in {elapsed:.1f} s = {per:.2f} ms per region "
+              f"({per / base:.2f}x the N=2 law's, same run); unresolved crossings {sol.info['unresolved']}",
+              flush=True)
 
 
 def _ppopt_worker(prob, algorithm, points, queue):

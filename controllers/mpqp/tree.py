@@ -32,7 +32,7 @@ MAX_DEPTH = 64
 TOL = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _slack(ab, row, theta):  # pragma: no cover
     """a'theta - b of row ``row`` of ``ab`` = [a | b], summed in four interleaved partial sums
     ((s0 + s1) + (s2 + s3), s_k over the entries i = k mod 4): four independent add chains,
