@@ -1,16 +1,18 @@
 # Two commands: `make run` (set-up + main job) and `make test` (set-up + tests).
 # Set-up is idempotent: a .venv in the repo, the package with its extras, and Debian's
-# libosmesa6 for offscreen rendering where it is missing and apt-get is available.
+# libosmesa6 for offscreen rendering and a C compiler (gcc) where they are missing and apt-get
+# is available.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-dev
 PEERS := $(VENV)/.installed-peers
 GLSTAMP := $(VENV)/.gl-checked
+CCSTAMP := $(VENV)/.cc-checked
 
 .PHONY: setup run test bench lint models clean
 
-setup: $(STAMP) $(GLSTAMP)
+setup: $(STAMP) $(GLSTAMP) $(CCSTAMP)
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,6 +22,10 @@ $(STAMP): pyproject.toml
 
 $(GLSTAMP):
 	@bash scripts/ensure_gl.sh
+	@touch $@
+
+$(CCSTAMP):
+	@bash scripts/ensure_cc.sh
 	@touch $@
 
 run: setup
