@@ -39,6 +39,28 @@ def _points(ctrl, n: int, seed: int = 0) -> np.ndarray:
     return np.vstack(out)[:n]
 
 
+def _run_thetas(ctrl) -> np.ndarray:
+    """The parameters the tracking law sees in a 60 s tracking run on the twin, law at 500 Hz."""
+    import warnings
+
+    from heli_twin import loop, scenarios
+
+    sc = scenarios.get("tracking")
+    seen = []
+    law = ExplicitMPC(tracking_spec(), sc.reference, cache_dir=cache_dir(), period_s=0.002)
+    first_move = law.first_move
+
+    def record(theta):
+        seen.append(np.array(theta))
+        return first_move(theta)
+
+    law.first_move = record
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        loop.run(sc, law, plant="twin")
+    return np.array(seen)
+
+
 def _per_call_us(fn, pts) -> float:
     ts = np.empty(len(pts))
     for k, th in enumerate(pts):
@@ -82,6 +104,11 @@ def main() -> None:
             _, _, (med, p99), _ = harness.run(exe, pts, law.m, folder, repeat=5)
             target = f" (target <= 100 ns: {'met' if med <= 100 else 'NOT met'})" if (
                 name == "tracking" and real == "double") else ""
+            if name == "tracking" and real == "double":
+                run = _run_thetas(ctrl)
+                _, _, (rmed, rp99), _ = harness.run(exe, run, law.m, folder, repeat=5)
+                target += (f"; over the {len(run)} parameters of a tracking run (law at 500 Hz, successive "
+                           f"theta close): median {rmed:.1f} ns, p99 {rp99:.1f} ns")
             print(f"C {name:10s} {real:6s}: median {med:7.1f} ns  p99 {p99:7.1f} ns{target} | Python tree "
                   f"{tree_us * 1e3:7.0f} ns = {tree_us * 1e3 / med:5.1f}x | "
                   + " | ".join(f"{k} {v:6.1f} us = {v * 1e3 / med:6.0f}x" for k, v in online.items())
