@@ -33,39 +33,49 @@ TOL = 1e-9
 
 
 @njit(cache=True, inline="always")
-def _slack(ab, row, theta):  # pragma: no cover
-    """a'theta - b of row ``row`` of ``ab`` = [a | b], summed in four interleaved partial sums
-    ((s0 + s1) + (s2 + s3), s_k over the entries i = k mod 4): four independent add chains,
-    and the order the generated C code uses, so both round alike."""
+def _slack(f, base, theta):  # pragma: no cover
+    """a'theta - b of the row [a | b] stored at f[base:base + p + 1], summed in four interleaved
+    partial sums ((s0 + s1) + (s2 + s3), s_k over the entries i = k mod 4): four independent add
+    chains, and the order the generated C code uses, so both round alike."""
     p = theta.shape[0]
     s0 = s1 = s2 = s3 = 0.0
     i = 0
     while i + 3 < p:
-        s0 += ab[row, i] * theta[i]
-        s1 += ab[row, i + 1] * theta[i + 1]
-        s2 += ab[row, i + 2] * theta[i + 2]
-        s3 += ab[row, i + 3] * theta[i + 3]
+        s0 += f[base + i] * theta[i]
+        s1 += f[base + i + 1] * theta[i + 1]
+        s2 += f[base + i + 2] * theta[i + 2]
+        s3 += f[base + i + 3] * theta[i + 3]
         i += 4
     if i < p:
-        s0 += ab[row, i] * theta[i]
+        s0 += f[base + i] * theta[i]
     if i + 1 < p:
-        s1 += ab[row, i + 1] * theta[i + 1]
+        s1 += f[base + i + 1] * theta[i + 1]
     if i + 2 < p:
-        s2 += ab[row, i + 2] * theta[i + 2]
-    return ((s0 + s1) + (s2 + s3)) - ab[row, p]
+        s2 += f[base + i + 2] * theta[i + 2]
+    return ((s0 + s1) + (s2 + s3)) - f[base + p]
+
+
+# The tree travels to the kernels as two flat arrays (numba's per-argument dispatch cost dominates
+# a call otherwise): reals = [node rows | region rows | laws | box], ints = [header | child |
+# leaf ranges | leaf items | region offsets], header = (p, m, nodes, leaves, items, regions, rows).
+_HEADER = 7
 
 
 @njit(cache=True)
-def _walk(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol):  # pragma: no cover
+def _walk(theta, f, g, tol):  # pragma: no cover
+    p, n_nodes, n_leaves, n_items = g[0], g[2], g[3], g[4]
+    child, leaf, items = _HEADER, _HEADER + 2 * n_nodes, _HEADER + 2 * n_nodes + 2 * n_leaves
+    offsets = items + n_items
+    rows = n_nodes * (p + 1)
     node = 0
     while node >= 0:
-        node = child[node, 0] if _slack(node_ab, node, theta) <= 0.0 else child[node, 1]
-    leaf = -node - 1
-    for k in range(leaf_range[leaf, 0], leaf_range[leaf, 1]):
-        r = leaf_items[k]
+        node = g[child + 2 * node] if _slack(f, node * (p + 1), theta) <= 0.0 else g[child + 2 * node + 1]
+    lf = -node - 1
+    for k in range(g[leaf + 2 * lf], g[leaf + 2 * lf + 1]):
+        r = g[items + k]
         inside = True
-        for row in range(offsets[r], offsets[r + 1]):
-            if _slack(region_ab, row, theta) > tol:
+        for row in range(g[offsets + r], g[offsets + r + 1]):
+            if _slack(f, rows + row * (p + 1), theta) > tol:
                 inside = False
                 break
         if inside:
@@ -87,16 +97,21 @@ def _first_move(theta, law, r):  # pragma: no cover
 
 
 @njit(cache=True)
-def _evaluate(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol, law,
-              out, box):  # pragma: no cover
-    for i in range(theta.shape[0]):
-        if not (box[0, i] - 1e-12 <= theta[i] <= box[1, i] + 1e-12):  # also False for NaN
+def _evaluate(theta, f, g, tol, out):  # pragma: no cover
+    p, m, n_nodes, n_regions, n_rows = g[0], g[1], g[2], g[5], g[6]
+    law = (n_nodes + n_rows) * (p + 1)
+    box = law + n_regions * m * (p + 1)
+    for i in range(p):
+        if not (f[box + i] - 1e-12 <= theta[i] <= f[box + p + i] + 1e-12):  # also False for NaN
             return -2
-    r = _walk(theta, node_ab, child, leaf_range, leaf_items, region_ab, offsets, tol)
+    r = _walk(theta, f, g, tol)
     if r >= 0:
-        u = _first_move(theta, law, r)
-        for j in range(u.shape[0]):
-            out[j] = u[j]
+        for j in range(m):
+            base = law + (r * m + j) * (p + 1)
+            s = f[base + p]
+            for i in range(p):
+                s += f[base + i] * theta[i]
+            out[j] = s
     return r
 
 
@@ -112,11 +127,16 @@ class SearchTree:
         self._out = np.empty(law.shape[1])
         p = node_ab.shape[1] - 1
         self.box = np.array([[-np.inf] * p, [np.inf] * p]) if box is None else np.ascontiguousarray(box)
+        header = [p, law.shape[1], node_ab.shape[0], leaf_range.shape[0], leaf_items.size,
+                  law.shape[0], region_ab.shape[0]]
+        self._ints = np.ascontiguousarray(np.concatenate(
+            [header, child.ravel(), leaf_range.ravel(), leaf_items, offsets]), dtype=np.int64)
+        self._reals = np.ascontiguousarray(np.concatenate(
+            [node_ab.ravel(), region_ab.ravel(), law.ravel(), self.box.ravel()]), dtype=np.float64)
 
     # --- online ------------------------------------------------------------------------
     def locate(self, theta: np.ndarray) -> int:
-        return int(_walk(theta, self.node_ab, self.child, self.leaf_range, self.leaf_items,
-                         self.region_ab, self.offsets, TOL))
+        return int(_walk(theta, self._reals, self._ints, TOL))
 
     def law_at(self, theta: np.ndarray, region: int) -> np.ndarray:
         """The first move of ``region``'s law at theta (the compiled kernel the walk uses)."""
@@ -125,8 +145,7 @@ class SearchTree:
     def evaluate(self, theta: np.ndarray) -> tuple[int, np.ndarray]:
         """(region, first m entries of U*) at theta; region -1 in no region, -2 outside the box
         (u is then stale)."""
-        r = _evaluate(theta, self.node_ab, self.child, self.leaf_range, self.leaf_items,
-                      self.region_ab, self.offsets, TOL, self.law, self._out, self.box)
+        r = _evaluate(theta, self._reals, self._ints, TOL, self._out)
         return r, self._out
 
     # --- construction and storage -------------------------------------------------------
