@@ -51,20 +51,16 @@ def gi_solve(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # prag
 
 
 @njit(cache=True)
-def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
-    q, n = G.shape
-    rhs = W + E @ theta
-    scale = 1.0
-    for i in range(q):
-        scale = max(scale, abs(rhs[i]))
-    tol = 1e-10 * scale
+def _dual_feasible_start(Hi, G, GHiG, GHiF, HiF, W, E, theta, start):  # pragma: no cover
+    """(work, k, x, lam): ``start`` (at most n rows) reduced, dropping the most negative
+    multiplier, until every multiplier is non-negative."""
+    n = G.shape[1]
     work = np.empty(n + 1, dtype=np.int64)
     k = 0
     for i in range(start.shape[0]):
         if k < n:
             work[k] = start[i]
             k += 1
-    # dual-feasible start: drop the most negative multiplier until none is negative
     x, lam = _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k)
     while k > 0:
         worst = 0
@@ -77,48 +73,86 @@ def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: n
             work[a] = work[a + 1]
         k -= 1
         x, lam = _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k)
+    return work, k, x, lam
+
+
+@njit(cache=True)
+def _most_violated(G, x, rhs, in_work, tol):  # pragma: no cover
+    """The constraint outside the working set violated most (beyond tol), or -1."""
+    viol = G @ x - rhs
+    j = -1
+    best = tol
+    for i in range(G.shape[0]):
+        if not in_work[i] and viol[i] > best:
+            best = viol[i]
+            j = i
+    return j
+
+
+@njit(cache=True)
+def _direction(Hi, G, GHi, GHiG, work, k, gj):  # pragma: no cover
+    """(z, r): the primal step direction for adding row gj, and the multipliers' rates."""
+    if k == 0:
+        return -(Hi @ gj), np.zeros(0)
+    S = _sub(GHiG, work, k)
+    b = np.empty(k)
+    for a in range(k):
+        b[a] = GHi[work[a]] @ gj
+    r = np.linalg.solve(S, b)
+    v = gj.copy()
+    for a in range(k):
+        v -= G[work[a]] * r[a]
+    return -(Hi @ v), r
+
+
+@njit(cache=True)
+def _dual_ratio(lam, r, k):  # pragma: no cover
+    """(t1, drop): the longest step before a working multiplier reaches zero, and which one."""
+    t1 = np.inf
+    drop = -1
+    for a in range(k):
+        if r[a] > 1e-14:
+            ratio = lam[a] / r[a]
+            if ratio < t1:
+                t1 = ratio
+                drop = a
+    return t1, drop
+
+
+@njit(cache=True)
+def _insert_sorted(work, k, j):  # pragma: no cover
+    pos = k
+    while pos > 0 and work[pos - 1] > j:
+        work[pos] = work[pos - 1]
+        pos -= 1
+    work[pos] = j
+
+
+@njit(cache=True)
+def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
+    q, n = G.shape
+    rhs = W + E @ theta
+    scale = 1.0
+    for i in range(q):
+        scale = max(scale, abs(rhs[i]))
+    tol = 1e-10 * scale
+    work, k, x, lam = _dual_feasible_start(Hi, G, GHiG, GHiF, HiF, W, E, theta, start)
     in_work = np.zeros(q, dtype=np.bool_)
     for a in range(k):
         in_work[work[a]] = True
     for _ in range(max_iter):
-        viol = G @ x - rhs
-        j = -1
-        best = tol
-        for i in range(q):
-            if not in_work[i] and viol[i] > best:
-                best = viol[i]
-                j = i
+        j = _most_violated(G, x, rhs, in_work, tol)
         if j < 0:
             return 0, work[:k].copy(), x, lam
         gj = G[j]
-        lam_j = 0.0
         added = False
         for _inner in range(n + q + 1):
-            if k > 0:
-                S = _sub(GHiG, work, k)
-                b = np.empty(k)
-                for a in range(k):
-                    b[a] = GHi[work[a]] @ gj
-                r = np.linalg.solve(S, b)
-                v = gj.copy()
-                for a in range(k):
-                    v -= G[work[a]] * r[a]
-                z = -(Hi @ v)
-            else:
-                r = np.zeros(0)
-                z = -(Hi @ gj)
+            z, r = _direction(Hi, G, GHi, GHiG, work, k, gj)
             gz = gj @ z
             t2 = np.inf
             if gz < -1e-10 * max(1.0, gj @ gj):
                 t2 = (gj @ x - rhs[j]) / -gz
-            t1 = np.inf
-            drop = -1
-            for a in range(k):
-                if r[a] > 1e-14:
-                    ratio = lam[a] / r[a]
-                    if ratio < t1:
-                        t1 = ratio
-                        drop = a
+            t1, drop = _dual_ratio(lam, r, k)
             if t1 == np.inf and t2 == np.inf:
                 return 1, work[:k].copy(), x, lam
             t = min(t1, t2)
@@ -126,19 +160,13 @@ def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: n
                 x = x + t * z
             for a in range(k):
                 lam[a] -= t * r[a]
-            lam_j += t
-            if t2 <= t1:
-                # insert j keeping work sorted
-                pos = k
-                while pos > 0 and work[pos - 1] > j:
-                    work[pos] = work[pos - 1]
-                    pos -= 1
-                work[pos] = j
+            if t2 <= t1:  # j joins the working set
+                _insert_sorted(work, k, j)
                 k += 1
                 in_work[j] = True
                 added = True
                 break
-            in_work[work[drop]] = False
+            in_work[work[drop]] = False  # a multiplier reached zero: its row leaves
             for a in range(drop, k - 1):
                 work[a] = work[a + 1]
                 lam[a] = lam[a + 1]
