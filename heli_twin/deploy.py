@@ -18,15 +18,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from controllers.codegen import CCode, generate
-from controllers.mpqp.firstmove import FirstMoveLaw
+from controllers.codegen.c_law import c_literal
+from controllers.errors import unknown_name
 from heli_twin import design
 from heli_twin.params import HeliParams
 from heli_twin.scenarios import SCENARIOS
 from heli_twin.sensors import DerivativeFilter
+
+if TYPE_CHECKING:  # the command line imports LAWS and REDUCTIONS: no solver stack at start-up
+    from controllers.mpqp.firstmove import FirstMoveLaw
 
 LAWS = ("regulation", "tracking")  #: the laws that can be exported (by the scenario that uses them)
 REDUCTIONS = ("none", "clip", "merge", "clip+merge")
@@ -45,10 +48,11 @@ class Export:
 
 def first_move_law(controller, reduce: str = "none") -> tuple[FirstMoveLaw, object]:
     """The ExplicitMPC's first-move law (reduced as asked) and a search tree over it."""
+    from controllers.mpqp.firstmove import FirstMoveLaw
     from controllers.mpqp.tree import SearchTree
 
     if reduce not in REDUCTIONS:
-        raise _bad("reduction", reduce, REDUCTIONS)
+        raise unknown_name("reduction", reduce, REDUCTIONS)
     law = FirstMoveLaw.from_solution(controller.solution, controller.m)
     if reduce == "none":
         return law, controller.tree  # same regions: the Python tree serves as it is
@@ -70,7 +74,7 @@ def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: s
     from heli_twin import baselines
 
     if name not in LAWS:
-        raise _bad("law", name, LAWS)
+        raise unknown_name("law", name, LAWS)
     scenario = SCENARIOS.get(name)
     model = baselines.design_params(scenario, design)
     ctrl = baselines.make("empc", scenario, params=model)
@@ -82,16 +86,6 @@ def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: s
     return Export(h, c, code, law, ctrl)
 
 
-def _bad(kind, value, valid):
-    from controllers.errors import unknown_name
-
-    return unknown_name(kind, value, valid)
-
-
-def _lit(x: float, real: str) -> str:
-    return float(x).hex() if real == "double" else f"{float(np.float32(x)):.9g}f"
-
-
 def step_code(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
     """(header, source) text of the controller step for ``ctrl`` (an ExplicitMPC) on a rig with
     ``params``' sample rate and derivative filter; ``v_op`` the design model's quiescent voltage."""
@@ -99,14 +93,14 @@ def step_code(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> 
     ts = 1.0 / params.sample_rate_hz
     every = int(round(design.TS / ts)) if ctrl.period_s is None else int(round(ctrl.period_s / ts))
     filt = DerivativeFilter(params.deriv_cutoff_hz, params.deriv_zeta, ts, n=1)
-    a, b = filt._a, filt._b
+    a, b = filt.matrices
     tracking = ctrl.tracking
     header = f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
-#define {P}_SAMPLE_S {_lit(ts, "double")} /* sample period [s] ({params.sample_rate_hz:g} Hz) */
+#define {P}_SAMPLE_S {c_literal(ts, "double")} /* sample period [s] ({params.sample_rate_hz:g} Hz) */
 #define {P}_CTRL_EVERY {every} /* samples per law evaluation (the design period, zero-order hold) */
-#define {P}_V_OP {_lit(v_op, "double")} /* quiescent voltage per motor of the design model [V] */
-#define {P}_V_MAX {_lit(params.v_max, "double")} /* amplifier saturation [V] */
+#define {P}_V_OP {c_literal(v_op, "double")} /* quiescent voltage per motor of the design model [V] */
+#define {P}_V_MAX {c_literal(params.v_max, "double")} /* amplifier saturation [V] */
 
 typedef struct {{
   {P}_real z[3][2];   /* derivative filter state per axis: [filtered angle, rate] */
@@ -130,8 +124,8 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
     apply = ("c->u[0] += du[0]; c->u[1] += du[1];" if tracking else "c->u[0] = du[0]; c->u[1] = du[1];")
     source = f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
-static const {P}_real {P}_filt_a[4] = {{{", ".join(_lit(v, real) for v in a.ravel())}}};
-static const {P}_real {P}_filt_b[2] = {{{", ".join(_lit(v, real) for v in b.ravel())}}};
+static const {P}_real {P}_filt_a[4] = {{{", ".join(c_literal(v, real) for v in a.ravel())}}};
+static const {P}_real {P}_filt_b[2] = {{{", ".join(c_literal(v, real) for v in b.ravel())}}};
 
 void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
 {{

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from controllers.errors import InvalidInputError
 from heli_twin.params import HeliParams
@@ -63,6 +62,8 @@ def zoh(a_c: np.ndarray, b_c: np.ndarray, ts: float) -> tuple[np.ndarray, np.nda
     n, m = b_c.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n], big[:n, n:] = a_c, b_c
+    from scipy.linalg import expm  # here, not at import: the command line reads the registries first
+
     e = expm(big * ts)
     return e[:n, :n], e[:n, n:]
 

@@ -61,8 +61,8 @@ def parse_slice(tracking: bool, dims: str, at: list[str] | None):
 
 
 def plot(controller, dims: tuple[int, int], fixed: dict[int, float], path: str | Path, title: str = ""):
-    """Draw and save the slice of ``controller``'s (an ExplicitMPC) partition; returns (path, polygons)."""
-    from controllers.mpqp.plot import slice_polygons
+    """Draw and save the slice of ``controller``'s (an ExplicitMPC) partition; returns (path, the
+    slice's theta)."""
     from heli_twin.plots import save
 
     sol = controller.solution
@@ -80,9 +80,8 @@ def plot(controller, dims: tuple[int, int], fixed: dict[int, float], path: str |
     names = tuple(f"{params[d][0]} [{params[d][1]}]" for d in dims)
     scale = tuple(1.0 / to_internal(params[d][1]) for d in dims)
     at = textwrap.fill(", ".join(f"{params[k][0]}={theta[k] * (1 / to_internal(params[k][1])):g}"
-                   for k in range(len(params)) if k not in dims), 90)
-    count = len(slice_polygons(sol, (i, j), theta))
-    ax = sol.plot_slice((i, j), theta, m=controller.m, contour=0, names=names, scale=scale,
-                        title=f"{title}: {count} regions in the slice\n({at})")
+                   for k in range(len(params)) if k not in dims), 72)
+    ax = sol.plot_slice((i, j), theta, m=controller.m, contour=0, names=names, scale=scale)
+    ax.set_title(f"{title}: {ax.get_title()}\n({at})", fontsize=10)  # "N regions in the slice"
     ax.figure.tight_layout()
     return save(ax.figure, path), np.asarray(theta)

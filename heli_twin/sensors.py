@@ -36,6 +36,11 @@ class DerivativeFilter:
         self._b = b[:, 0]
         self._z = np.zeros((2, n))
 
+    @property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, b) of the discrete filter z <- A z + b y, per signal (z = [filtered y, rate])."""
+        return self._a.copy(), self._b.copy()
+
     def reset(self, signal: np.ndarray, rate: np.ndarray | None = None) -> None:
         """Start in steady state at ``signal`` moving at ``rate`` (default 0)."""
         self._z[0] = signal

@@ -19,11 +19,14 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.errors import ArtifactError, InvalidInputError
-from controllers.mpqp.firstmove import FirstMoveLaw
+
+if TYPE_CHECKING:  # the generator reads the law's arrays; importing the solver stack is not needed
+    from controllers.mpqp.firstmove import FirstMoveLaw
 
 REALS = ("double", "float")
 TOL = {"double": 1e-9, "float": 1e-6}  #: region-row slack (the Python tree uses 1e-9)
@@ -57,7 +60,8 @@ class CCode:
         return h, c
 
 
-def _literal(value: float, real: str) -> str:
+def c_literal(value: float, real: str) -> str:
+    """A C literal of ``value``: exact hexadecimal for double, a float constant for float."""
     if real == "double":
         v = float(value)
         return "0.0" if v == 0.0 else v.hex()
@@ -71,7 +75,7 @@ def _array(ctype: str, name: str, values: np.ndarray, real: str | None = None, p
     if flat.size == 0:  # C forbids empty arrays: one unused element
         flat = np.zeros(1, dtype=flat.dtype)
     dims = f"[{flat.size}]"  # flat (row-major): C99 with -Wextra wants braces per dimension otherwise
-    items = [_literal(v, real) for v in flat] if real else [str(int(v)) for v in flat]
+    items = [c_literal(v, real) for v in flat] if real else [str(int(v)) for v in flat]
     lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
     return f"static const {ctype} {name}{dims} = {{\n  " + ",\n  ".join(lines) + "\n};\n"
 

@@ -18,11 +18,13 @@ tree can be built over a reduced law.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from types import SimpleNamespace
 
 import numpy as np
 
 from controllers.errors import InvalidInputError
+from controllers.mpqp.solution import region_violations
 
 SHARE_TOL = 2e-14  #: laws whose scaled coefficients differ by less share one stored law
 SAT_TOL = 1e-9  #: a first-move entry within this (relative) of one of its bounds is saturated
@@ -109,11 +111,13 @@ class FirstMoveLaw:
         """The first region holding theta (sequential search), or -1 (also outside the box)."""
         if np.any(theta < self.theta_lb - 1e-12) or np.any(theta > self.theta_ub + 1e-12):
             return -1
-        slack = self.A @ theta - self.b
-        worst = np.full(len(self), -np.inf)
-        np.maximum.at(worst, np.repeat(np.arange(len(self)), np.diff(self.offsets)), slack)
+        worst = region_violations(self.A, self.b, self._region_of_row, len(self), theta)
         inside = np.nonzero(worst <= tol)[0]
         return int(inside[0]) if inside.size else -1
+
+    @cached_property
+    def _region_of_row(self) -> np.ndarray:
+        return np.repeat(np.arange(len(self)), np.diff(self.offsets))
 
     def law_at(self, region: int, theta: np.ndarray) -> np.ndarray:
         """The first move of ``region``'s law at theta (clamped when the law is clipped)."""
@@ -139,13 +143,19 @@ class FirstMoveLaw:
         return merge(self)
 
 
+def box_scale(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Per coefficient of an affine law [F | g], the largest |theta_i| in the box (1 for g): a
+    coefficient difference times it bounds the law's difference anywhere in the box."""
+    return np.concatenate([np.maximum(np.abs(lb), np.abs(ub)), [1.0]])
+
+
 def share_laws(full: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(distinct laws, law index per region) of laws [F | g] (regions x m x p+1).
 
     Coefficients are scaled by the largest |theta_i| of the box (the constant by 1), so two
     laws with one key differ by at most SHARE_TOL (p + 1) anywhere in the box.
     """
-    scale = np.concatenate([np.maximum(np.abs(lb), np.abs(ub)), [1.0]])
+    scale = box_scale(lb, ub)
     key = np.round(full * scale / SHARE_TOL).reshape(full.shape[0], -1)
     _, first, law_of = np.unique(key, axis=0, return_index=True, return_inverse=True)
     order = np.argsort(first)  # laws in the order their first region appears
@@ -170,7 +180,7 @@ def saturated(law: FirstMoveLaw, k: int) -> np.ndarray:
     """For law k: per entry j, the index of the bound that entry equals everywhere (its first move
     is saturated), or -1 where the entry is not saturated."""
     out = np.full(law.m, -1, dtype=np.int64)
-    scale = np.concatenate([np.maximum(np.abs(law.theta_lb), np.abs(law.theta_ub)), [1.0]])
+    scale = box_scale(law.theta_lb, law.theta_ub)
     for j in range(law.m):
         cand = np.nonzero(law.bound_comp == j)[0]
         if cand.size == 0:
@@ -185,5 +195,5 @@ def saturated(law: FirstMoveLaw, k: int) -> np.ndarray:
 
 def same_entry(law: FirstMoveLaw, k1: int, k2: int, j: int) -> bool:
     """Whether entry j of laws k1 and k2 is the same affine function (to SHARE_TOL)."""
-    scale = np.concatenate([np.maximum(np.abs(law.theta_lb), np.abs(law.theta_ub)), [1.0]])
+    scale = box_scale(law.theta_lb, law.theta_ub)
     return bool(np.abs((law.laws[k1, j] - law.laws[k2, j]) * scale).sum() <= SHARE_TOL * (law.p + 1) * 10)

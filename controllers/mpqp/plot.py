@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.errors import InvalidInputError
+from controllers.mpqp.firstmove import share_laws
 
 
 def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
@@ -85,9 +86,8 @@ def plot_slice(sol, dims, fixed=None, ax=None, *, m: int | None = None, contour:
     if ax is None:
         ax = Figure(figsize=(6, 5)).subplots()
     polys = slice_polygons(sol, (i, j), fixed)
-    law = np.concatenate([sol.F[:, :m, :], sol.g[:, :m, None]], axis=2).reshape(len(sol), -1)
-    _, law_id = np.unique(np.round(law, 9), axis=0, return_inverse=True)
-    law_id = law_id.reshape(-1)
+    full = np.concatenate([sol.F[:, :m, :], sol.g[:, :m, None]], axis=2)
+    _, law_id = share_laws(full, sol.problem.theta_lb, sol.problem.theta_ub)  # as the C export shares
     colours = np.random.default_rng(0).permutation(max(int(law_id.max(initial=0)) + 1, 1))
     sx, sy = scale
     verts = [poly * [sx, sy] for _, poly in polys]

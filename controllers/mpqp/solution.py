@@ -86,11 +86,7 @@ class ExplicitSolution:
 
     def violations(self, theta) -> np.ndarray:
         """Largest violation of each region's half-spaces at theta (<= 0: inside)."""
-        t = self._theta(theta)
-        slack = self.A @ t - self.b
-        out = np.full(len(self), -np.inf)
-        np.maximum.at(out, self._region_of_row, slack)
-        return out
+        return region_violations(self.A, self.b, self._region_of_row, len(self), self._theta(theta))
 
     def in_box(self, t: np.ndarray, tol: float = 1e-12) -> bool:
         return bool(np.all(t >= self.problem.theta_lb - tol) and np.all(t <= self.problem.theta_ub + tol))
@@ -184,6 +180,14 @@ class ExplicitSolution:
             raise ArtifactError(f"{path} holds the solution of another problem (sha256 "
                                 f"{stored_prob.digest[:12]} vs {problem.digest[:12]}); solve this one")
         return cls(problem or stored_prob, arrays=arrays, info=manifest.get("info", {}))
+
+
+def region_violations(A: np.ndarray, b: np.ndarray, region_of_row: np.ndarray, n_regions: int,
+                      theta: np.ndarray) -> np.ndarray:
+    """The largest slack A theta - b of each region's rows (stacked, ``region_of_row`` says whose)."""
+    out = np.full(n_regions, -np.inf)
+    np.maximum.at(out, region_of_row, A @ theta - b)
+    return out
 
 
 def npz_path(path: str | Path) -> Path:

@@ -141,7 +141,8 @@ def test_imports_have_no_side_effects():
     res = _python("""
         import os, sys, matplotlib
         matplotlib.use("svg")
-        import heli_twin, heli_twin.plots, heli_twin.metrics, heli_twin.scenarios
+        import heli_twin, heli_twin.plots, heli_twin.metrics, heli_twin.scenarios, heli_twin.run
+        heli_twin.run.build_parser()  # the command line's start-up (its choices, before any work)
         assert "MUJOCO_GL" not in os.environ and "PYOPENGL_PLATFORM" not in os.environ, "env set"
         assert matplotlib.get_backend() == "svg", matplotlib.get_backend()
         heavy = [m for m in ("mujoco", "proxsuite", "highspy", "numba", "controllers.mpqp.solver")
