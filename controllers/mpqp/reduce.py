@@ -15,7 +15,7 @@
 
 from __future__ import annotations
 
-import logging
+from dataclasses import replace
 
 import numpy as np
 
@@ -24,7 +24,6 @@ from controllers.mpqp.firstmove import FirstMoveLaw, same_entry, saturated
 from controllers.mpqp.lp import Polytope
 from controllers.mpqp.lp import chebyshev as highs_chebyshev
 
-log = logging.getLogger(__name__)
 LP_TOL = 1e-10  #: slack allowed in the exact LP checks (unit rows)
 N_NEIGHBOURS = 40  #: unsaturated regions (nearest centres first) tried for a saturated one
 FACET_TOL = 1e-7  #: two unit rows are one facet (opposite sides) when they agree to this
@@ -48,7 +47,7 @@ def clip(law: FirstMoveLaw) -> FirstMoveLaw:
     """The clipped law: a region with a saturated first-move entry re-uses a nearby region's law
     when clamping that law gives the same first move on the whole region, and u is clamped."""
     if law.bounds.shape[0] == 0:
-        return _with(law, law.clamp, {"clipped": 0})
+        return _with(law, {"clipped": 0})
     box_a, box_b = _box_rows(law)
     sat = [saturated(law, k) for k in range(law.laws.shape[0])]
     law_of = law.law_of.copy()
@@ -66,9 +65,7 @@ def clip(law: FirstMoveLaw) -> FirstMoveLaw:
                 law_of[i] = cand
                 clipped += 1
                 break
-    out = _with(law, True, {"clipped": clipped})
-    out.law_of = law_of
-    return _drop_unused(out)
+    return _drop_unused(_with(law, {"clipped": clipped}, clamp=True, law_of=law_of))
 
 
 def _clamps_to(law: FirstMoveLaw, own: int, cand: int, sat, rows, rhs, x0) -> bool:
@@ -90,10 +87,9 @@ def _clamps_to(law: FirstMoveLaw, own: int, cand: int, sat, rows, rhs, x0) -> bo
     return True
 
 
-def _with(law: FirstMoveLaw, clamp: bool, stats: dict) -> FirstMoveLaw:
-    from dataclasses import replace
-
-    return replace(law, clamp=clamp, stats={**law.stats, **stats})
+def _with(law: FirstMoveLaw, stats: dict, **changes) -> FirstMoveLaw:
+    """A copy of ``law`` with ``changes`` and ``stats`` added to its figures."""
+    return replace(law, stats={**law.stats, **stats}, **changes)
 
 
 def _drop_unused(law: FirstMoveLaw) -> FirstMoveLaw:
