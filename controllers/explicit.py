@@ -32,8 +32,9 @@ class ExplicitMPC(MPCLaw):
 
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
                  cache: str | Path | None = None, cache_dir: str | Path | None = None,
-                 search: str = "tree", progress: bool | None = None, period_s: float | None = None) -> None:
-        super().__init__(spec, reference, period_s=period_s)
+                 search: str = "tree", progress: bool | None = None, period_s: float | None = None,
+                 observer=None) -> None:
+        super().__init__(spec, reference, observer=observer, period_s=period_s)
         if search not in SEARCHES:
             raise InvalidInputError(f"search must be one of {SEARCHES}, got {search!r}")
         if cache is not None and cache_dir is not None:
@@ -111,7 +112,7 @@ class ExplicitMPC(MPCLaw):
     def __call__(self, x, t: float = 0.0) -> np.ndarray:
         theta = self.theta(x, t)
         du, _ = self.first_move(theta)
-        return self._apply(du)
+        return self._apply(du, theta)
 
     def evaluate_batch(self, thetas) -> np.ndarray:
         """First moves at many theta (rows); NaN rows where theta lies in no region."""

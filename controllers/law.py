@@ -1,8 +1,11 @@
 """What the explicit and the online MPC share: the parameter theta and the applied input.
 
-Regulation: theta = x.  Delta-u tracking: theta = [x, u(k-1), y_ref(t)], and the
-applied input is u(k) = u(k-1) + Delta u_0.  A controller is any object with
-``reset()`` and ``__call__(x, t) -> u``.
+theta is assembled from the blocks of the spec's layout: ``x`` the state (measured, or the
+observer's estimate), ``u_prev`` u(k-1) (Delta-u form), ``ref`` the reference at t, ``d``
+the observer's disturbance estimate.  The applied input is u = Cu_z theta + v_0 (v_0 the
+first move: Delta u in the Delta-u form, u - u_s in the offset-free u form, u itself in the
+paper's regulation).  A controller is any object with ``reset()`` and ``__call__(y, t) -> u``;
+one with an observer also has ``observe(y)``, which the loop calls at every sample.
 """
 
 from __future__ import annotations
@@ -17,43 +20,83 @@ from controllers.mpc import MPCSpec
 
 
 class MPCLaw:
-    """Base of ExplicitMPC and OnlineMPC."""
+    """Base of ExplicitMPC and OnlineMPC.
+
+    ``observer``: a :class:`controllers.observer.KalmanObserver` (needed when theta has a
+    ``d`` block); ``x`` then comes from its estimate and the measured ``y`` of each call
+    only feeds it.  ``d_lb``/``d_ub`` of the spec's theta box clip the disturbance
+    estimate before it enters theta.
+    """
 
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
-                 period_s: float | None = None) -> None:
+                 observer=None, period_s: float | None = None) -> None:
         if period_s is not None and not (math.isfinite(period_s) and period_s > 0):
             raise InvalidInputError(f"period_s must be a positive number of seconds, got {period_s!r}")
         self.spec = spec
         #: the period the law is called at [s] (the closed loop reads it); None: not stated
         self.period_s = period_s
         self.m = int(spec.Bz.shape[1])
-        self.tracking = bool(np.any(spec.Cu_z))
-        self.nx = int(spec.Cx.shape[1]) if not self.tracking else int(np.count_nonzero(spec.Cx.any(axis=0)))
-        self.ny = int(spec.Az.shape[0]) - self.nx - self.m if self.tracking else 0
-        if self.tracking and reference is None:
+        self.layout = spec.layout
+        sizes = dict(self.layout)
+        self.tracking = "u_prev" in sizes  #: the Delta-u form (u(k-1) in theta)
+        self.nx = sizes["x"]
+        self.ny = sizes.get("ref", 0)
+        self.nd = sizes.get("d", 0)
+        if self.ny and reference is None:
             raise InvalidInputError("a tracking MPC needs reference=callable(t) -> y_ref")
+        if self.nd and observer is None:
+            raise InvalidInputError("an offset-free MPC (theta has a disturbance block) needs an observer")
+        if observer is not None and (observer.n != self.nx or observer.nd != self.nd):
+            raise ShapeError(f"the observer estimates {observer.n} states and {observer.nd} disturbances; "
+                             f"the law's theta has {self.nx} and {self.nd}")
         self.reference = reference
+        self.observer = observer
+        offset = 0
+        self._slices = {}
+        for name, size in self.layout:
+            self._slices[name] = slice(offset, offset + size)
+            offset += size
+        d = self._slices.get("d")
+        self._d_box = None if d is None else (spec.theta_lb[d], spec.theta_ub[d])
         self._u_prev = np.zeros(self.m)
+        if observer is not None:
+            self.observe = observer.observe  # the loop feeds every sample straight to the filter
 
     def reset(self) -> None:
         self._u_prev = np.zeros(self.m)
+        if self.observer is not None:
+            self.observer.reset()
 
-    def theta(self, x, t: float = 0.0) -> np.ndarray:
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.size != self.nx:
-            raise ShapeError(f"state must have {self.nx} entries, got {x.size}")
-        if not math.isfinite(float(x.sum())):
-            raise InvalidInputError(f"state must be finite, got {x.tolist()}")
-        if not self.tracking:
-            return x
-        ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
-        if ref.size != self.ny:
-            raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
-        return np.concatenate([x, self._u_prev, ref])
+    def theta(self, y, t: float = 0.0) -> np.ndarray:
+        """theta for measurement ``y`` at time ``t`` [s] (with an observer, after feeding it y)."""
+        y = np.asarray(y, dtype=float).reshape(-1)
+        if not math.isfinite(float(y.sum())):
+            raise InvalidInputError(f"measurement must be finite, got {y.tolist()}")
+        blocks = []
+        if self.observer is not None:
+            x, d = self.observer.estimate()
+        else:
+            if y.size != self.nx:
+                raise ShapeError(f"state must have {self.nx} entries, got {y.size}")
+            x, d = y, None
+        for name, _ in self.layout:
+            if name == "x":
+                blocks.append(x)
+            elif name == "u_prev":
+                blocks.append(self._u_prev)
+            elif name == "ref":
+                ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
+                if ref.size != self.ny:
+                    raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
+                blocks.append(ref)
+            elif name == "d":
+                blocks.append(np.clip(d, *self._d_box))
+        return np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0], dtype=float)
 
-    def _apply(self, first_move: np.ndarray) -> np.ndarray:
-        if self.tracking:
-            u = self._u_prev + first_move
-            self._u_prev = u
-            return u.copy()
-        return np.array(first_move, dtype=float)
+    def _apply(self, first_move: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """The input u = Cu_z theta + v_0; keeps u(k-1) and tells the observer."""
+        u = self.spec.Cu_z @ theta + first_move
+        self._u_prev = u
+        if self.observer is not None:
+            self.observer.set_input(u)
+        return u.copy()

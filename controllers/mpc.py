@@ -41,6 +41,25 @@ class MPCSpec:
     theta_lb: np.ndarray
     theta_ub: np.ndarray
     terminal: tuple[np.ndarray, np.ndarray] | None = None
+    #: the blocks of theta in order, (name, size): "x" the state, "u_prev" u(k-1) (Delta-u form),
+    #: "ref" the reference, "d" the disturbance estimate; None: "x" alone, or the paper's
+    #: tracking layout [x, u_prev, ref] when Cu_z is nonzero
+    parts: tuple[tuple[str, int], ...] | None = None
+    #: soft state bounds: (rho_lin, rho_quad), one slack s >= 0 (a fraction of each bound) on
+    #: every state bound of every stage, costing rho_lin s + rho_quad s^2 (an exact penalty when
+    #: rho_lin exceeds the bounds' multipliers); None: hard bounds
+    soft: tuple[float, float] | None = None
+
+    @property
+    def layout(self) -> tuple[tuple[str, int], ...]:
+        """The blocks of theta, (name, size) in order (see ``parts``)."""
+        if self.parts is not None:
+            return self.parts
+        nz, m = self.Az.shape[0], self.Bz.shape[1]
+        if not np.any(self.Cu_z):
+            return (("x", nz),)
+        nx = int(np.count_nonzero(self.Cx.any(axis=0)))
+        return (("x", nx), ("u_prev", m), ("ref", nz - nx - m))
 
     def condense(self) -> MPQP:
         nz, nv, N = self.Bz.shape[0], self.Bz.shape[1], self.N
@@ -61,7 +80,7 @@ class MPCSpec:
         Rbar = np.kron(np.eye(N), self.R)
         H = 2.0 * (Sv.T @ Qbar @ Sv + Rbar)
         F = 2.0 * Sz.T @ Qbar @ Sv
-        rows_G, rows_W, rows_E = [], [], []
+        rows_G, rows_W, rows_E, rows_scale = [], [], [], []
         # z_k for k = 0..N-1 as functions of (z0, V): Z_prev = S0 z0 + V0 V
         S0 = np.vstack([powers[0]] + powers[1:N])
         V0 = np.vstack([np.zeros((nz, N * nv)), Sv[:(N - 1) * nz]]) if N > 1 else np.zeros((nz, N * nv))
@@ -74,6 +93,7 @@ class MPCSpec:
             rows_G += [g, -g]
             rows_E += [e, -e]
             rows_W += [self.u_ub, -self.u_lb]
+            rows_scale += [np.zeros(2 * len(self.u_ub))]
         for k in range(1, N + 1):
             zk_z, zk_v = Sz[(k - 1) * nz:k * nz], Sv[(k - 1) * nz:k * nz]
             g = self.Cx @ zk_v
@@ -81,15 +101,19 @@ class MPCSpec:
             rows_G += [g, -g]
             rows_E += [e, -e]
             rows_W += [self.x_ub, -self.x_lb]
+            rows_scale += [np.abs(self.x_ub), np.abs(self.x_lb)]
         if self.terminal is not None:
             T, t = self.terminal
             zN_z, zN_v = Sz[(N - 1) * nz:], Sv[(N - 1) * nz:]
             rows_G.append(T @ zN_v)
             rows_E.append(-T @ zN_z)
             rows_W.append(t)
+            rows_scale.append(np.zeros(len(t)))
         G = np.vstack(rows_G)
         E = np.vstack(rows_E)
         W = np.concatenate(rows_W)
+        if self.soft is not None:
+            H, F, G, W, E = self._soften(H, F, G, W, E, np.concatenate(rows_scale))
         # drop rows that no (U, theta) can violate (infinite bounds) and exact duplicates
         finite = np.isfinite(W)
         G, E, W = G[finite], E[finite], W[finite]
@@ -99,6 +123,27 @@ class MPCSpec:
         nonzero = np.abs(np.hstack([G, E])).max(axis=1) > 0
         keep = first[nonzero[first]]
         return MPQP(H, F, G[keep], W[keep], E[keep], self.theta_lb, self.theta_ub)
+
+    def _soften(self, H, F, G, W, E, scale):
+        """Add the slack as the last decision, shifted by c = rho_lin / (2 rho_quad) so that the
+        linear penalty becomes part of the quadratic one: rho_lin s + rho_quad s^2 =
+        rho_quad (s + c)^2 - const; with s' = s + c >= c the rows read G U - scale s' <= W - scale c."""
+        rho_lin, rho_quad = (float(v) for v in self.soft)
+        if not (rho_lin >= 0 and rho_quad > 0 and np.isfinite(rho_lin + rho_quad)):
+            raise InvalidInputError(f"soft=(rho_lin, rho_quad) needs rho_lin >= 0 and rho_quad > 0, got {self.soft}")
+        c = rho_lin / (2.0 * rho_quad)
+        nu = H.shape[0]
+        H2 = np.zeros((nu + 1, nu + 1))
+        H2[:nu, :nu] = H
+        H2[nu, nu] = 2.0 * rho_quad
+        F2 = np.hstack([F, np.zeros((F.shape[0], 1))])
+        scale = np.where(np.isfinite(scale), scale, 0.0)
+        G2 = np.hstack([G, -scale[:, None]])
+        W2 = W - scale * c
+        row = np.zeros((1, nu + 1))
+        row[0, nu] = -1.0  # s' >= c
+        return (H2, F2, np.vstack([G2, row]), np.concatenate([W2, [-c]]),
+                np.vstack([E, np.zeros((1, E.shape[1]))]))
 
 
 def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -145,8 +190,7 @@ def regulation(A, B, Q, R, N, x_lb, x_ub, u_lb, u_ub, terminal_cost: str = "lqr"
     """Set-point regulation (paper 3.3.1): theta = x(k), decisions u_0..u_{N-1}."""
     A, B, Q, R = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
     n, m = B.shape
-    if terminal_cost not in TERMINAL_COSTS:
-        raise InvalidInputError(f"terminal_cost must be one of {TERMINAL_COSTS}, got {terminal_cost!r}")
+    _check_terminal(terminal_cost)
     P, K = dlqr(A, B, Q, R)
     if terminal_cost == "q":
         P = Q
@@ -161,14 +205,17 @@ def regulation(A, B, Q, R, N, x_lb, x_ub, u_lb, u_ub, terminal_cost: str = "lqr"
                    terminal=term)
 
 
-def tracking(A, B, C, Q, R, N, x_lb, x_ub, u_lb, u_ub, y_lb, y_ub) -> MPCSpec:
+def tracking(A, B, C, Q, R, N, x_lb, x_ub, u_lb, u_ub, y_lb, y_ub, terminal_cost: str = "lqr") -> MPCSpec:
     """Delta-u tracking (paper eq. 17-18): theta = [x(k), u(k-1), y_ref(k)].
 
     Cost on e_k = x_k - [y_ref; 0] with the regulation Q (positions follow the
     reference, rates go to zero) for k = 1..N, R on Delta u; bounds on x_1..x_N and
-    on u_k = u(k-1) + sum Delta u for every stage.
+    on u_k = u(k-1) + sum Delta u for every stage.  Terminal cost: ``"lqr"`` the Riccati
+    solution of the Delta-u error system (state [x - C' y_ref, u(k-1)], input Delta u, the
+    same Q and R), ``"q"`` the stage cost (the paper's P = Q).
     """
     A, B, C, Q, R = (np.asarray(M, dtype=float) for M in (A, B, C, Q, R))
+    _check_terminal(terminal_cost)
     n, m = B.shape
     ny = C.shape[0]
     nz = n + m + ny
@@ -179,12 +226,131 @@ def tracking(A, B, C, Q, R, N, x_lb, x_ub, u_lb, u_ub, y_lb, y_ub) -> MPCSpec:
     Bz = np.vstack([B, np.eye(m), np.zeros((ny, m))])
     Me = np.hstack([np.eye(n), np.zeros((n, m)), -C.T])  # e = x - C' y_ref
     Qz = Me.T @ Q @ Me
+    Pz = Qz
+    if terminal_cost == "lqr":
+        Ae, Be, Qe = delta_u_system(A, B, Q)
+        P, _ = dlqr(Ae, Be, Qe, R)
+        Mae = np.vstack([Me, np.hstack([np.zeros((m, n)), np.eye(m), np.zeros((m, ny))])])
+        Pz = Mae.T @ P @ Mae
     # u_k = u_prev(z_k) + dv_k
     Cu_z = np.hstack([np.zeros((m, n)), np.eye(m), np.zeros((m, ny))])
     Cx = np.hstack([np.eye(n), np.zeros((n, m + ny))])
     lb = np.concatenate([x_lb, u_lb, y_lb])
     ub = np.concatenate([x_ub, u_ub, y_ub])
-    return MPCSpec(Az=Az, Bz=Bz, Qz=Qz, Pz=Qz, R=R, N=int(N), Cu_z=Cu_z, Cu_v=np.eye(m),
+    return MPCSpec(Az=Az, Bz=Bz, Qz=Qz, Pz=_sym(Pz), R=R, N=int(N), Cu_z=Cu_z, Cu_v=np.eye(m),
                    u_lb=np.asarray(u_lb, float), u_ub=np.asarray(u_ub, float), Cx=Cx,
                    x_lb=np.asarray(x_lb, float), x_ub=np.asarray(x_ub, float),
-                   theta_lb=lb, theta_ub=ub)
+                   theta_lb=lb, theta_ub=ub, parts=(("x", n), ("u_prev", m), ("ref", ny)))
+
+
+def _check_terminal(terminal_cost: str) -> None:
+    if terminal_cost not in TERMINAL_COSTS:
+        raise InvalidInputError(f"terminal_cost must be one of {TERMINAL_COSTS}, got {terminal_cost!r}")
+
+
+def _sym(M: np.ndarray) -> np.ndarray:
+    return 0.5 * (M + M.T)
+
+
+def delta_u_system(A, B, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A_e, B_e, Q_e) of the Delta-u error system: state [x, u(k-1)], input Delta u."""
+    n, m = B.shape
+    Ae = np.block([[A, B], [np.zeros((m, n)), np.eye(m)]])
+    Be = np.vstack([B, np.eye(m)])
+    Qe = np.zeros((n + m, n + m))
+    Qe[:n, :n] = Q
+    return Ae, Be, Qe
+
+
+def steady_state_map(A, B, Bd, Cr) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The target calculation: (M_xr, M_xd, M_ur, M_ud) with x_s = M_xr r + M_xd d and
+    u_s = M_ur r + M_ud d the steady state of x+ = A x + B u + B_d d with C_r x_s = r.
+
+    Needs as many tracked outputs as inputs and no transmission zero of (A, B, C_r) at 1.
+    """
+    A, B, Bd, Cr = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, Cr))
+    n, m = B.shape
+    nr = Cr.shape[0]
+    if nr != m or Cr.shape[1] != n or Bd.shape[0] != n:
+        raise InvalidInputError(f"the target calculation needs as many tracked outputs as inputs ({m}) "
+                                f"and C_r of {n} columns, B_d of {n} rows; got C_r {Cr.shape}, B_d {Bd.shape}")
+    M = np.block([[A - np.eye(n), B], [Cr, np.zeros((nr, m))]])
+    if np.linalg.cond(M) > 1e12:
+        raise InvalidInputError("the target calculation has no unique steady state: (A, B, C_r) has a "
+                                "transmission zero at 1 (choose other tracked outputs)")
+    T = np.linalg.inv(M)
+    return T[:n, n:], -T[:n, :n] @ Bd, T[n:, n:], -T[n:, :n] @ Bd
+
+
+def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_lb=None, r_ub=None,
+                x_theta_lb=None, x_theta_ub=None, delta_u: bool = True,
+                terminal_cost: str = "lqr") -> MPCSpec:
+    """Offset-free MPC on the model x+ = A x + B u + B_d d with a constant disturbance d.
+
+    theta = [x, u(k-1) (Delta-u form), r (when r_lb/r_ub are given), d]: the state and the
+    disturbance come from an observer, r are the set points of the tracked outputs C_r x.
+    The cost penalizes the deviation from the target (x_s, u_s) of :func:`steady_state_map`:
+    x_k - x_s with Q for k = 1..N and, in the Delta-u form, Delta u with R (terminal cost the
+    Riccati solution of the Delta-u error system [x - x_s, u(k-1) - u_s]), or, in the u form,
+    u_k - u_s with R (terminal cost the LQR of (A, B, Q, R)); ``terminal_cost="q"``: P = Q.
+    The constraints bound the absolute x_k and u_k, so the law is exact for the original
+    bounds whatever the target.  The decision of the u form is v = u - u_s (the applied input
+    is u_s + v, i.e. Cu_z theta + v); of the Delta-u form, Delta u.
+    """
+    A, B, Bd, Cr, Q, R = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, Cr, Q, R))
+    _check_terminal(terminal_cost)
+    n, m = B.shape
+    nd = Bd.shape[1]
+    track = r_lb is not None or r_ub is not None
+    if track and (r_lb is None or r_ub is None):
+        raise InvalidInputError("give both r_lb and r_ub (the set points' box), or neither")
+    Mxr, Mxd, Mur, Mud = steady_state_map(A, B, Bd, Cr)
+    nr = Cr.shape[0] if track else 0
+    if not track:
+        Mxr, Mur = Mxr[:, :0], Mur[:, :0]
+    x_lb, x_ub, u_lb, u_ub = (np.asarray(v, dtype=float) for v in (x_lb, x_ub, u_lb, u_ub))
+    th_x_lb = x_lb if x_theta_lb is None else np.asarray(x_theta_lb, dtype=float)
+    th_x_ub = x_ub if x_theta_ub is None else np.asarray(x_theta_ub, dtype=float)
+    nu_prev = m if delta_u else 0
+    nz = n + nu_prev + nr + nd
+    Z = np.zeros
+    ix, iu, ir, id_ = 0, n, n + nu_prev, n + nu_prev + nr  # block offsets in theta
+    Az = np.eye(nz)
+    Az[:n, :n] = A
+    Az[:n, id_:] = Bd
+    Bz = Z((nz, m))
+    Bz[:n] = B
+    Cu_z = Z((m, nz))
+    if delta_u:
+        Az[:n, iu:ir] = B
+        Bz[iu:ir] = np.eye(m)
+        Cu_z[:, iu:ir] = np.eye(m)
+    else:  # u = u_s(r, d) + v
+        Az[:n, ir:id_] = B @ Mur
+        Az[:n, id_:] += B @ Mud
+        Cu_z[:, ir:id_], Cu_z[:, id_:] = Mur, Mud
+    Mx = Z((n, nz))  # z -> x - x_s
+    Mx[:, ix:iu] = np.eye(n)
+    Mx[:, ir:id_], Mx[:, id_:] = -Mxr, -Mxd
+    Qz = Mx.T @ Q @ Mx
+    if delta_u:
+        Mu = Z((m, nz))  # z -> u(k-1) - u_s
+        Mu[:, iu:ir] = np.eye(m)
+        Mu[:, ir:id_], Mu[:, id_:] = -Mur, -Mud
+        Me = np.vstack([Mx, Mu])
+        Ae, Be, Qe = delta_u_system(A, B, Q)
+        P = dlqr(Ae, Be, Qe, R)[0] if terminal_cost == "lqr" else None
+    else:
+        Me = Mx
+        P = dlqr(A, B, Q, R)[0] if terminal_cost == "lqr" else None
+    Pz = Qz if P is None else Me.T @ P @ Me
+    Cx = Z((n, nz))
+    Cx[:, :n] = np.eye(n)
+    parts = [("x", n)] + ([("u_prev", m)] if delta_u else []) + ([("ref", nr)] if track else []) + [("d", nd)]
+    lb = [th_x_lb] + ([u_lb] if delta_u else []) + ([np.asarray(r_lb, float)] if track else []) + \
+        [np.asarray(d_lb, float)]
+    ub = [th_x_ub] + ([u_ub] if delta_u else []) + ([np.asarray(r_ub, float)] if track else []) + \
+        [np.asarray(d_ub, float)]
+    return MPCSpec(Az=Az, Bz=Bz, Qz=_sym(Qz), Pz=_sym(Pz), R=R, N=int(N), Cu_z=Cu_z, Cu_v=np.eye(m),
+                   u_lb=u_lb, u_ub=u_ub, Cx=Cx, x_lb=x_lb, x_ub=x_ub,
+                   theta_lb=np.concatenate(lb), theta_ub=np.concatenate(ub), parts=tuple(parts))

@@ -19,8 +19,8 @@ from controllers.mpqp.qp import QPOracle, QPStatus
 
 class OnlineMPC(MPCLaw):
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
-                 exact: bool = True, period_s: float | None = None) -> None:
-        super().__init__(spec, reference, period_s=period_s)
+                 exact: bool = True, period_s: float | None = None, observer=None) -> None:
+        super().__init__(spec, reference, observer=observer, period_s=period_s)
         self.problem = spec.condense()
         self._oracle = QPOracle(self.problem)
         self.exact = exact
@@ -46,4 +46,4 @@ class OnlineMPC(MPCLaw):
         if du is None:
             self.infeasible_count += 1
             du = np.zeros(self.m)  # infeasible QP: hold (Delta u = 0) / zero input
-        return self._apply(du)
+        return self._apply(du, theta)

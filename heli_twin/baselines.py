@@ -41,13 +41,14 @@ LQR_R = 0.05 * np.eye(2)
 
 @dataclass(frozen=True)
 class ControllerEntry:
-    """A registered controller: ``build(scenario, params, period_s)`` makes one."""
+    """A registered controller: ``build(scenario, params, period_s, design)`` makes one."""
 
     name: str
     description: str
-    build: Callable[[Scenario, HeliParams, float], object]
+    build: Callable[[Scenario, HeliParams, float, MPCDesign], object]
     at_sample_rate: bool = False  #: runs at the sensor rate (else at the design period)
     in_all: bool = False  #: part of ``python -m heli_twin.run all``
+    mpc: bool = False  #: an MPC law (takes the MPCDesign)
 
     def period_s(self, params: HeliParams, every_sample: bool = False) -> float:
         """The period it is called at [s]: the sample period, or the design period design.TS."""
@@ -68,35 +69,86 @@ def design_params(scenario: Scenario, params: HeliParams | None = None) -> HeliP
     return params
 
 
-def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, every_sample: bool = False):
+@dataclass(frozen=True)
+class MPCDesign:
+    """The design choices of the MPC laws (``empc`` and ``mpc``)."""
+
+    terminal_cost: str = "lqr"  #: "lqr" (Riccati of the error system) or "q" (the paper's P = Q)
+    offset_free: bool = True  #: disturbance model, Kalman filter and target calculation
+    lag: bool = True  #: the thrust lag in the design model when the rig has one
+    soft_states: bool = False  #: exact-penalty slack on the state bounds
+    compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
+
+    @classmethod
+    def paper(cls) -> MPCDesign:
+        """The paper's laws as printed: P = Q for tracking, no observer, no lag, hard bounds."""
+        return cls(terminal_cost="q", offset_free=False, lag=False, compensate=False)
+
+
+DEFAULT_DESIGN = MPCDesign()
+
+
+def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, every_sample: bool = False,
+         design: MPCDesign | None = None):
     """The controller ``name`` for ``scenario``, designed on ``params`` (default: paper), called at
-    its registered period (or at every sample); the object's ``period_s`` says which."""
+    its registered period (or at every sample); the object's ``period_s`` says which, its
+    ``v_op`` the quiescent voltage of the design model that the loop adds to its output."""
     entry = CONTROLLERS.get(name)
     params = design_params(scenario, params)
-    return entry.build(scenario, params, entry.period_s(params, every_sample))
+    design = design or DEFAULT_DESIGN
+    ctrl = entry.build(scenario, params, entry.period_s(params, every_sample), design)
+    ctrl.v_op = params.v_op
+    if entry.mpc and design.compensate:
+        from heli_twin.compensation import ThrustCompensation
+
+        ctrl.input_map = ThrustCompensation(params.v_op)
+    return ctrl
 
 
-def _mpc_spec(scenario: Scenario, params: HeliParams):
+def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT_DESIGN):
+    """The MPC problem ``scenario`` needs (tracking or regulation), designed on ``params``."""
     from heli_twin.problems import regulation_spec, tracking_spec
 
-    return tracking_spec(params) if scenario.tracking else regulation_spec(params)
+    opts = dict(offset_free=design.offset_free, lag=design.lag and params.motor_tau_s > 0,
+                soft_states=design.soft_states)
+    if scenario.tracking:
+        return tracking_spec(params, terminal_cost=design.terminal_cost, **opts)
+    return regulation_spec(params, terminal_cost="lqr", **opts)
 
 
-def _empc(scenario: Scenario, params: HeliParams, period_s: float):
+def _law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
+    """(spec, reference, observer) of the MPC laws."""
+    from heli_twin.problems import TRACKED, observer
+
+    spec = mpc_spec(scenario, params, design)
+    sizes = dict(spec.layout)
+    obs = None
+    if "d" in sizes:
+        block = max(1, int(round(period_s * params.sample_rate_hz)))
+        obs = observer(params, lag=sizes["x"] > 6, block=block)
+    ref = None
+    if "ref" in sizes:
+        ref = scenario.reference
+        if sizes["ref"] == len(TRACKED):
+            ref = lambda t, r=scenario.reference: r(t)[list(TRACKED)]  # noqa: E731
+    return spec, ref, obs
+
+
+def _empc(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     from controllers.explicit import ExplicitMPC
 
-    ref = scenario.reference if scenario.tracking else None
-    return ExplicitMPC(_mpc_spec(scenario, params), ref, cache_dir=cache_dir(), period_s=period_s)
+    spec, ref, obs = _law_parts(scenario, params, period_s, design)
+    return ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=period_s, observer=obs)
 
 
-def _mpc(scenario: Scenario, params: HeliParams, period_s: float):
+def _mpc(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     from controllers.online import OnlineMPC
 
-    ref = scenario.reference if scenario.tracking else None
-    return OnlineMPC(_mpc_spec(scenario, params), ref, period_s=period_s)
+    spec, ref, obs = _law_parts(scenario, params, period_s, design)
+    return OnlineMPC(spec, ref, period_s=period_s, observer=obs)
 
 
-def _pid(scenario: Scenario, params: HeliParams, period_s: float):
+def _pid(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     from controllers.pid import CascadePID, Gains
 
     g = {loop: Gains(*gains) for loop, gains in PID_GAINS.items()}
@@ -105,7 +157,7 @@ def _pid(scenario: Scenario, params: HeliParams, period_s: float):
                       ref_c=0, ref_o=2, inner_limit=PITCH_SETPOINT_LIMIT)
 
 
-def _lqr(scenario: Scenario, params: HeliParams, period_s: float):
+def _lqr(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     from controllers.lqr import LQRI
     from heli_twin.linear import continuous
 
@@ -115,10 +167,10 @@ def _lqr(scenario: Scenario, params: HeliParams, period_s: float):
 
 
 CONTROLLERS.add("empc", ControllerEntry(
-    "empc", "explicit MPC (mpQP law, search tree), at the design period", _empc, in_all=True))
+    "empc", "explicit MPC (mpQP law, search tree), at the design period", _empc, in_all=True, mpc=True))
 CONTROLLERS.add("pid", ControllerEntry(
     "pid", "Quanser-style cascade PID, at the sample rate", _pid, at_sample_rate=True, in_all=True))
 CONTROLLERS.add("lqr", ControllerEntry(
     "lqr", "Quanser's LQR with integral action, at the sample rate", _lqr, at_sample_rate=True))
 CONTROLLERS.add("mpc", ControllerEntry(
-    "mpc", "the same MPC solved online by proxsuite, at the design period", _mpc))
+    "mpc", "the same MPC solved online by proxsuite, at the design period", _mpc, mpc=True))

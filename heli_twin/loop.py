@@ -50,7 +50,12 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
 
     ``plant``: a registered plant name (built for ``profile``, with the ADS installed when the
     scenario runs it) or a Plant object (its own parameters).  The controller is called every
-    ``controller.period_s`` seconds (or ``ctrl_period_s``), a whole multiple of the sample period.
+    ``controller.period_s`` seconds (or ``ctrl_period_s``), a whole multiple of the sample period;
+    one with an ``observe`` method gets every sample's measurement through it, one with an
+    ``input_map(u, y)`` has its held output mapped at every sample (a static compensation).  The motor
+    voltages are the controller's ``v_op`` (the quiescent voltage of its design model, as on the
+    rig) plus its output; a controller without ``v_op`` gets the plant's own (recorded in the
+    trajectory's ``meta["v_op_source"]``), which hides any gravity mismatch.
     """
     params = _params(plant, profile)
     if scenario.ads is not None and not params.ads_installed:
@@ -76,7 +81,12 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     ads = np.zeros(n)
     times = []
     u = np.zeros(2)
-    v_max, v_op = params.v_max, sim.v_op
+    v_max, v_plant = params.v_max, sim.v_op
+    v_op = getattr(controller, "v_op", None)
+    v_op_source = "controller" if v_op is not None else "plant"
+    v_op = float(v_plant if v_op is None else v_op)
+    observe = getattr(controller, "observe", None)
+    input_map = getattr(controller, "input_map", None)
     clip = 0
     events = []
     pending = list(scenario.disturbances)  # sorted by start time
@@ -90,23 +100,26 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             ads_on = ads_on or dist.kind == "ads"
         x_true = sim.state()
         y = sensors.measure(x_true)
+        if observe is not None:
+            observe(y)
         if k % ctrl_every == 0:
             t0 = time.perf_counter_ns()
             u = np.asarray(controller(y, t), dtype=float)
             times.append(time.perf_counter_ns() - t0)
-        v0, v1, clipped = amplifier(v_op, u, v_max)
+        v0, v1, clipped = amplifier(v_op, u if input_map is None else input_map(u, y), v_max)
         clip += clipped
         xs[k] = x_true
         volts[k, 0], volts[k, 1] = v0, v1
         if ads_on:
             ads[k] = sim.ads_position()
-        sim.step((v0 - v_op, v1 - v_op), ts)
+        sim.step((v0 - v_plant, v1 - v_plant), ts)
     wall = time.perf_counter() - t_wall
     us = volts - v_op
     meta = {"scenario": scenario.name, "controller": controller_name or type(controller).__name__,
             "plant": plant if isinstance(plant, str) else type(plant).__name__,
             "profile": profile if isinstance(profile, str) and isinstance(plant, str) else "custom",
-            "ctrl_period_s": ctrl_every * ts, "every_sample": ctrl_every == 1, "clip_count": clip,
+            "ctrl_period_s": ctrl_every * ts, "v_op": v_op, "v_op_source": v_op_source,
+            "every_sample": ctrl_every == 1, "clip_count": clip,
             "sim_time_s": duration, "wall_time_s": wall, "events": events,
             "outside_count": int(getattr(controller, "outside_count", 0))}
     log.info("%s/%s on %s: %.1f s simulated in %.2f s", scenario.name, meta["controller"], meta["plant"],

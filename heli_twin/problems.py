@@ -1,34 +1,151 @@
-"""The paper's two MPC problems on the helicopter model (section 3.3), as MPC specs.
+"""The helicopter's MPC problems (paper section 3.3) and their offset-free versions, as MPC specs.
 
 Regulation (3.3.1): |u| <= 24 V, |x| <= [27.5 deg, 60 deg, 360 deg, 45 deg/s x 3],
 Q = diag(100, 1, 10, 0, 0, 2) (the paper prints "diag([100110002])"), R = 0.05 I,
 Ts = 0.5 s, N = 1, terminal cost the discrete LQR solution (P = Q as an option).
 Tracking (3.3.2): Delta-u form, theta = [x, u(k-1), y_ref] (11 entries), the same Q
-on the error and R on Delta u, the same bounds, Ts = 0.5 s, N = 2.
+on the error and R on Delta u, the same bounds, Ts = 0.5 s, N = 2; terminal cost the
+Riccati solution of the Delta-u error system (``"q"``: the paper's P = Q).
+
+Offset-free versions (``offset_free=True``): the design model carries a constant
+disturbance d = [d_eps, d_p, d_lambda], a generalized acceleration on each axis [rad/s^2]
+(see :data:`DISTURBANCE_BOUND`), estimated with the state by the Kalman filter of
+:func:`observer` from the three encoder angles.  Every mismatch that leaves an offset on
+this rig is a constant torque about an axis (counterweight or ADS mass, thrust constant
+near hover, cable drag on travel): three torques for three measured angles (as many
+disturbances as outputs, the condition of Pannocchia and Rawlings 2003 for zero offset in
+every output).  The targets hold eps and lambda at their set points; pitch settles where
+the travel torque needs it.  With ``lag=True`` the model has the rig's first-order thrust
+lag (states [x, V_f, V_b], the thrusts' voltages relative to V_op, discretized exactly).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 
-from controllers.mpc import MPCSpec, regulation, tracking
+from controllers.mpc import MPCSpec, offset_free, regulation, tracking
 from heli_twin.design import TS, U_BOUND, X_BOUND, Q, R
-from heli_twin.linear import LinearModel
+from heli_twin.linear import LinearModel, continuous, continuous_with_lag, zoh
 from heli_twin.params import HeliParams
 
-__all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_spec"]
+__all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_spec", "observer",
+           "DISTURBANCE_BOUND"]
+
+#: the box of the disturbance estimate in theta [rad/s^2] (eps, p, lambda): 2 rad/s^2 on
+#: elevation is 2.5x the torque of a counterweight 10 % off (0.82 rad/s^2), the ADS swing
+#: is 0.26 rad/s^2; estimates beyond the box are clipped to it
+DISTURBANCE_BOUND = np.array([2.0, 2.0, 0.5])
+TRACKED = (0, 2)  #: the outputs with set points: eps and lambda
+LAG_BOUND = U_BOUND  #: |V_f|, |V_b| box of the lag states in theta [V]
+#: soft state bounds (rho_lin, rho_quad) per unit of slack (a fraction of each bound): a 1 %
+#: violation costs 100, the cost of a 58 deg elevation error under Q: an exact penalty
+SOFT = (1.0e4, 1.0e3)
+
+
+def _soft(spec: MPCSpec, soft_states: bool) -> MPCSpec:
+    return dataclasses.replace(spec, soft=SOFT) if soft_states else spec
+
+
+def _model(params: HeliParams, lag: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous (A_c, B_c, B_d) of the design model; lag states when asked and present."""
+    if lag and params.motor_tau_s > 0:
+        a, b = continuous_with_lag(params)
+    else:
+        a, b, _ = continuous(params)
+    bd = np.zeros((a.shape[0], 3))
+    bd[3:6] = np.eye(3)  # accelerations on the three rates
+    return a, b, bd
+
+
+def _discrete(params: HeliParams, ts: float, lag: bool):
+    a, b, bd = _model(params, lag)
+    ad, bdd = zoh(a, np.hstack([b, bd]), ts)
+    return ad, bdd[:, :2], bdd[:, 2:]
+
+
+def _bounds(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x bounds, theta box of x) for n states: the paper's |x| bounds, lag states unbounded
+    in the constraints and within +-LAG_BOUND in the box."""
+    xb = np.concatenate([X_BOUND, np.full(n - 6, np.inf)])
+    box = np.concatenate([X_BOUND, np.full(n - 6, LAG_BOUND)])
+    return -xb, xb, -box, box
+
+
+def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool) -> MPCSpec:
+    a, b, bd = _discrete(params, ts, lag)
+    n = a.shape[0]
+    cr = np.zeros((len(TRACKED), n))
+    for i, j in enumerate(TRACKED):
+        cr[i, j] = 1.0
+    q = np.zeros((n, n))
+    q[:6, :6] = Q
+    x_lb, x_ub, box_lb, box_ub = _bounds(n)
+    u = np.full(2, U_BOUND)
+    ref = dict(r_lb=-X_BOUND[list(TRACKED)], r_ub=X_BOUND[list(TRACKED)]) if delta_u else {}
+    return offset_free(a, b, bd, cr, q, R, horizon, x_lb, x_ub, -u, u, -DISTURBANCE_BOUND, DISTURBANCE_BOUND,
+                       x_theta_lb=box_lb, x_theta_ub=box_ub, delta_u=delta_u, terminal_cost=terminal_cost,
+                       **ref)
 
 
 def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 1,
-                    terminal_cost: str = "lqr", terminal_set: bool = False) -> MPCSpec:
-    lin = LinearModel.from_params(params or HeliParams.profile("paper"), ts)
+                    terminal_cost: str = "lqr", terminal_set: bool = False, *, offset_free: bool = False,
+                    lag: bool = False, soft_states: bool = False) -> MPCSpec:
+    """The regulation problem; ``offset_free``: theta = [x, d] (with ``lag``, x has the lag states);
+    ``soft_states``: the state bounds as an exact penalty (:data:`SOFT`)."""
+    params = params or HeliParams.profile("paper")
+    if offset_free or lag:
+        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False), soft_states)
+    lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
-    return regulation(lin.a, lin.b, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
-                      terminal_cost=terminal_cost, terminal_set=terminal_set)
+    return _soft(regulation(lin.a, lin.b, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
+                            terminal_cost=terminal_cost, terminal_set=terminal_set), soft_states)
 
 
-def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 2) -> MPCSpec:
-    lin = LinearModel.from_params(params or HeliParams.profile("paper"), ts)
+def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 2,
+                  terminal_cost: str = "lqr", *, offset_free: bool = False, lag: bool = False,
+                  soft_states: bool = False) -> MPCSpec:
+    """The tracking problem; ``offset_free``: theta = [x, u(k-1), (eps_ref, lambda_ref), d]."""
+    params = params or HeliParams.profile("paper")
+    if offset_free or lag:
+        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True), soft_states)
+    lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
-    return tracking(lin.a, lin.b, lin.c, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
-                    -X_BOUND[:3], X_BOUND[:3])
+    return _soft(tracking(lin.a, lin.b, lin.c, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
+                          -X_BOUND[:3], X_BOUND[:3], terminal_cost=terminal_cost), soft_states)
+
+
+#: encoders assumed by the observer's measurement noise when the profile has ideal sensors
+#: (the lab rig's counts/rev)
+DESIGN_ENCODERS = (4096, 4096, 8192)
+ACCEL_NOISE = 2.0  #: process noise on each axis' acceleration, std [rad/s^2]
+#: random-walk intensity of the disturbance per axis (eps, p, lambda), std [rad/s^2 per sqrt(s)]
+DISTURBANCE_DRIFT = np.array([1.0, 0.03, 0.01])
+LAG_NOISE = 0.05  #: process noise on the lag states per sample, std [V]
+
+
+def observer(params: HeliParams, *, lag: bool = False, block: int | None = None):
+    """The steady-state Kalman filter of the offset-free laws, at the sensors' sample rate.
+
+    Measures the three encoder angles (the first three entries of the loop's measurement);
+    noise: quantization of the profile's encoders (uniform, variance res^2 / 12) or of
+    DESIGN_ENCODERS when the profile is ideal.  ``block``: samples per controller period.
+    """
+    from controllers.observer import KalmanObserver
+
+    ts = 1.0 / params.sample_rate_hz
+    a, b, bd = _discrete(params, ts, lag)
+    n = a.shape[0]
+    c = np.zeros((3, n))
+    c[:, :3] = np.eye(3)
+    counts = np.array(params.encoder_counts or DESIGN_ENCODERS, dtype=float)
+    res = 2.0 * math.pi / counts
+    rv = np.diag(res ** 2 / 12.0)
+    q = np.zeros(n + 3)
+    q[3:6] = (ACCEL_NOISE * ts) ** 2  # rate increments
+    q[6:n] = LAG_NOISE ** 2
+    q[n:] = DISTURBANCE_DRIFT ** 2 * ts
+    block = block or int(round(TS / ts))
+    return KalmanObserver(a, b, bd, c, np.diag(q), rv, outputs=(0, 1, 2), block=block)

@@ -149,7 +149,8 @@ def _run_one(scenario_name: str, controller: str, plant: str, profile: str, dura
     from heli_twin import baselines, loop
 
     sc = SCENARIOS.get(scenario_name)
-    ctrl = baselines.make(controller, sc, every_sample=every_sample)
+    # the design model is the profile's own (the rig's lag and damping when it has them)
+    ctrl = baselines.make(controller, sc, params=PROFILES[profile], every_sample=every_sample)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # counted in outside_count instead
         return loop.run(sc, ctrl, plant=plant, profile=profile, duration_s=duration,

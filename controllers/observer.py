@@ -1,0 +1,119 @@
+"""A steady-state Kalman filter for offset-free control: state and constant disturbance.
+
+The model, at the sample period of the sensors (not the controller's period):
+
+    x+ = A x + B u + B_d d + w,   d+ = d + w_d,   y = C x + v
+
+with w, w_d, v white (covariances ``Qw`` over the augmented state [x, d], ``Rv``).
+The filter keeps the filtered estimate a = [x^, d^] after each sample:
+
+    a_k = Phi a_{k-1} + Gamma u_{k-1} + L y_k,   Phi = (I - L C_a) A_a,  Gamma = (I - L C_a) B_a
+
+where u_{k-1} is the input held over the last sample (the controller's zero-order hold).
+Samples are buffered and folded in at :meth:`estimate` in one product per block of the
+hold's length (``block``), which equals the sample-by-sample recursion to round-off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+from controllers.errors import InvalidInputError, ShapeError
+
+
+class KalmanObserver:
+    """Estimates [x, d] of the model above from samples of y (all or ``outputs`` of them)."""
+
+    def __init__(self, A, B, Bd, C, Qw, Rv, *, outputs=None, block: int = 1) -> None:
+        A, B, Bd, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, C))
+        n, m = B.shape
+        nd = Bd.shape[1]
+        ny = C.shape[0]
+        if A.shape != (n, n) or Bd.shape[0] != n or C.shape[1] != n:
+            raise ShapeError(f"KalmanObserver needs A {n}x{n}, B_d and C with {n} rows/columns; got A {A.shape}, "
+                             f"B_d {Bd.shape}, C {C.shape}")
+        na = n + nd
+        Aa = np.block([[A, Bd], [np.zeros((nd, n)), np.eye(nd)]])
+        Ba = np.vstack([B, np.zeros((nd, m))])
+        Ca = np.hstack([C, np.zeros((ny, nd))])
+        Qw, Rv = np.asarray(Qw, dtype=float), np.asarray(Rv, dtype=float)
+        if Qw.shape != (na, na) or Rv.shape != (ny, ny):
+            raise ShapeError(f"Qw must be {na}x{na} and Rv {ny}x{ny}, got {Qw.shape} and {Rv.shape}")
+        obs = np.vstack([Ca @ np.linalg.matrix_power(Aa, k) for k in range(na)])
+        if np.linalg.matrix_rank(obs) < na:
+            raise InvalidInputError("the disturbance model is not observable from y: [[A - I, B_d], [C, 0]] "
+                                    "needs full column rank (use at most as many disturbances as outputs)")
+        P = solve_discrete_are(Aa.T, Ca.T, Qw, Rv)  # predicted error covariance
+        self.L = P @ Ca.T @ np.linalg.inv(Ca @ P @ Ca.T + Rv)  #: the Kalman gain (filtered form)
+        ImLC = np.eye(na) - self.L @ Ca
+        self.Phi, self.Gamma = ImLC @ Aa, ImLC @ Ba
+        self.n, self.nd, self.m, self.ny = n, nd, m, ny
+        self.outputs = None if outputs is None else np.asarray(outputs, dtype=int)
+        self._pinv_c = np.linalg.pinv(C)
+        self._block = max(1, int(block))
+        # powers for one block: a_n = Phi^n a_0 + S_n u + sum_j Phi^(n-j) L y_j
+        powers = [np.eye(na)]
+        for _ in range(self._block):
+            powers.append(self.Phi @ powers[-1])
+        self._pow = np.array(powers)
+        self._pow_l = np.array([p @ self.L for p in powers[:-1]])[::-1]  # row j: Phi^(block-1-j) L
+        self._sum_g = np.cumsum(np.array([p @ self.Gamma for p in powers[:-1]]), axis=0)
+        self._buf = np.empty((self._block, ny))
+        self._count = 0
+        self._a = np.zeros(na)
+        self._u = np.zeros(m)
+        self._started = False
+
+    def reset(self) -> None:
+        self._a = np.zeros(self.n + self.nd)
+        self._u = np.zeros(self.m)
+        self._count = 0
+        self._started = False
+
+    def _pick(self, y) -> np.ndarray:
+        y = np.asarray(y, dtype=float).reshape(-1)
+        if self.outputs is not None:
+            y = y[self.outputs]
+        if y.size != self.ny:
+            raise ShapeError(f"the observer reads {self.ny} outputs, got {y.size}")
+        return y
+
+    def observe(self, y) -> None:
+        """One sample of the measurement (taken after the input set by :meth:`set_input` was held)."""
+        y = self._pick(y)
+        if not self._started:  # the first sample: at rest at the measured outputs, no disturbance
+            self._a[:self.n] = self._pinv_c @ y
+            self._started = True
+            return
+        if self._count == self._block:
+            self._fold()
+        self._buf[self._count] = y
+        self._count += 1
+
+    def set_input(self, u) -> None:
+        """The input applied from now on (relative to the model's operating point)."""
+        self._fold()
+        self._u = np.asarray(u, dtype=float).reshape(self.m).copy()
+
+    def _fold(self) -> None:
+        k = self._count
+        if k:
+            ys = self._buf[:k]
+            self._a = self._pow[k] @ self._a + self._sum_g[k - 1] @ self._u + \
+                np.einsum("jab,jb->a", self._pow_l[self._block - k:], ys)
+            self._count = 0
+
+    def step(self, y) -> None:
+        """The sample-by-sample recursion (the reference for :meth:`observe`)."""
+        self._fold()
+        y = self._pick(y)
+        if not self._started:
+            self.observe(y)
+            return
+        self._a = self.Phi @ self._a + self.Gamma @ self._u + self.L @ y
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x^, d^) after the last sample."""
+        self._fold()
+        return self._a[:self.n].copy(), self._a[self.n:].copy()
