@@ -8,6 +8,10 @@
 * max_offset_deg: largest |y - ref| after the disturbance starts, or, without a disturbance,
   after the response first reaches the 2 % band of each segment;
 * iae: integral of |y - ref| dt (rad s);
+* steps: per reference step, ``settle_2deg_s`` (time until |y - ref| stays within 2 deg up to the
+  next step; None if it never does) and ``overshoot_deg`` (excursion beyond that step);
+* late_offset_deg: largest |y - ref| from 5 s after the disturbance starts to the end (None
+  without a disturbance);
 plus peak |u| (V, relative to V_op), amplifier clip count, constraint violations (samples
 outside the MPC state bounds) and controller time per call (median, p99; us).
 """
@@ -23,6 +27,8 @@ from heli_twin.design import X_BOUND
 AXES = ("elevation", "pitch", "travel")
 BAND = 0.02
 MIN_BAND = math.radians(0.1)
+STEP_BAND = math.radians(2.0)  #: the tracking band of ``steps`` [rad]
+LATE_S = 5.0  #: ``late_offset_deg`` starts this long after the disturbance [s]
 
 
 def _segments(ref: np.ndarray) -> list[tuple[int, int]]:
@@ -56,13 +62,36 @@ def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start:
             inside = np.nonzero(np.abs(err[s:e]) <= band)[0]
             if inside.size:
                 offset = max(offset, float(np.abs(err[s + inside[0]:e]).max()))
+    late = None
     if disturbance_start is not None:
         k = int(np.searchsorted(t, disturbance_start))
         offset = float(np.abs(err[k:]).max()) if k < len(t) else 0.0
+        k = int(np.searchsorted(t, disturbance_start + LATE_S))
+        late = math.degrees(float(np.abs(err[k:]).max())) if k < len(t) else 0.0
     return {"overshoot_deg": math.degrees(max(overshoot, 0.0)),
             "settling_time_s": settle,
             "max_offset_deg": math.degrees(offset),
-            "iae": float(np.abs(err).sum() * dt)}
+            "late_offset_deg": late,
+            "iae": float(np.abs(err).sum() * dt),
+            "steps": _steps(t, y, r, k_dist)}
+
+
+def _steps(t: np.ndarray, y: np.ndarray, r: np.ndarray, k_dist: int) -> list[dict]:
+    """Per reference change (the first segment from x0 counts when it starts off the reference):
+    the 2-degree settling time and the overshoot beyond the step, before any disturbance."""
+    out = []
+    for s, e in _segments(r):
+        step = r[s] - y[s]
+        if abs(step) <= STEP_BAND or s >= k_dist:
+            continue
+        e = min(e, k_dist)
+        outside = np.nonzero(np.abs(y[s:e] - r[s]) > STEP_BAND)[0]
+        settle = 0.0 if not outside.size else (None if s + outside[-1] + 1 >= e else
+                                               float(t[s + outside[-1] + 1] - t[s]))
+        beyond = float(((y[s:e] - r[s]) * np.sign(step)).max())
+        out.append({"t_s": float(t[s]), "size_deg": math.degrees(float(step)), "settle_2deg_s": settle,
+                    "overshoot_deg": math.degrees(max(beyond, 0.0))})
+    return out
 
 
 def _disturbance_start(traj) -> float | None:

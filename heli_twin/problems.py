@@ -40,6 +40,7 @@ __all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_sp
 DISTURBANCE_BOUND = np.array([2.0, 2.0, 0.5])
 TRACKED = (0, 2)  #: the outputs with set points: eps and lambda
 LAG_BOUND = U_BOUND  #: |V_f|, |V_b| box of the lag states in theta [V]
+PITCH_MARGIN = math.radians(2.0)  #: the design's pitch bound inside the rig's stops [rad]
 #: soft state bounds (rho_lin, rho_quad) per unit of slack (a fraction of each bound): a 1 %
 #: violation costs 100, the cost of a 58 deg elevation error under Q: an exact penalty
 SOFT = (1.0e4, 1.0e3)
@@ -66,11 +67,21 @@ def _discrete(params: HeliParams, ts: float, lag: bool):
     return ad, bdd[:, :2], bdd[:, 2:]
 
 
-def _bounds(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(x bounds, theta box of x) for n states: the paper's |x| bounds, lag states unbounded
-    in the constraints and within +-LAG_BOUND in the box."""
-    xb = np.concatenate([X_BOUND, np.full(n - 6, np.inf)])
-    box = np.concatenate([X_BOUND, np.full(n - 6, LAG_BOUND)])
+def state_bound(params: HeliParams) -> np.ndarray:
+    """|x| bounds of the design [rad, rad/s]: the paper's, with pitch kept PITCH_MARGIN inside
+    the rig's pitch stops where it has them (the lab's at 32 deg: 30 deg)."""
+    xb = X_BOUND.copy()
+    if params.pitch_limit_rad is not None:
+        xb[1] = min(xb[1], params.pitch_limit_rad - PITCH_MARGIN)
+    return xb
+
+
+def _bounds(params: HeliParams, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x bounds, theta box of x) for n states: :func:`state_bound`, lag states unbounded in
+    the constraints and within +-LAG_BOUND in the box."""
+    xb6 = state_bound(params)
+    xb = np.concatenate([xb6, np.full(n - 6, np.inf)])
+    box = np.concatenate([np.maximum(xb6, X_BOUND), np.full(n - 6, LAG_BOUND)])
     return -xb, xb, -box, box
 
 
@@ -82,7 +93,7 @@ def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool) -> MPCS
         cr[i, j] = 1.0
     q = np.zeros((n, n))
     q[:6, :6] = Q
-    x_lb, x_ub, box_lb, box_ub = _bounds(n)
+    x_lb, x_ub, box_lb, box_ub = _bounds(params, n)
     u = np.full(2, U_BOUND)
     ref = dict(r_lb=-X_BOUND[list(TRACKED)], r_ub=X_BOUND[list(TRACKED)]) if delta_u else {}
     return offset_free(a, b, bd, cr, q, R, horizon, x_lb, x_ub, -u, u, -DISTURBANCE_BOUND, DISTURBANCE_BOUND,
@@ -120,10 +131,24 @@ def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int
 #: encoders assumed by the observer's measurement noise when the profile has ideal sensors
 #: (the lab rig's counts/rev)
 DESIGN_ENCODERS = (4096, 4096, 8192)
-ACCEL_NOISE = 2.0  #: process noise on each axis' acceleration, std [rad/s^2]
-#: random-walk intensity of the disturbance per axis (eps, p, lambda), std [rad/s^2 per sqrt(s)]
-DISTURBANCE_DRIFT = np.array([1.0, 0.03, 0.01])
-LAG_NOISE = 0.05  #: process noise on the lag states per sample, std [V]
+
+
+class ObserverTuning:
+    """Process noise of the Kalman filter: accelerations [rad/s^2], the disturbances' random
+    walk (eps, p, lambda) [rad/s^2 per sqrt(s)], the lag states per sample [V]."""
+
+    def __init__(self, accel: float, drift, lag: float) -> None:
+        self.accel, self.drift, self.lag = float(accel), np.asarray(drift, dtype=float), float(lag)
+
+
+#: Ideal sensors: a fast filter (36 Hz on the rates; the elevation disturbance in ~1 s).
+#: Encoders: a quantized angle is no white noise (at rest it stays on one count, and the
+#: innovation is a constant offset that a fast disturbance estimate integrates into a limit
+#: cycle of +-1 deg and more at Ts = 0.5 s); measured on the lab twin, a filter 20x slower in
+#: the rates and 300x in the disturbances holds regulation at rest within 0.3 deg and the ADS
+#: within 2.1 deg.
+TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
+          "encoders": ObserverTuning(0.01, [0.003, 0.003, 0.003], 1e-4)}
 
 
 def observer(params: HeliParams, *, lag: bool = False, block: int | None = None):
@@ -143,9 +168,10 @@ def observer(params: HeliParams, *, lag: bool = False, block: int | None = None)
     counts = np.array(params.encoder_counts or DESIGN_ENCODERS, dtype=float)
     res = 2.0 * math.pi / counts
     rv = np.diag(res ** 2 / 12.0)
+    tune = TUNING["ideal" if params.encoder_counts is None else "encoders"]
     q = np.zeros(n + 3)
-    q[3:6] = (ACCEL_NOISE * ts) ** 2  # rate increments
-    q[6:n] = LAG_NOISE ** 2
-    q[n:] = DISTURBANCE_DRIFT ** 2 * ts
+    q[3:6] = (tune.accel * ts) ** 2  # rate increments
+    q[6:n] = tune.lag ** 2
+    q[n:] = tune.drift ** 2 * ts
     block = block or int(round(TS / ts))
     return KalmanObserver(a, b, bd, c, np.diag(q), rv, outputs=(0, 1, 2), block=block)
