@@ -5,12 +5,15 @@ step around it that a 500 Hz control loop calls as it is.
     int  PREFIX_step(PREFIX_ctrl *c, const PREFIX_real angles[3], const PREFIX_real ref[3],
                      PREFIX_real volts[2]);
 
-``angles`` are the encoder readings [eps, p, lambda] (rad) at every sample; the step estimates
-the rates with the rig's derivative filter (Quanser's 20 Hz, zeta 0.9 second-order filter,
-discretized exactly at the sample period, as ``heli_twin.sensors`` does), evaluates the law
-every ``PREFIX_CTRL_EVERY`` samples (the design period; zero-order hold in between), keeps
-u(k-1) for the Delta-u tracking law, and returns the motor voltages V_op + u saturated at
-+-v_max.  ``ref`` = [eps_ref, p_ref, lambda_ref] (rad) is read by the tracking law (NULL for
+``angles`` are the encoder readings [eps, p, lambda] (rad) at every sample.  The offset-free
+laws run their Kalman filter at every sample (state and disturbance from the angles alone,
+``heli_twin.problems.observer``); the paper's laws estimate the rates with the rig's derivative
+filter (Quanser's 20 Hz, zeta 0.9 second-order filter, discretized exactly at the sample period,
+as ``heli_twin.sensors`` does).  The step evaluates the law every ``PREFIX_CTRL_EVERY`` samples
+(the design period; zero-order hold in between), keeps u(k-1), applies the thrust-projection
+map of ``heli_twin.compensation`` at every sample when the law has it (libm's cos: the law
+itself needs no libm), and returns the motor voltages V_op + u saturated at +-v_max.
+``ref`` = [eps_ref, p_ref, lambda_ref] (rad) is read by the tracking law (NULL for
 regulation).  All state lives in the caller's ``PREFIX_ctrl``.
 """
 
@@ -67,41 +70,189 @@ def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: s
            reduce: str = "none", rig: HeliParams | None = None, design: HeliParams | None = None) -> Export:
     """Write ``PREFIX.h`` and ``PREFIX.c`` for the ``regulation`` or ``tracking`` law.
 
-    The law is the one the closed loop runs (designed on ``design``, default the paper's model);
-    the controller step uses ``rig``'s sample rate and derivative filter (default ``lab``: the
-    real rig's encoders) and the design model's quiescent voltage.
+    The law is the one the closed loop runs on ``rig`` (default ``lab``: the real rig's lag and
+    encoders), designed on ``design`` (default the rig's own parameters, as ``run`` designs);
+    the controller step uses the rig's sample rate (and, for a law without observer, its
+    derivative filter) and the design model's quiescent voltage.
     """
     from heli_twin import baselines
 
     if name not in LAWS:
         raise unknown_name("law", name, LAWS)
     scenario = SCENARIOS.get(name)
-    model = baselines.design_params(scenario, design)
+    rig = rig or HeliParams.profile("lab")
+    model = baselines.design_params(scenario, design or rig)
     ctrl = baselines.make("empc", scenario, params=model)
     law, tree = first_move_law(ctrl, reduce)
     prefix = prefix or f"empc_{name}"
     code = generate(law, tree, prefix=prefix, real=real)
-    extra_h, extra_c = step_code(prefix, real, rig or HeliParams.profile("lab"), ctrl, model.v_op)
+    extra_h, extra_c = step_code(prefix, real, rig, ctrl, model.v_op)
     h, c = code.write(out_dir, extra_h, extra_c)
     return Export(h, c, code, law, ctrl)
 
 
 def step_code(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
     """(header, source) text of the controller step for ``ctrl`` (an ExplicitMPC) on a rig with
-    ``params``' sample rate and derivative filter; ``v_op`` the design model's quiescent voltage."""
-    P = prefix
+    ``params``' sample rate and derivative filter; ``v_op`` the design model's quiescent voltage.
+    A law with an observer gets the Kalman filter instead of the derivative filter."""
+    if ctrl.observer is not None:
+        return _observer_step(prefix, real, params, ctrl, v_op)
+    return _filter_step(prefix, real, params, ctrl, v_op)
+
+
+def _common_header(P: str, params: HeliParams, every: int, v_op: float) -> str:
     ts = 1.0 / params.sample_rate_hz
-    every = int(round(design.TS / ts)) if ctrl.period_s is None else int(round(ctrl.period_s / ts))
-    filt = DerivativeFilter(params.deriv_cutoff_hz, params.deriv_zeta, ts, n=1)
-    a, b = filt.matrices
-    tracking = ctrl.tracking
-    header = f"""
+    return f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
 #define {P}_SAMPLE_S {c_literal(ts, "double")} /* sample period [s] ({params.sample_rate_hz:g} Hz) */
 #define {P}_CTRL_EVERY {every} /* samples per law evaluation (the design period, zero-order hold) */
 #define {P}_V_OP {c_literal(v_op, "double")} /* quiescent voltage per motor of the design model [V] */
 #define {P}_V_MAX {c_literal(params.v_max, "double")} /* amplifier saturation [V] */
+"""
 
+
+def _every(ctrl, params: HeliParams) -> int:
+    ts = 1.0 / params.sample_rate_hz
+    return int(round(design.TS / ts)) if ctrl.period_s is None else int(round(ctrl.period_s / ts))
+
+
+def _array(name: str, ctype: str, values, real: str) -> str:
+    """A static const array of ``ctype`` (literals exact for ``real`` = "double" or "float")."""
+    values = list(values)
+    return f"static const {ctype} {name}[{len(values)}] = {{{', '.join(c_literal(v, real) for v in values)}}};"
+
+
+def _volts(P: str, compensate: bool) -> str:
+    """C statements: volts from c->u (and, with the thrust-projection map, the angles)."""
+    head = ""
+    if compensate:
+        head = f"""{{ /* thrust-projection map (heli_twin.compensation) */
+    const double lift = 2.0 * {P}_V_OP, col = (double)c->u[0] + (double)c->u[1];
+    double p = (double)angles[1];
+    p = p > {P}_MAX_PITCH ? {P}_MAX_PITCH : (p < -{P}_MAX_PITCH ? -{P}_MAX_PITCH : p);
+    extra = 0.5 * ((lift * cos((double)angles[0]) + col) / cos(p) - lift - col);
+  }}
+  """
+    return head + f"""for (i = 0; i < 2; ++i) {{
+    const {P}_real v = ({P}_real)({P}_V_OP + (double)c->u[i] + extra);
+    volts[i] = v > {P}_V_MAX ? ({P}_real){P}_V_MAX : (v < -{P}_V_MAX ? -({P}_real){P}_V_MAX : v);
+  }}"""
+
+
+def _observer_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
+    """The step of an offset-free law: the Kalman filter at every sample, the law every
+    CTRL_EVERY samples on theta = [x^, (u(k-1)), (eps_ref, lambda_ref), clip(d^)], u = Cu_z theta + v."""
+    import numpy as np
+
+    from heli_twin.compensation import MAX_PITCH_RAD
+
+    P = prefix
+    obs = ctrl.observer
+    na = obs.n + obs.nd
+    sizes = dict(ctrl.layout)
+    compensate = getattr(ctrl, "input_map", None) is not None
+    lo, hi = ctrl._d_box
+    header = _common_header(P, params, _every(ctrl, params), v_op) + f"""#define {P}_N_EST {na} /* observer state [x^, d^]: {obs.n} states, {obs.nd} disturbances */
+
+typedef struct {{
+  {P}_real a[{na}];   /* Kalman filter estimate [x^, d^] after the last sample */
+  {P}_real u[2];      /* input held since the last law evaluation, relative to V_op [V]; u(k-1) */
+  long k;             /* samples since PREFIX_init */
+  int region;         /* region of the last evaluation (-1: outside, nearest region's law) */
+}} {P}_ctrl;
+
+/* Reset.  The observer starts at the first sample's angles, at rest with no disturbance
+   (angles and rates are not read: NULL is fine). */
+void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3]);
+
+/* One sample: encoder angles [eps, p, lambda] (rad) and the reference [eps, p, lambda] (rad;
+   {'eps and lambda are read' if 'ref' in sizes else 'unused, may be NULL'}) in, motor voltages [V_f, V_b] out.  Returns the region
+   of the last law evaluation (-1: theta in no region, the nearest region's law was applied). */
+int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2]);
+"""
+    parts, off = [], 0
+    for name, size in ctrl.layout:
+        if name == "x":
+            parts.append(f"for (i = 0; i < {size}; ++i) theta[{off} + i] = c->a[i];")
+        elif name == "u_prev":
+            parts.append(f"theta[{off}] = c->u[0];\n    theta[{off + 1}] = c->u[1];")
+        elif name == "ref":
+            parts.append(f"theta[{off}] = ref[0];\n    theta[{off + 1}] = ref[2];")
+        elif name == "d":
+            parts.append(f"""for (i = 0; i < {size}; ++i) {{
+      const {P}_real d = c->a[{obs.n} + i];
+      theta[{off} + i] = d < {P}_d_lo[i] ? {P}_d_lo[i] : (d > {P}_d_hi[i] ? {P}_d_hi[i] : d);
+    }}""")
+        off += size
+    theta = "\n    ".join(parts)
+    cu = np.asarray(ctrl.spec.Cu_z)
+    source = f"""
+/* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
+#include <math.h>
+#define {P}_MAX_PITCH {c_literal(MAX_PITCH_RAD, "double")}
+{_array(f"{P}_phi", f"{P}_real", obs.Phi.ravel(), real)}
+{_array(f"{P}_gamma", f"{P}_real", obs.Gamma.ravel(), real)}
+{_array(f"{P}_gain", f"{P}_real", obs.L.ravel(), real)}
+{_array(f"{P}_cu", f"{P}_real", cu.ravel(), real)}
+{_array(f"{P}_d_lo", f"{P}_real", lo, real)}
+{_array(f"{P}_d_hi", f"{P}_real", hi, real)}
+
+void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
+{{
+  int i;
+  (void)angles;
+  (void)rates;
+  for (i = 0; i < {na}; ++i) c->a[i] = 0;
+  c->u[0] = c->u[1] = 0;
+  c->k = 0;
+  c->region = 0;
+}}
+
+int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2])
+{{
+  int i, j;
+  double extra = 0.0;
+  if (c->k == 0) {{ /* the first sample: at rest at the measured angles */
+    for (i = 0; i < 3; ++i) c->a[i] = angles[i];
+  }} else {{ /* a <- Phi a + Gamma u + L y: the Kalman filter */
+    {P}_real next[{na}];
+    for (i = 0; i < {na}; ++i) {{
+      {P}_real s = 0;
+      for (j = 0; j < {na}; ++j) s += {P}_phi[i * {na} + j] * c->a[j];
+      s += {P}_gamma[i * 2] * c->u[0] + {P}_gamma[i * 2 + 1] * c->u[1];
+      for (j = 0; j < 3; ++j) s += {P}_gain[i * 3 + j] * angles[j];
+      next[i] = s;
+    }}
+    for (i = 0; i < {na}; ++i) c->a[i] = next[i];
+  }}
+  if (c->k % {P}_CTRL_EVERY == 0) {{
+    {P}_real theta[{P}_N_THETA], v[{P}_N_U];
+    {theta}
+    c->region = {P}_evaluate(theta, v);
+    for (i = 0; i < 2; ++i) {{ /* u = Cu_z theta + v */
+      {P}_real s = v[i];
+      for (j = 0; j < {P}_N_THETA; ++j) s += {P}_cu[i * {P}_N_THETA + j] * theta[j];
+      c->u[i] = s;
+    }}
+  }}
+  ++c->k;
+  {_volts(P, compensate)}
+  {"(void)ref;" if "ref" not in sizes else ""}
+  return c->region;
+}}
+"""
+    return header, source
+
+
+def _filter_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
+    """The step of a law without observer: the rig's derivative filter for the rates."""
+    P = prefix
+    ts = 1.0 / params.sample_rate_hz
+    filt = DerivativeFilter(params.deriv_cutoff_hz, params.deriv_zeta, ts, n=1)
+    a, b = filt.matrices
+    tracking = ctrl.tracking
+    compensate = getattr(ctrl, "input_map", None) is not None
+    header = _common_header(P, params, _every(ctrl, params), v_op) + f"""
 typedef struct {{
   {P}_real z[3][2];   /* derivative filter state per axis: [filtered angle, rate] */
   {P}_real u[2];      /* input held since the last law evaluation, relative to V_op [V]; u(k-1) */
@@ -122,8 +273,12 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
         theta += ("\n    theta[6] = c->u[0];\n    theta[7] = c->u[1];"
                   "\n    for (i = 0; i < 3; ++i) theta[8 + i] = ref[i];")
     apply = ("c->u[0] += du[0]; c->u[1] += du[1];" if tracking else "c->u[0] = du[0]; c->u[1] = du[1];")
+    from heli_twin.compensation import MAX_PITCH_RAD
+
     source = f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
+#include <math.h>
+#define {P}_MAX_PITCH {c_literal(MAX_PITCH_RAD, "double")}
 static const {P}_real {P}_filt_a[4] = {{{", ".join(c_literal(v, real) for v in a.ravel())}}};
 static const {P}_real {P}_filt_b[2] = {{{", ".join(c_literal(v, real) for v in b.ravel())}}};
 
@@ -142,6 +297,7 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
 int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2])
 {{
   int i;
+  double extra = 0.0;
   for (i = 0; i < 3; ++i) {{ /* z <- A z + b y: the rig's derivative filter */
     const {P}_real z0 = c->z[i][0], z1 = c->z[i][1];
     c->z[i][0] = {P}_filt_a[0] * z0 + {P}_filt_a[1] * z1 + {P}_filt_b[0] * angles[i];
@@ -154,10 +310,7 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
     {apply}
   }}
   ++c->k;
-  for (i = 0; i < 2; ++i) {{
-    const {P}_real v = ({P}_real){P}_V_OP + c->u[i];
-    volts[i] = v > {P}_V_MAX ? ({P}_real){P}_V_MAX : (v < -{P}_V_MAX ? -({P}_real){P}_V_MAX : v);
-  }}
+  {_volts(P, compensate)}
   {"(void)ref;" if not tracking else ""}
   return c->region;
 }}

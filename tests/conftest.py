@@ -1,4 +1,5 @@
-"""Fixtures shared by both test folders: the paper's two explicit laws (solved once a session)."""
+"""Fixtures shared by both test folders: the paper's two explicit laws as printed (solved once a
+session; the tracking law with P = Q, the law PPOPT's figures were measured on)."""
 
 import numpy as np
 import pytest
@@ -15,4 +16,4 @@ def reg_empc(tmp_path_factory):
 @pytest.fixture(scope="session")
 def track_empc(tmp_path_factory):
     ref = lambda t: np.radians([7.5, 0.0, 30.0])  # noqa: E731
-    return ExplicitMPC(tracking_spec(), ref, cache=tmp_path_factory.mktemp("cache") / "track.npz")
+    return ExplicitMPC(tracking_spec(terminal_cost="q"), ref, cache=tmp_path_factory.mktemp("cache") / "track.npz")

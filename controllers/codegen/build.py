@@ -29,7 +29,7 @@ def compile_c(sources: list[str | Path], output: str | Path, *, shared: bool = T
     """Compile ``sources`` into ``output`` (a shared object, or an executable with shared=False)."""
     output = Path(output)
     cmd = [compiler(), *flags, *extra, *(("-shared", "-fPIC") if shared else ()),
-           *map(str, sources), "-o", str(output)]
+           *map(str, sources), "-o", str(output), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise CompilerError(f"{' '.join(cmd)} failed:\n{proc.stderr[-4000:]}")

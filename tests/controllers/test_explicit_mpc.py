@@ -26,7 +26,7 @@ def test_explicit_equals_online_regulation(reg_empc):
 
 
 def test_explicit_equals_online_tracking(track_empc):
-    online = OnlineMPC(tracking_spec(), track_empc.reference)
+    online = OnlineMPC(tracking_spec(terminal_cost="q"), track_empc.reference)
     pts = _feasible_states(track_empc, 2000, 1)
     assert len(pts) > 500
     m, nx = track_empc.m, track_empc.nx

@@ -17,8 +17,11 @@ from heli_twin.sensors import quantize
 def _step_functions(ex, so, prefix):
     real = ctypes.c_double
 
+    obs = ex.controller.observer
+    state = ("z", real * 6) if obs is None else ("a", real * (obs.n + obs.nd))
+
     class Ctrl(ctypes.Structure):
-        _fields_ = [("z", real * 6), ("u", real * 2), ("k", ctypes.c_long), ("region", ctypes.c_int)]
+        _fields_ = [state, ("u", real * 2), ("k", ctypes.c_long), ("region", ctypes.c_int)]
 
     law = CLaw(so, prefix, ex.law.p, ex.law.m)
     vec = ctypes.POINTER(real)
@@ -29,8 +32,9 @@ def _step_functions(ex, so, prefix):
 
 @pytest.mark.parametrize("name", ["regulation", "tracking"])
 def test_c_controller_step_reproduces_the_loop(name, tmp_path):
-    """A whole run on the lab twin (encoders, derivative filter): the C step fed the same encoder
-    angles gives the Python controller's motor voltages to 1e-9 V."""
+    """A whole run on the lab twin (encoders; the offset-free law with its Kalman filter, the lag
+    in its model, the thrust-projection map): the C step fed the same encoder angles gives the
+    Python controller's motor voltages to 1e-9 V."""
     ex = deploy.export(name, tmp_path, prefix=f"step_{name}")
     so = compile_c([ex.source], tmp_path / f"{name}.so")
     lab = HeliParams.profile("lab")

@@ -8,6 +8,7 @@ from controllers.errors import InvalidInputError, UnknownNameError
 from heli_twin import baselines, loop, scenarios
 from heli_twin.baselines import CONTROLLERS
 from heli_twin.metrics import axis_metrics
+from heli_twin.params import HeliParams
 from heli_twin.plants import PLANTS
 from heli_twin.scenarios import SCENARIOS
 from heli_twin.trajectory import Trajectory
@@ -71,9 +72,19 @@ def test_law_every_sample_option_runs_at_500_hz():
             for every in (True, False)]
     assert runs[0].meta["ctrl_period_s"] == 0.002 and runs[1].meta["ctrl_period_s"] == 0.5
     assert len(runs[0].ctrl_time_ns) == 1000 and len(runs[1].ctrl_time_ns) == 4
-    # held (ZOH) input changes only at the 0.5 s controller instants
-    changes = np.nonzero(np.any(np.diff(runs[1].u, axis=0) != 0, axis=1))[0] + 1
+    # the law's output is held (ZOH) between the 0.5 s instants: the differential input changes
+    # only there; the collective also follows the thrust-projection map at every sample
+    u = runs[1].u
+    changes = np.nonzero(np.abs(np.diff(u[:, 0] - u[:, 1])) > 1e-12)[0] + 1
     assert set(runs[1].t[changes].round(6)) <= {0.5, 1.0, 1.5}
+    plain = loop.run(sc, baselines.make("empc", sc, design=baselines.MPCDesign(compensate=False)),
+                     plant="linear", duration_s=2.0)
+    changes = np.nonzero(np.any(np.diff(plain.u, axis=0) != 0, axis=1))[0] + 1
+    assert set(plain.t[changes].round(6)) <= {0.5, 1.0, 1.5}
+    # the map at the first sample: eps = -27.5 deg, p = 0 -> collective raised by 2 V_op (cos eps - 1)
+    v_op = HeliParams.profile("paper").v_op
+    collective = (u[0] - plain.u[0]).sum()
+    assert collective == pytest.approx(2 * v_op * (math.cos(math.radians(-27.5)) - 1), abs=1e-12)
 
 
 def test_controller_period_must_be_a_multiple_of_the_sample_period():
@@ -131,4 +142,5 @@ def test_metrics_of_a_disturbance():
 def test_metrics_no_motion_is_zero():
     t = np.arange(0, 1, 0.01)
     m = axis_metrics(t, np.zeros_like(t), np.zeros_like(t), None)
-    assert m == {"overshoot_deg": 0.0, "settling_time_s": 0.0, "max_offset_deg": 0.0, "iae": 0.0}
+    assert m == {"overshoot_deg": 0.0, "settling_time_s": 0.0, "max_offset_deg": 0.0, "iae": 0.0,
+                 "late_offset_deg": None, "steps": []}

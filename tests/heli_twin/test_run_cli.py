@@ -11,7 +11,8 @@ def test_scenario_run_writes_plot_and_json(tmp_path, capsys):
     m = json.loads((out / "m.json").read_text())
     assert m["scenario"] == "regulation" and m["controller"] == "pid" and m["plant"] == "linear"
     for axis in ("elevation", "pitch", "travel"):
-        assert set(m["axes"][axis]) == {"overshoot_deg", "settling_time_s", "max_offset_deg", "iae"}
+        assert set(m["axes"][axis]) == {"overshoot_deg", "settling_time_s", "max_offset_deg", "iae",
+                                          "late_offset_deg", "steps"}
     assert {"u_peak_abs_V", "clip_count", "constraint_violations", "controller_time_us", "sim_time_s",
             "wall_time_s"} <= set(m)
     assert (out / "regulation_pid.png").stat().st_size > 10_000
