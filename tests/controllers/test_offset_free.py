@@ -1,0 +1,122 @@
+"""Offset-free MPC: the target calculation, the Kalman observer, the augmented laws against daqp,
+soft state bounds as an exact penalty, and the tracking law's LQR terminal cost."""
+
+import numpy as np
+import pytest
+
+from controllers.errors import InvalidInputError, ShapeError
+from controllers.mpc import steady_state_map
+from controllers.mpqp import solve
+from controllers.observer import KalmanObserver
+from heli_twin import problems
+from heli_twin.params import HeliParams
+
+from .conftest import exact
+
+
+@pytest.fixture(scope="module")
+def reg_of():
+    spec = problems.regulation_spec(offset_free=True)
+    return spec, solve(spec.condense(), progress=False)
+
+
+def _inside(sol, n, seed):
+    prob = sol.problem
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(prob.theta_lb, prob.theta_ub, size=(n, prob.p))
+    return [th for th in pts if sol.locate(th) >= 0]
+
+
+def test_target_is_a_steady_state_on_the_set_points():
+    a, b, bd = problems._discrete(HeliParams.profile("lab"), 0.5, lag=True)
+    cr = np.zeros((2, 8))
+    cr[0, 0] = cr[1, 2] = 1.0
+    Mxr, Mxd, Mur, Mud = steady_state_map(a, b, bd, cr)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        r, d = rng.normal(size=2), rng.normal(size=3)
+        xs, us = Mxr @ r + Mxd @ d, Mur @ r + Mud @ d
+        np.testing.assert_allclose(a @ xs + b @ us + bd @ d, xs, atol=1e-12)
+        np.testing.assert_allclose(cr @ xs, r, atol=1e-12)
+    with pytest.raises(InvalidInputError, match="as many tracked outputs"):
+        steady_state_map(a, b, bd, cr[:1])
+    with pytest.raises(InvalidInputError, match="transmission zero"):  # pitch rate: no steady state
+        steady_state_map(a, b, bd, np.eye(8)[[0, 4]])
+
+
+def test_offset_free_regulation_law_is_exact(reg_of):
+    """The explicit law of the augmented problem (theta = [x, d]) equals daqp to 1e-9."""
+    spec, sol = reg_of
+    prob = sol.problem
+    assert dict(spec.layout) == {"x": 6, "d": 3} and len(sol) == 55
+    pts = _inside(sol, 3000, 1)
+    assert len(pts) > 300
+    for th in pts[:600]:
+        np.testing.assert_allclose(sol.evaluate(th)[:2], exact(prob, th)[:2], atol=1e-9)
+
+
+def test_soft_state_bounds_are_an_exact_penalty(reg_of):
+    """With the slack the law covers the whole box; where the hard problem is feasible the soft
+    law gives the hard law's move (the penalty is exact)."""
+    _, hard = reg_of
+    soft = solve(problems.regulation_spec(offset_free=True, soft_states=True).condense(), progress=False)
+    assert len(soft) > len(hard)
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(soft.problem.theta_lb, soft.problem.theta_ub, size=(3000, soft.problem.p))
+    located = [soft.locate(th) for th in pts]
+    assert min(located) >= 0  # feasible everywhere: no nearest-region fallback
+    both = [th for th in pts if hard.locate(th) >= 0]
+    assert len(both) > 300
+    for th in both:
+        np.testing.assert_allclose(soft.evaluate(th)[:2], hard.evaluate(th)[:2], atol=1e-7)
+    for th in pts[:300]:
+        np.testing.assert_allclose(soft.evaluate(th)[:2], exact(soft.problem, th)[:2], atol=1e-8)
+
+
+def test_tracking_terminal_cost_lqr_and_paper():
+    lqr = problems.tracking_spec()
+    q = problems.tracking_spec(terminal_cost="q")
+    assert not np.allclose(lqr.Pz, q.Pz) and np.allclose(q.Pz, q.Qz)
+    # the LQR terminal cost of the error system: a constant reference is invisible to it
+    z = np.concatenate([np.radians([5.0, 0, 20.0, 0, 0, 0]), [0, 0], np.radians([5.0, 0, 20.0])])
+    assert z @ lqr.Pz @ z == pytest.approx(0.0, abs=1e-9)
+    assert np.min(np.linalg.eigvalsh(lqr.Pz)) > -1e-9
+
+
+def test_observer_block_fold_equals_sample_recursion():
+    lab = HeliParams.profile("lab")
+    folded, stepped = (problems.observer(lab, lag=True, block=250) for _ in range(2))
+    rng = np.random.default_rng(3)
+    y = np.cumsum(rng.normal(size=(1001, 3)) * 1e-3, axis=0)
+    for k in range(1001):
+        folded.observe(y[k])
+        stepped.step(y[k])
+        if k % 250 == 0 or k % 97 == 0:  # a fold at the block length and at odd counts
+            np.testing.assert_allclose(np.concatenate(folded.estimate()), np.concatenate(stepped.estimate()),
+                                       atol=1e-12)
+            u = rng.normal(size=2)
+            folded.set_input(u)
+            stepped.set_input(u)
+
+
+def test_observer_converges_to_a_constant_disturbance():
+    """Fed the model's own outputs under a constant acceleration on elevation, the filter finds
+    the disturbance and the state (paper profile, 500 Hz)."""
+    params = HeliParams.profile("paper")
+    obs = problems.observer(params, block=1)
+    a, b, bd = problems._discrete(params, 1.0 / params.sample_rate_hz, lag=False)
+    x, d = np.zeros(6), np.array([0.3, 0.0, 0.0])
+    for _ in range(10_000):  # 20 s
+        obs.observe(x[:3])
+        x = a @ x + bd @ d
+    xh, dh = obs.estimate()
+    np.testing.assert_allclose(dh, d, atol=2e-3)
+    np.testing.assert_allclose(xh[3:], x[3:], atol=2e-3)
+
+
+def test_observer_rejects_bad_models():
+    a, b = np.eye(2), np.ones((2, 1))
+    with pytest.raises(InvalidInputError, match="not observable"):
+        KalmanObserver(a, b, np.eye(2), np.array([[1.0, 0.0]]), np.eye(4), np.eye(1))
+    with pytest.raises(ShapeError, match="Qw must be"):
+        KalmanObserver(a, b, np.ones((2, 1)), np.eye(2), np.eye(2), np.eye(2))
