@@ -10,7 +10,7 @@ PEERS := $(VENV)/.installed-peers
 GLSTAMP := $(VENV)/.gl-checked
 CCSTAMP := $(VENV)/.cc-checked
 
-.PHONY: setup run test bench lint models clean
+.PHONY: setup run test bench lint models clean claims
 
 setup: $(STAMP) $(GLSTAMP) $(CCSTAMP)
 
@@ -34,6 +34,12 @@ run: setup
 test: setup
 	@$(PY) -m ruff check .
 	@$(PY) -m pytest -q
+
+# the README's claims table: `all` on both profiles (the paper's from `make run`), then the table
+claims: setup
+	@test -f renders/metrics.json || $(PY) -m heli_twin.run all --no-video
+	@$(PY) -m heli_twin.run all --profile lab --no-video --out renders/lab
+	@$(PY) -m heli_twin.claims renders/metrics.json renders/lab/metrics.json --readme README.md
 
 $(PEERS): $(STAMP)
 	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,peers]'

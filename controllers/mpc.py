@@ -130,7 +130,8 @@ class MPCSpec:
         rho_quad (s + c)^2 - const; with s' = s + c >= c the rows read G U - scale s' <= W - scale c."""
         rho_lin, rho_quad = (float(v) for v in self.soft)
         if not (rho_lin >= 0 and rho_quad > 0 and np.isfinite(rho_lin + rho_quad)):
-            raise InvalidInputError(f"soft=(rho_lin, rho_quad) needs rho_lin >= 0 and rho_quad > 0, got {self.soft}")
+            raise InvalidInputError("soft=(rho_lin, rho_quad) needs rho_lin >= 0 and rho_quad > 0, "
+                                    f"got {self.soft}")
         c = rho_lin / (2.0 * rho_quad)
         nu = H.shape[0]
         H2 = np.zeros((nu + 1, nu + 1))
@@ -273,7 +274,8 @@ def steady_state_map(A, B, Bd, Cr) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     nr = Cr.shape[0]
     if nr != m or Cr.shape[1] != n or Bd.shape[0] != n:
         raise InvalidInputError(f"the target calculation needs as many tracked outputs as inputs ({m}) "
-                                f"and C_r of {n} columns, B_d of {n} rows; got C_r {Cr.shape}, B_d {Bd.shape}")
+                                f"and C_r of {n} columns, B_d of {n} rows; got C_r {Cr.shape}, "
+                                f"B_d {Bd.shape}")
     M = np.block([[A - np.eye(n), B], [Cr, np.zeros((nr, m))]])
     if np.linalg.cond(M) > 1e12:
         raise InvalidInputError("the target calculation has no unique steady state: (A, B, C_r) has a "

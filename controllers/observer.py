@@ -31,7 +31,8 @@ class KalmanObserver:
         nd = Bd.shape[1]
         ny = C.shape[0]
         if A.shape != (n, n) or Bd.shape[0] != n or C.shape[1] != n:
-            raise ShapeError(f"KalmanObserver needs A {n}x{n}, B_d and C with {n} rows/columns; got A {A.shape}, "
+            raise ShapeError(f"KalmanObserver needs A {n}x{n}, B_d and C with {n} rows/columns; "
+                             f"got A {A.shape}, "
                              f"B_d {Bd.shape}, C {C.shape}")
         na = n + nd
         Aa = np.block([[A, Bd], [np.zeros((nd, n)), np.eye(nd)]])

@@ -119,7 +119,8 @@ def _every(ctrl, params: HeliParams) -> int:
 def _array(name: str, ctype: str, values, real: str) -> str:
     """A static const array of ``ctype`` (literals exact for ``real`` = "double" or "float")."""
     values = list(values)
-    return f"static const {ctype} {name}[{len(values)}] = {{{', '.join(c_literal(v, real) for v in values)}}};"
+    body = ", ".join(c_literal(v, real) for v in values)
+    return f"static const {ctype} {name}[{len(values)}] = {{{body}}};"
 
 
 def _volts(P: str, compensate: bool) -> str:
@@ -152,7 +153,9 @@ def _observer_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float
     sizes = dict(ctrl.layout)
     compensate = getattr(ctrl, "input_map", None) is not None
     lo, hi = ctrl._d_box
-    header = _common_header(P, params, _every(ctrl, params), v_op) + f"""#define {P}_N_EST {na} /* observer state [x^, d^]: {obs.n} states, {obs.nd} disturbances */
+    reads = "eps and lambda are read" if "ref" in sizes else "unused, may be NULL"
+    header = _common_header(P, params, _every(ctrl, params), v_op) + f"""\
+#define {P}_N_EST {na} /* observer [x^, d^]: {obs.n} states, {obs.nd} disturbances */
 
 typedef struct {{
   {P}_real a[{na}];   /* Kalman filter estimate [x^, d^] after the last sample */
@@ -166,8 +169,9 @@ typedef struct {{
 void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3]);
 
 /* One sample: encoder angles [eps, p, lambda] (rad) and the reference [eps, p, lambda] (rad;
-   {'eps and lambda are read' if 'ref' in sizes else 'unused, may be NULL'}) in, motor voltages [V_f, V_b] out.  Returns the region
-   of the last law evaluation (-1: theta in no region, the nearest region's law was applied). */
+   {reads}) in, motor voltages [V_f, V_b] out.
+   Returns the region of the last law evaluation (-1: theta in no region, the nearest
+   region's law was applied). */
 int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2]);
 """
     parts, off = [], 0

@@ -16,4 +16,5 @@ def reg_empc(tmp_path_factory):
 @pytest.fixture(scope="session")
 def track_empc(tmp_path_factory):
     ref = lambda t: np.radians([7.5, 0.0, 30.0])  # noqa: E731
-    return ExplicitMPC(tracking_spec(terminal_cost="q"), ref, cache=tmp_path_factory.mktemp("cache") / "track.npz")
+    cache = tmp_path_factory.mktemp("cache") / "track.npz"
+    return ExplicitMPC(tracking_spec(terminal_cost="q"), ref, cache=cache)

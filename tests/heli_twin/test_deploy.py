@@ -32,10 +32,11 @@ def _step_functions(ex, so, prefix):
 
 @pytest.mark.parametrize("name", ["regulation", "tracking"])
 def test_c_controller_step_reproduces_the_loop(name, tmp_path):
-    """A whole run on the lab twin (encoders; the offset-free law with its Kalman filter, the lag
-    in its model, the thrust-projection map): the C step fed the same encoder angles gives the
-    Python controller's motor voltages to 1e-9 V."""
-    ex = deploy.export(name, tmp_path, prefix=f"step_{name}")
+    """A whole run on the lab twin (encoders; the offset-free law with its Kalman filter and the
+    thrust-projection map): the C step fed the same encoder angles gives the Python controller's
+    motor voltages to 1e-9 V."""
+    # designed on the paper's model (the laws the loop tests solve already), run on the lab rig
+    ex = deploy.export(name, tmp_path, prefix=f"step_{name}", design=HeliParams.profile("paper"))
     so = compile_c([ex.source], tmp_path / f"{name}.so")
     lab = HeliParams.profile("lab")
     sc = scenarios.get(name)

@@ -56,10 +56,11 @@ def test_installed_package_runs_from_another_folder(installed, tmp_path):
     fid = _run(target, cwd, cache, "-m", "heli_twin.run", "fidelity")
     assert fid.returncode == 0, fid.stderr[-2000:]
     assert "18 of 18 checks pass" in fid.stdout
-    exp = _run(target, cwd, cache, "-m", "heli_twin.run", "tracking", "--plant", "twin", "--duration", "3",
+    # regulation: its law (55 regions) is solved and its tree built in the empty cache in seconds
+    exp = _run(target, cwd, cache, "-m", "heli_twin.run", "regulation", "--plant", "twin", "--duration", "3",
                "--no-video", "--out", str(tmp_path / "out"))
     assert exp.returncode == 0, exp.stderr[-2000:]
-    assert (tmp_path / "out" / "tracking_empc.png").stat().st_size > 10_000
+    assert (tmp_path / "out" / "regulation_empc.png").stat().st_size > 10_000
     # the law and its tree went to the cache folder, not into the installed package
     cached = sorted(p.name for p in cache.iterdir())
     assert any(n.endswith(".tree.npz") for n in cached) and len(cached) == 2, cached

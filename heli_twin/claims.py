@@ -1,0 +1,93 @@
+"""The README's claims table, computed from the metrics that ``all`` saves (no hand typing).
+
+    python -m heli_twin.claims renders/metrics.json renders/lab/metrics.json [--readme README.md]
+
+prints the issue-9 targets per profile (the first file is the paper profile's, the second the
+lab's) and, with ``--readme``, replaces the table between ``<!-- claims:begin -->`` and
+``<!-- claims:end -->``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+#: (row, paper target, lab target, how to read it from one run's metrics, better is smaller)
+TARGETS = (
+    ("tracking: travel steps settle within 2 deg [s], worst step", 8.0, 10.0,
+     "tracking", lambda m: _worst([s["settle_2deg_s"] for s in m["axes"]["travel"]["steps"]])),
+    ("tracking: elevation overshoot beyond each step [deg], worst", 2.0, 3.0,
+     "tracking", lambda m: max([s["overshoot_deg"] for s in m["axes"]["elevation"]["steps"]] or [0.0])),
+    ("ads: max abs(eps) from 5 s after the ADS starts [deg]", 2.5, 3.0,
+     "ads", lambda m: m["axes"]["elevation"]["late_offset_deg"]),
+    ("regulation: elevation overshoot above 0 [deg]", 2.0, 2.5,
+     "regulation", lambda m: m["axes"]["elevation"]["overshoot_deg"]),
+    ("regulation: 2 % settling of the 27.5 deg step [s]", 5.0, 6.0,
+     "regulation", lambda m: m["axes"]["elevation"]["settling_time_s"]),
+)
+
+
+def _worst(values):
+    return None if any(v is None for v in values) or not values else max(values)
+
+
+def _fmt(v) -> str:
+    return "never" if v is None else f"{v:.2f}"
+
+
+def _ok(v, target) -> bool:
+    return v is not None and v <= target
+
+
+def table(paper: list[dict], lab: list[dict]) -> str:
+    runs = {"paper": paper, "lab": lab}
+    find = {prof: {(m["scenario"], m["controller"]): m for m in ms} for prof, ms in runs.items()}
+    lines = ["| measure | paper target | paper EMPC | paper PID | lab target | lab EMPC | lab PID |",
+             "|---|---|---|---|---|---|---|"]
+    held = True
+    for row, t_paper, t_lab, scenario, read in TARGETS:
+        cells = [row]
+        for prof, target in (("paper", t_paper), ("lab", t_lab)):
+            empc = find[prof].get((scenario, "empc"))
+            pid = find[prof].get((scenario, "pid"))
+            v_e = read(empc) if empc else None
+            v_p = read(pid) if pid else None
+            ok = _ok(v_e, target)
+            held &= ok
+            cells += [f"<= {target:g}", f"{_fmt(v_e)} {'ok' if ok else 'MISSED'}", _fmt(v_p)]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("every target holds" if held else "some targets are missed")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m heli_twin.claims", description=__doc__.splitlines()[0])
+    ap.add_argument("paper", help="metrics.json of `all` on the paper profile")
+    ap.add_argument("lab", help="metrics.json of `all --profile lab`")
+    ap.add_argument("--readme", help="replace the table between the claims markers in this file")
+    args = ap.parse_args(argv)
+    try:
+        paper, lab = (json.loads(Path(p).read_text()) for p in (args.paper, args.lab))
+    except (OSError, ValueError) as exc:
+        print(f"error: cannot read the metrics: {exc} (run `python -m heli_twin.run all` first)", file=sys.stderr)
+        return 2
+    text = table(paper, lab)
+    print(text)
+    if args.readme:
+        path = Path(args.readme)
+        readme = path.read_text()
+        block = f"<!-- claims:begin -->\n{text}\n<!-- claims:end -->"
+        new, n = re.subn(r"<!-- claims:begin -->.*?<!-- claims:end -->", lambda _: block, readme, flags=re.S)
+        if n != 1:
+            print(f"error: {path} has no <!-- claims:begin --> ... <!-- claims:end --> block", file=sys.stderr)
+            return 2
+        path.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
