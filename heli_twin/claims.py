@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         paper, lab = (json.loads(Path(p).read_text()) for p in (args.paper, args.lab))
     except (OSError, ValueError) as exc:
-        print(f"error: cannot read the metrics: {exc} (run `python -m heli_twin.run all` first)", file=sys.stderr)
+        print(f"error: cannot read the metrics: {exc} (run `python -m heli_twin.run all` first)",
+              file=sys.stderr)
         return 2
     text = table(paper, lab)
     print(text)
@@ -83,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
         block = f"<!-- claims:begin -->\n{text}\n<!-- claims:end -->"
         new, n = re.subn(r"<!-- claims:begin -->.*?<!-- claims:end -->", lambda _: block, readme, flags=re.S)
         if n != 1:
-            print(f"error: {path} has no <!-- claims:begin --> ... <!-- claims:end --> block", file=sys.stderr)
+            print(f"error: {path} has no <!-- claims:begin --> ... <!-- claims:end --> block",
+                  file=sys.stderr)
             return 2
         path.write_text(new)
     return 0

@@ -34,7 +34,8 @@ def main() -> None:
     ap.add_argument("--readme")
     args = ap.parse_args()
     logging.disable(logging.WARNING)
-    lines = ["| scenario | law | θ | paper: regions, s | lab: regions, s | unresolved |", "|---|---|---|---|---|---|"]
+    lines = ["| scenario | law | θ | paper: regions, s | lab: regions, s | unresolved |",
+             "|---|---|---|---|---|---|"]
     for name, label, design in ROWS:
         sc = scenarios.get(name)
         cells, theta, unresolved = [], "", []
