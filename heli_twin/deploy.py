@@ -140,6 +140,25 @@ def _volts(P: str, compensate: bool) -> str:
   }}"""
 
 
+def _observer_theta(P: str, layout, n_state: int) -> str:
+    """C statements filling theta from the estimate c->a, u(k-1), the reference and clip(d^)."""
+    parts, off = [], 0
+    for name, size in layout:
+        if name == "x":
+            parts.append(f"for (i = 0; i < {size}; ++i) theta[{off} + i] = c->a[i];")
+        elif name == "u_prev":
+            parts.append(f"theta[{off}] = c->u[0];\n    theta[{off + 1}] = c->u[1];")
+        elif name == "ref":
+            parts.append(f"theta[{off}] = ref[0];\n    theta[{off + 1}] = ref[2];")
+        elif name == "d":
+            parts.append(f"""for (i = 0; i < {size}; ++i) {{
+      const {P}_real d = c->a[{n_state} + i];
+      theta[{off} + i] = d < {P}_d_lo[i] ? {P}_d_lo[i] : (d > {P}_d_hi[i] ? {P}_d_hi[i] : d);
+    }}""")
+        off += size
+    return "\n    ".join(parts)
+
+
 def _observer_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
     """The step of an offset-free law: the Kalman filter at every sample, the law every
     CTRL_EVERY samples on theta = [x^, (u(k-1)), (eps_ref, lambda_ref), clip(d^)], u = Cu_z theta + v."""
@@ -174,21 +193,7 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3]);
    region's law was applied). */
 int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2]);
 """
-    parts, off = [], 0
-    for name, size in ctrl.layout:
-        if name == "x":
-            parts.append(f"for (i = 0; i < {size}; ++i) theta[{off} + i] = c->a[i];")
-        elif name == "u_prev":
-            parts.append(f"theta[{off}] = c->u[0];\n    theta[{off + 1}] = c->u[1];")
-        elif name == "ref":
-            parts.append(f"theta[{off}] = ref[0];\n    theta[{off + 1}] = ref[2];")
-        elif name == "d":
-            parts.append(f"""for (i = 0; i < {size}; ++i) {{
-      const {P}_real d = c->a[{obs.n} + i];
-      theta[{off} + i] = d < {P}_d_lo[i] ? {P}_d_lo[i] : (d > {P}_d_hi[i] ? {P}_d_hi[i] : d);
-    }}""")
-        off += size
-    theta = "\n    ".join(parts)
+    theta = _observer_theta(P, ctrl.layout, obs.n)
     cu = np.asarray(ctrl.spec.Cu_z)
     source = f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */

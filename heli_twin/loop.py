@@ -30,6 +30,25 @@ def _params(plant, profile) -> HeliParams:
     return check_plant(plant).params
 
 
+def _rig_params(scenario: Scenario, plant, profile) -> HeliParams:
+    """The plant's parameters, with the ADS installed when the scenario runs it."""
+    params = _params(plant, profile)
+    if scenario.ads is not None and not params.ads_installed:
+        if not isinstance(plant, str):
+            raise InvalidInputError(f"scenario {scenario.name!r} runs the ADS: give a plant with "
+                                    "ads_installed=True")
+        params = params.replace(ads_installed=True)
+    return params
+
+
+def _quiescent_voltage(controller, sim) -> tuple[float, str]:
+    """(V_op added to the controller's output [V], where it came from: "controller" or "plant")."""
+    v_op = getattr(controller, "v_op", None)
+    if v_op is None:
+        return float(sim.v_op), "plant"
+    return float(v_op), "controller"
+
+
 def _period(controller, ctrl_period_s: float | None, ts: float) -> int:
     """Samples per controller call: the controller's own period (or ``ctrl_period_s``)."""
     period = ctrl_period_s if ctrl_period_s is not None else getattr(controller, "period_s", None)
@@ -57,12 +76,7 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     rig) plus its output; a controller without ``v_op`` gets the plant's own (recorded in the
     trajectory's ``meta["v_op_source"]``), which hides any gravity mismatch.
     """
-    params = _params(plant, profile)
-    if scenario.ads is not None and not params.ads_installed:
-        if not isinstance(plant, str):
-            raise InvalidInputError(f"scenario {scenario.name!r} runs the ADS: give a plant with "
-                                    "ads_installed=True")
-        params = params.replace(ads_installed=True)
+    params = _rig_params(scenario, plant, profile)
     duration = scenario.duration_s if duration_s is None else float(duration_s)
     if not math.isfinite(duration) or duration <= 0:
         raise InvalidInputError(f"duration must be a positive number of seconds, got {duration_s!r}")
@@ -82,9 +96,7 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     times = []
     u = np.zeros(2)
     v_max, v_plant = params.v_max, sim.v_op
-    v_op = getattr(controller, "v_op", None)
-    v_op_source = "controller" if v_op is not None else "plant"
-    v_op = float(v_plant if v_op is None else v_op)
+    v_op, v_op_source = _quiescent_voltage(controller, sim)
     observe = getattr(controller, "observe", None)
     input_map = getattr(controller, "input_map", None)
     clip = 0
