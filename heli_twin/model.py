@@ -152,7 +152,8 @@ class RigPose:
     """Sets the joint angles (and the ADS carriage) of a compiled twin for drawing.
 
     ``pose(data, angles, ads_m)`` writes [eps, p, lambda] (rad) and the ADS offset (m) into
-    ``data.qpos``, zeroes the velocities and runs forward kinematics only.
+    ``data.qpos``, zeroes the velocities and runs forward kinematics and the camera and light
+    poses (``mj_camlight``: without it every camera sits at the world origin).
     """
 
     def __init__(self, model: mujoco.MjModel) -> None:
@@ -167,3 +168,4 @@ class RigPose:
         if self.ads_qadr is not None:
             data.qpos[self.ads_qadr] = ads_m
         mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_camlight(self.model, data)

@@ -2,9 +2,10 @@
 
 The trajectory is replayed at real time: one frame every 1/fps seconds of
 simulated time, the rig posed from the recorded state (and ADS offset), thrust
-arrows scaled by the motor voltages, the push drawn while it acts, and an
-overlay with time, eps, p, lambda, their references and both voltages.  Every
-``mujoco.Renderer`` is closed (a ``with`` block).
+arrows scaled by the motor voltages, the push drawn while it acts, a translucent
+ghost of the rig at the reference angles (when the reference moves, as in
+tracking), and an overlay with time, eps, p, lambda, their references and both
+voltages.  Every ``mujoco.Renderer`` is closed (a ``with`` block).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from heli_twin.params import HeliParams
 
 WIDTH, HEIGHT, FPS = 640, 480, 30
 ARROW_M_PER_V = 0.04  #: thrust arrow length per volt of motor voltage [m]
+GHOST_RGBA = (0.25, 0.55, 1.0, 0.3)  #: colour of the reference ghost (translucent blue)
 FORMATS = (".mp4", ".gif")
 
 
@@ -70,6 +72,9 @@ class RigRenderer:
         self._sites = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, s)
                        for s in ("thrust_front", "thrust_back")]
         self._body_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "body")
+        self._ghost_data = mujoco.MjData(self.model)
+        self._ghost_option = mujoco.MjvOption()
+        self._ghost_perturb = mujoco.MjvPerturb()
 
     def __enter__(self):
         return self
@@ -88,12 +93,15 @@ class RigRenderer:
         self._pose.pose(self.data, x, ads_m)
 
     def frame(self, x: np.ndarray, volts=(0.0, 0.0), ads_m: float = 0.0, push: np.ndarray | None = None,
-              lines: list[str] | None = None) -> np.ndarray:
-        """One RGB frame (H x W x 3, uint8) of the rig at state ``x``."""
+              lines: list[str] | None = None, ghost: np.ndarray | None = None) -> np.ndarray:
+        """One RGB frame (H x W x 3, uint8) of the rig at state ``x``; ``ghost`` [eps, p, lambda]
+        (rad) also draws a translucent copy of the moving rig at those angles (the reference)."""
         self.pose(x, ads_m)
         r = self._renderer
         r.update_scene(self.data, camera=self.camera)
         scene = r.scene
+        if ghost is not None:
+            self._add_ghost(scene, ghost, ads_m)
         for site, v in zip(self._sites, volts):
             axis = self.data.site_xmat[site].reshape(3, 3)[:, 2]
             origin = self.data.site_xpos[site] + 0.025 * axis  # from the top of the shroud
@@ -112,6 +120,17 @@ class RigRenderer:
         if lines:
             img = self._overlay(img, lines)
         return img
+
+    def _add_ghost(self, scene, angles, ads_m: float) -> None:
+        """Append the moving bodies' geoms, posed at ``angles``, in the ghost colour."""
+        mj = self._mujoco
+        self._pose.pose(self._ghost_data, angles, ads_m)
+        first = scene.ngeom
+        mj.mjv_addGeoms(self.model, self._ghost_data, self._ghost_option, self._ghost_perturb,
+                        int(mj.mjtCatBit.mjCAT_DYNAMIC), scene)
+        for i in range(first, scene.ngeom):
+            scene.geoms[i].rgba[:] = GHOST_RGBA
+            scene.geoms[i].segid = -1  # not selectable, and no second identity in the scene
 
     def _arrow(self, scene, start, end, rgba, width: float = 0.012) -> None:
         mj = self._mujoco
@@ -152,7 +171,14 @@ def _rig_params(traj) -> HeliParams:
     return traj.params
 
 
-def _frame_at(rr: RigRenderer, traj, t: float, title: str, has_ads: bool) -> np.ndarray:
+def _moving_reference(traj) -> bool:
+    """Whether the reference of ``traj`` changes (tracking): then the video draws its ghost."""
+    ref = np.asarray(traj.ref, dtype=float)
+    return bool(len(ref) and np.ptp(ref, axis=0).max() > 1e-9)
+
+
+def _frame_at(rr: RigRenderer, traj, t: float, title: str, has_ads: bool,
+              ghost: bool = False) -> np.ndarray:
     """The frame of ``traj`` at simulated time ``t`` (the last sample at or before it)."""
     i = min(int(np.searchsorted(traj.t, t + 1e-12, side="right") - 1), len(traj.t) - 1)
     x, ref, v = traj.x[i], traj.ref[i], traj.volts[i]
@@ -167,27 +193,31 @@ def _frame_at(rr: RigRenderer, traj, t: float, title: str, has_ads: bool) -> np.
         lines.append("PUSH")
     if has_ads:
         lines.append(f"ADS {traj.ads[i] * 100:6.2f} cm")
-    return rr.frame(x, v, float(traj.ads[i]), push, lines)
+    return rr.frame(x, v, float(traj.ads[i]), push, lines, ghost=ref[:3] if ghost else None)
 
 
 def frames(traj, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT, camera: str = "fixed",
-           backend: str | None = None, title: str = ""):
-    """Yield the video frames of ``traj`` (one per 1/fps s of simulated time)."""
+           backend: str | None = None, title: str = "", ghost: bool | None = None):
+    """Yield the video frames of ``traj`` (one per 1/fps s of simulated time); ``ghost`` draws
+    the reference as a translucent rig (default: when the reference moves)."""
     if fps <= 0 or not math.isfinite(fps):
         raise InvalidInputError(f"fps must be a positive number, got {fps!r}")
     n = max(1, int(math.floor(traj.duration_s * fps + 1e-9)))
     has_ads = _rig_params(traj).ads_installed
+    ghost = _moving_reference(traj) if ghost is None else bool(ghost)
     with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
         for k in range(n):
-            yield _frame_at(rr, traj, k / fps, title, has_ads)
+            yield _frame_at(rr, traj, k / fps, title, has_ads, ghost)
 
 
 def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT,
           camera: str = "fixed", backend: str | None = None, side_by_side=None,
-          poster: str | Path | None = None, poster_frame: int | None = None) -> Path:
+          poster: str | Path | None = None, poster_frame: int | None = None,
+          ghost: bool | None = None) -> Path:
     """Write ``traj`` as MP4 (H.264) or GIF at ``path``; ``side_by_side`` another Trajectory
     (the two are rendered next to each other); ``poster`` also saves one frame as PNG (by default
-    the middle one)."""
+    the middle one); ``ghost`` draws the reference as a translucent rig (default: when the
+    reference moves, as in tracking)."""
     import imageio.v2 as imageio
 
     path = Path(path)
@@ -201,10 +231,10 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
     except OSError as exc:
         raise ArtifactError(f"cannot write the video to {path}: {exc.strerror}") from None
     title = str(traj.meta.get("controller", "")).upper()
-    streams = [frames(traj, fps, width, height, camera, backend, title)]
+    streams = [frames(traj, fps, width, height, camera, backend, title, ghost)]
     if side_by_side is not None:
         streams.append(frames(side_by_side, fps, width, height, camera, backend,
-                              str(side_by_side.meta.get("controller", "")).upper()))
+                              str(side_by_side.meta.get("controller", "")).upper(), ghost))
     if path.suffix == ".mp4":
         writer = imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8,
                                     ffmpeg_log_level="error", pixelformat="yuv420p")
@@ -222,8 +252,10 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
 
 
 def poster(traj, path: str | Path, t: float | None = None, *, width: int = WIDTH, height: int = HEIGHT,
-           camera: str = "fixed", backend: str | None = None, title: str = "") -> Path:
-    """One PNG frame of ``traj`` at time ``t`` (default: middle), rendered on its own."""
+           camera: str = "fixed", backend: str | None = None, title: str = "",
+           ghost: bool | None = None) -> Path:
+    """One PNG frame of ``traj`` at time ``t`` (default: middle), rendered on its own; ``ghost``
+    as for :func:`video`."""
     import imageio.v2 as imageio
 
     path = Path(path)
@@ -231,7 +263,8 @@ def poster(traj, path: str | Path, t: float | None = None, *, width: int = WIDTH
     if not 0.0 <= t < traj.duration_s:
         raise InvalidInputError(f"t={t} s is outside the trajectory (0 to {traj.duration_s:g} s)")
     with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
-        img = _frame_at(rr, traj, t, title, _rig_params(traj).ads_installed)
+        img = _frame_at(rr, traj, t, title, _rig_params(traj).ads_installed,
+                        _moving_reference(traj) if ghost is None else bool(ghost))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         imageio.imwrite(path, img)

@@ -19,6 +19,22 @@ SCRIPT = textwrap.dedent("""
         a = rr.frame(np.zeros(6), (3.9, 3.9))
         b = rr.frame(np.zeros(6), (3.9, 3.9))
         c = rr.frame(np.radians([20, 10, 40, 0, 0, 0]), (3.9, 3.9))
+        bare = rr.frame(np.radians([-10, 5, 0, 0, 0, 0]))
+        ghost = rr.frame(np.radians([-10, 5, 0, 0, 0, 0]), ghost=np.radians([10, 0, 30]))
+        # the reference: MuJoCo's own pipeline (mj_forward poses bodies and cameras) at that pose
+        import mujoco
+        from heli_twin.model import paper_state_index
+        d = mujoco.MjData(rr.model)
+        d.qpos[paper_state_index(rr.model)[0]] = np.radians([-10, 5, 0])
+        mujoco.mj_forward(rr.model, d)
+        with mujoco.Renderer(rr.model, height=480, width=640) as plain:
+            plain.update_scene(d, camera="fixed")
+            truth = plain.render().copy()
+    out["vs_mujoco"] = float(np.abs(bare.astype(int) - truth.astype(int)).mean())
+    diff = np.abs(ghost.astype(int) - bare.astype(int)).sum(axis=2) > 30
+    out["ghost_px"] = int(diff.sum())
+    ys, xs = np.nonzero(diff)
+    out["ghost_box"] = [int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())] if diff.any() else []
     out["spread"] = float(a.std())
     out["same"] = bool(np.array_equal(a, b))
     out["moved"] = float(np.abs(a.astype(int) - c.astype(int)).mean())
@@ -55,6 +71,12 @@ def test_frames_and_video(backend, tmp_path):
     assert res["spread"] > 20  # not a blank frame
     assert res["same"]  # the same state renders the same frame twice
     assert res["moved"] > 2  # moving the arm changes the frame
+    # framed by the scene's camera exactly as MuJoCo's own pipeline frames it (cameras posed)
+    assert res["vs_mujoco"] < 0.5
+    # the reference ghost is drawn, and inside the picture: not a sliver at an edge
+    assert res["ghost_px"] > 2000
+    x0, x1, y0, y1 = res["ghost_box"]
+    assert x1 - x0 > 200 and 0 < x0 and x1 < 639 and y0 > 0
     assert res["frames"] == 30 and res["fps"] == 15 and res["size"] == [240, 320, 3]
 
 
