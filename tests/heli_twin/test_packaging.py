@@ -42,6 +42,11 @@ def test_wheel_carries_the_models(installed):
     assert "heli_twin/_models/heli3dof/scene.xml" in names
     assert "heli_twin/_models/heli3dof/heli3dof.xml" in names
     assert not any(n.startswith(("tests/", "benchmarks/")) for n in names)
+    # every package of the source tree is in the wheel (a subpackage left out of pyproject's list
+    # would only fail on a user's machine)
+    for pkg in ("heli_twin", "controllers"):
+        for init in sorted((ROOT / pkg).rglob("__init__.py")):
+            assert init.relative_to(ROOT).as_posix() in names, init
 
 
 def test_installed_package_runs_from_another_folder(installed, tmp_path):
