@@ -38,15 +38,16 @@ def main() -> None:
              "|---|---|---|---|---|---|"]
     for name, label, design in ROWS:
         sc = scenarios.get(name)
-        cells, theta, unresolved = [], "", []
+        cells, thetas, unresolved = [], [], []
         for prof in ("paper", "lab"):
             params = baselines.design_params(sc, HeliParams.profile(prof))
             spec = baselines.mpc_spec(sc, params, design)
-            theta = " + ".join(f"{n} {k}" for n, k in spec.layout)
+            thetas.append(" + ".join(f"{n} {k}" for n, k in spec.layout))
             t0 = time.perf_counter()
             sol = solve(spec.condense(), progress=False)
             cells.append(f"{len(sol)}, {time.perf_counter() - t0:.1f}")
             unresolved.append(str(sol.info.get("unresolved", 0)))
+        theta = thetas[0] if thetas[0] == thetas[1] else f"paper: {thetas[0]}; lab: {thetas[1]}"
         lines.append(f"| {name} | {label} | {theta} | {cells[0]} | {cells[1]} | {' / '.join(unresolved)} |")
         print(lines[-1], flush=True)
     text = "\n".join(lines)
