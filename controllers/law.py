@@ -61,6 +61,7 @@ class MPCLaw:
         self._u_prev = np.zeros(self.m)
         if observer is not None:
             self.observe = observer.observe  # the loop feeds every sample straight to the filter
+            self.observe_many = observer.observe_many  # ... or the held samples at once
 
     def reset(self) -> None:
         self._u_prev = np.zeros(self.m)

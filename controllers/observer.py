@@ -92,6 +92,28 @@ class KalmanObserver:
         self._buf[self._count] = y
         self._count += 1
 
+    def observe_many(self, ys) -> None:
+        """Samples ``ys`` (k rows, oldest first; all outputs or the ``outputs`` columns): the same
+        as k calls of :meth:`observe`, with the rows copied into the block buffer at once."""
+        ys = np.asarray(ys, dtype=float)
+        if ys.ndim != 2:
+            raise ShapeError(f"observe_many takes a k x outputs array, got shape {ys.shape}")
+        if self.outputs is not None and ys.shape[1] != self.ny:
+            ys = ys[:, self.outputs]
+        if ys.shape[1] != self.ny:
+            raise ShapeError(f"the observer reads {self.ny} outputs, got {ys.shape[1]}")
+        start = 0
+        if not self._started and len(ys):
+            self.observe(ys[0])
+            start = 1
+        while start < len(ys):
+            if self._count == self._block:
+                self._fold()
+            take = min(self._block - self._count, len(ys) - start)
+            self._buf[self._count:self._count + take] = ys[start:start + take]
+            self._count += take
+            start += take
+
     def set_input(self, u) -> None:
         """The input applied from now on (relative to the model's operating point)."""
         self._fold()

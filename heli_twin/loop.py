@@ -70,8 +70,12 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     ``plant``: a registered plant name (built for ``profile``, with the ADS installed when the
     scenario runs it) or a Plant object (its own parameters).  The controller is called every
     ``controller.period_s`` seconds (or ``ctrl_period_s``), a whole multiple of the sample period;
-    one with an ``observe`` method gets every sample's measurement through it, one with an
-    ``input_map(u, y)`` has its held output mapped at every sample (a static compensation).  The motor
+    one with an ``observe`` method gets every sample's measurement through it (the held samples'
+    angles through ``observe_many`` when it has one), one with an ``input_map(u, y)`` has its held
+    output mapped at every sample from that sample's measured angles ``y[:3]`` (a static
+    compensation).  Between controller calls the plant advances sample by sample through its
+    ``sample_step``/``state_into`` fast path when it has one, and the sensors' rate filter and the
+    observer take the held samples at once.  The motor
     voltages are the controller's ``v_op`` (the quiescent voltage of its design model, as on the
     rig) plus its output; a controller without ``v_op`` gets the plant's own (recorded in the
     trajectory's ``meta["v_op_source"]``), which hides any gravity mismatch.
@@ -93,38 +97,71 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     refs = np.array([scenario.reference(t) for t in t_arr]).reshape(n, 3)
     volts = np.empty((n, 2))
     ads = np.zeros(n)
+    held = None if sensors.ideal else np.empty((n, 3))  # measured angles of held samples
     times = []
-    u = np.zeros(2)
+    u = (0.0, 0.0)
     v_max, v_plant = params.v_max, sim.v_op
     v_op, v_op_source = _quiescent_voltage(controller, sim)
     observe = getattr(controller, "observe", None)
+    observe_many = getattr(controller, "observe_many", None)
     input_map = getattr(controller, "input_map", None)
+    read = getattr(sim, "state_into", None) or (lambda out: out.__setitem__(slice(None), sim.state()))
+    advance = getattr(sim, "sample_step", None) or (lambda a, b: sim.step((a, b), ts))
+    angles = sensors.angles
     clip = 0
     events = []
     pending = list(scenario.disturbances)  # sorted by start time
     ads_on = False
     t_wall = time.perf_counter()
-    for k in range(n):
+    k = 0
+    while k < n:
         t = k * ts
         while pending and t >= pending[0].start_s - 1e-12:
             dist = pending.pop(0)
             events.append({**dist.apply(sim), "t": t})
             ads_on = ads_on or dist.kind == "ads"
-        x_true = sim.state()
+        x_true = xs[k]
+        read(x_true)
         y = sensors.measure(x_true)
         if observe is not None:
             observe(y)
         if k % ctrl_every == 0:
             t0 = time.perf_counter_ns()
-            u = np.asarray(controller(y, t), dtype=float)
+            out = controller(y, t)
             times.append(time.perf_counter_ns() - t0)
-        v0, v1, clipped = amplifier(v_op, u if input_map is None else input_map(u, y), v_max)
-        clip += clipped
-        xs[k] = x_true
-        volts[k, 0], volts[k, 1] = v0, v1
-        if ads_on:
-            ads[k] = sim.ads_position()
-        sim.step((v0 - v_plant, v1 - v_plant), ts)
+            u = (float(out[0]), float(out[1]))
+            if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+                raise InvalidInputError(f"the controller returned a non-finite input {list(out)} at t={t} s")
+        # this sample, then the held ones up to the next controller call or disturbance: the plant is
+        # stepped sample by sample (the input map sees each sample's angles), the rate filter and the
+        # observer take the held samples' angles at once
+        stop = min(n, (k // ctrl_every + 1) * ctrl_every)
+        if pending:
+            stop = min(stop, max(k + 1, math.ceil((pending[0].start_s - 1e-12) / ts)))
+        y_ang = y
+        for j in range(k, stop):
+            if j > k:
+                x_true = xs[j]
+                read(x_true)
+                y_ang = angles(x_true)
+                if held is not None:
+                    held[j] = y_ang
+            um = u if input_map is None else input_map(u, y_ang)
+            v0, v1, clipped = amplifier(v_op, um, v_max)
+            clip += clipped
+            volts[j, 0], volts[j, 1] = v0, v1
+            if ads_on:
+                ads[j] = sim.ads_position()
+            advance(v0 - v_plant, v1 - v_plant)
+        if stop > k + 1:
+            block = xs[k + 1:stop, :3] if held is None else held[k + 1:stop]
+            sensors.advance(block)
+            if observe_many is not None:
+                observe_many(block)
+            elif observe is not None:
+                for row in block:
+                    observe(row)
+        k = stop
     wall = time.perf_counter() - t_wall
     us = volts - v_op
     meta = {"scenario": scenario.name, "controller": controller_name or type(controller).__name__,

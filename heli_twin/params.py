@@ -51,6 +51,8 @@ class HeliParams:
     encoder_counts: tuple[int, int, int] | None = None  #: counts/rev (elev, pitch, travel)
     deriv_cutoff_hz: float = 20.0  #: derivative filter cut-off [Hz]
     deriv_zeta: float = 0.9  #: derivative filter damping ratio [-]
+    sensor_noise_rad: float = 0.0  #: white noise on each measured angle, standard deviation [rad]
+    noise_seed: int = 0  #: seed of the sensor noise (a run's noise comes from it alone)
     # --- timing ----------------------------------------------------------------
     physics_dt_s: float = 0.001  #: MuJoCo time step [s]
     sample_rate_hz: float = 500.0  #: sensor sampling rate (paper section 5) [Hz]
@@ -70,7 +72,7 @@ class HeliParams:
                     "physics_dt_s", "sample_rate_hz", "deriv_cutoff_hz", "deriv_zeta",
                     "ads_mass_kg", "ads_screw_length_m", "ads_lead_m_per_rev",
                     "ads_speed_limit_mps", "pod_radius_m"}
-        nonneg = {"c_travel", "c_elevation", "c_pitch", "motor_tau_s"}
+        nonneg = {"c_travel", "c_elevation", "c_pitch", "motor_tau_s", "sensor_noise_rad"}
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or value is None or isinstance(value, tuple):

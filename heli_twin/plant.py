@@ -56,6 +56,7 @@ class HeliPlant:
         self._qadr, self._vadr = paper_state_index(self.model)
         self._pose = RigPose(self.model)
         self._act_motor = np.array([self._actuator("motor_front"), self._actuator("motor_back")])
+        self._act_f, self._act_b = int(self._act_motor[0]), int(self._act_motor[1])
         self.dt = float(self.model.opt.timestep)
         self._ads_joint = None
         self._ads_ref: Callable[[float], float] | None = None
@@ -82,6 +83,7 @@ class HeliPlant:
         self._it = (int(self._qadr[2]), int(self._vadr[2]))  # travel
         self._v_op = p.v_op
         self._steps_cache: dict[float, int] = {}
+        self._sample_n = self.steps(1.0 / p.sample_rate_hz)  #: physics steps per sensor sample
         self._gate_until = -1.0
         #: skip the constraint pipeline while no stop or table contact can engage (exact)
         self.gate_constraints = True
@@ -196,6 +198,25 @@ class HeliPlant:
         ctrl = self.data.ctrl
         ctrl[self._act_motor[0]] = self._v_op + u0
         ctrl[self._act_motor[1]] = self._v_op + u1
+        self._advance(n)
+
+    def sample_step(self, u0: float, u1: float) -> None:
+        """One sensor sample (``params.sample_steps`` physics steps) with V_op + [u0, u1] (V, finite
+        floats: the closed loop's fast path, which checks them; :meth:`step` is the checked API)."""
+        ctrl = self.data.ctrl
+        ctrl[self._act_f] = self._v_op + u0
+        ctrl[self._act_b] = self._v_op + u1
+        self._advance(self._sample_n)
+
+    def state_into(self, out: np.ndarray) -> None:
+        """Write the true state [eps, p, lambda, rates] into ``out`` (6 floats), allocating nothing."""
+        qp, qv = self.data.qpos, self.data.qvel
+        out[0], out[1], out[2] = qp[self._ie[0]], qp[self._ip[0]], qp[self._it[0]]
+        out[3], out[4], out[5] = qv[self._ie[1]], qv[self._ip[1]], qv[self._it[1]]
+
+    def _advance(self, n: int) -> None:
+        """``n`` physics steps under the current controls: pushes end on time, the ADS servo is
+        commanded every sample, constraints are gated."""
         while n > 0:
             k = min(n, CHUNK_STEPS)
             if self._push is not None:

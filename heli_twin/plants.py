@@ -111,6 +111,13 @@ class LinearPlant:
             self.time += self.dt
         self._x[0] = max(self._x[0], self.params.elevation_min_rad)  # the table
 
+    def sample_step(self, u0: float, u1: float) -> None:
+        """One sample with V_op + [u0, u1] (the closed loop's fast path)."""
+        self.step((u0, u1), self.dt)
+
+    def state_into(self, out: np.ndarray) -> None:
+        out[:] = self._x
+
     def voltages(self) -> np.ndarray:
         """Motor voltages applied by the last step, after saturation [V]."""
         return self._v.copy()

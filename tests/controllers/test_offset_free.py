@@ -120,3 +120,25 @@ def test_observer_rejects_bad_models():
         KalmanObserver(a, b, np.eye(2), np.array([[1.0, 0.0]]), np.eye(4), np.eye(1))
     with pytest.raises(ShapeError, match="Qw must be"):
         KalmanObserver(a, b, np.ones((2, 1)), np.eye(2), np.eye(2), np.eye(2))
+
+
+def test_observe_many_equals_observe():
+    from controllers.observer import KalmanObserver
+
+    rng = np.random.default_rng(1)
+    A = np.array([[1.0, 0.1], [0.0, 1.0]])
+    B = np.array([[0.0], [0.1]])
+    C = np.array([[1.0, 0.0]])
+    Bd = B.copy()
+    obs = [KalmanObserver(A, B, Bd, C, np.eye(3) * 1e-2, np.eye(1) * 1e-3, block=5) for _ in range(2)]
+    ys = rng.normal(size=(23, 1))
+    for o in obs:
+        o.set_input([0.3])
+    for y in ys[:3]:
+        obs[0].observe(y)
+    obs[1].observe_many(ys[:3])
+    for y in ys[3:]:
+        obs[0].observe(y)
+    obs[1].observe_many(ys[3:])
+    for a, b in zip(obs[0].estimate(), obs[1].estimate()):
+        np.testing.assert_array_equal(a, b)

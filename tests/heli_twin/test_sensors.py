@@ -38,3 +38,35 @@ def test_paper_sensors_are_ideal():
     s = Sensors(HeliParams.profile("paper"))
     x = np.arange(6.0)
     np.testing.assert_array_equal(s.measure(x), x)
+
+
+def test_held_sample_path_equals_measure():
+    """angles() + advance() (the loop's path between controller calls) give what measure() gives."""
+    rng = np.random.default_rng(3)
+    xs = np.cumsum(rng.normal(0, 0.01, size=(300, 6)), axis=0)
+    lab = HeliParams.profile("lab")
+    for params in (lab, lab.replace(sensor_noise_rad=0.002, noise_seed=5)):
+        a, b = Sensors(params), Sensors(params)
+        a.reset(xs[0])
+        b.reset(xs[0])
+        ya = [a.measure(x) for x in xs[:250]]
+        held = np.array([b.angles(x) for x in xs[:250]], dtype=float)
+        np.testing.assert_array_equal(held, np.array(ya)[:, :3])  # the same angles, bit for bit
+        b.advance(held)
+        np.testing.assert_allclose(b.measure(xs[250]), a.measure(xs[250]), rtol=0, atol=1e-12)
+
+
+def test_noise_is_seeded_and_sized():
+    x = np.zeros(6)
+    p = HeliParams.profile("paper", sensor_noise_rad=0.01, noise_seed=7)
+    s1, s2, s3 = Sensors(p), Sensors(p), Sensors(p.replace(noise_seed=8))
+    for s in (s1, s2, s3):
+        s.reset(x)
+    y1 = np.array([s1.measure(x)[:3] for _ in range(5000)])
+    y2 = np.array([s2.measure(x)[:3] for _ in range(5000)])
+    y3 = np.array([s3.measure(x)[:3] for _ in range(5000)])
+    np.testing.assert_array_equal(y1, y2)  # the seed alone decides the noise
+    assert not np.array_equal(y1, y3)
+    assert np.std(y1) == pytest.approx(0.01, rel=0.05)
+    with pytest.raises(ValueError, match="sensor_noise_rad"):
+        HeliParams(sensor_noise_rad=-1.0)
