@@ -44,6 +44,14 @@ class RegionLimitError(SolverError):
     """An mpQP partition has more regions than the caller allowed (``max_regions``)."""
 
 
+class SolveLimitError(RegionLimitError):
+    """An mpQP solve ran past the caller's time limit (``time_limit_s``)."""
+
+
+class CampaignError(HeliTwinError, RuntimeError):
+    """A campaign cannot start or go on: no scheduler at the address, an unusable output folder."""
+
+
 class ArtifactError(HeliTwinError, OSError):
     """A saved artifact is missing, corrupted, of another schema, or of another problem."""
 

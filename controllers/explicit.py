@@ -33,8 +33,9 @@ class ExplicitMPC(MPCLaw):
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
                  cache: str | Path | None = None, cache_dir: str | Path | None = None,
                  search: str = "tree", progress: bool | None = None, period_s: float | None = None,
-                 observer=None) -> None:
+                 observer=None, limits: dict | None = None) -> None:
         super().__init__(spec, reference, observer=observer, period_s=period_s)
+        self._limits = dict(limits or {})  # max_regions, time_limit_s of a fresh solve
         if search not in SEARCHES:
             raise InvalidInputError(f"search must be one of {SEARCHES}, got {search!r}")
         if cache is not None and cache_dir is not None:
@@ -60,7 +61,7 @@ class ExplicitMPC(MPCLaw):
                 return ExplicitSolution.load(cache, problem=self.problem), True
             except ArtifactError as exc:
                 log.warning("ignoring cached solution: %s", exc)
-        sol = solve(self.problem, progress=progress)
+        sol = solve(self.problem, progress=progress, **self._limits)
         if cache is not None:
             sol.save(cache)
         return sol, False

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.errors import InvalidInputError
 from heli_twin import design
 from heli_twin.cache import cache_dir
 from heli_twin.params import HeliParams
@@ -78,6 +79,20 @@ class MPCDesign:
     lag: bool = True  #: the thrust lag in the design model when the rig has one
     soft_states: bool = False  #: exact-penalty slack on the state bounds
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
+    ts_s: float | None = None  #: sampling time of the law [s]; None: the paper's Ts = 0.5 s
+    horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
+
+    def __post_init__(self) -> None:
+        if self.ts_s is not None and not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
+            raise InvalidInputError(f"MPCDesign.ts_s must be a sampling time in seconds (0, 60), got "
+                                    f"{self.ts_s!r}")
+        if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
+            raise InvalidInputError(f"MPCDesign.horizon must be a whole number >= 1, got {self.horizon!r}")
+
+    @property
+    def period_s(self) -> float:
+        """The law's sampling time [s] (the period the loop holds it for)."""
+        return design.TS if self.ts_s is None else float(self.ts_s)
 
     @classmethod
     def paper(cls) -> MPCDesign:
@@ -96,7 +111,10 @@ def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, eve
     entry = CONTROLLERS.get(name)
     params = design_params(scenario, params)
     design = design or DEFAULT_DESIGN
-    ctrl = entry.build(scenario, params, entry.period_s(params, every_sample), design)
+    period = entry.period_s(params, every_sample)
+    if entry.mpc and not every_sample:
+        period = design.period_s
+    ctrl = entry.build(scenario, params, period, design)
     ctrl.v_op = params.v_op
     if entry.mpc and design.compensate:
         from heli_twin.compensation import ThrustCompensation
@@ -110,13 +128,15 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     from heli_twin.problems import regulation_spec, tracking_spec
 
     opts = dict(offset_free=design.offset_free, lag=design.lag and params.motor_tau_s > 0,
-                soft_states=design.soft_states)
+                soft_states=design.soft_states, ts=design.period_s)
+    if design.horizon is not None:
+        opts["horizon"] = design.horizon
     if scenario.tracking:
         return tracking_spec(params, terminal_cost=design.terminal_cost, **opts)
     return regulation_spec(params, terminal_cost="lqr", **opts)
 
 
-def _law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
+def law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     """(spec, reference, observer) of the MPC laws."""
     from heli_twin.problems import TRACKED, observer
 
@@ -137,14 +157,14 @@ def _law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: 
 def _empc(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     from controllers.explicit import ExplicitMPC
 
-    spec, ref, obs = _law_parts(scenario, params, period_s, design)
+    spec, ref, obs = law_parts(scenario, params, period_s, design)
     return ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=period_s, observer=obs)
 
 
 def _mpc(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     from controllers.online import OnlineMPC
 
-    spec, ref, obs = _law_parts(scenario, params, period_s, design)
+    spec, ref, obs = law_parts(scenario, params, period_s, design)
     return OnlineMPC(spec, ref, period_s=period_s, observer=obs)
 
 

@@ -7,6 +7,7 @@
   export regulation|tracking    the explicit law and its controller step as C99 (NAME.h, NAME.c)
   partition regulation|tracking --dims NAME,NAME
                                 a 2-D slice of the law's partition (PNG)
+  campaign robustness|design    what-if campaigns on Dask (results.csv/.parquet, summary, figures)
 
 Errors are one line on stderr and exit code 2.
 """
@@ -98,6 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
     part.add_argument("--at", action="append", metavar="NAME=VALUE",
                       help="fix a parameter of the slice (deg, deg/s or V); default the box centre")
     part.add_argument("--out", default=None, help="PNG path (default renders/partition_LAW_X_Y.png)")
+    from heli_twin.campaigns.cli import add_parser as add_campaign
+
+    add_campaign(sub)
     return parser
 
 
@@ -311,7 +315,7 @@ def _fidelity(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list", "export", "partition"))
+    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list", "export", "partition", "campaign"))
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
@@ -334,6 +338,10 @@ def main(argv: list[str] | None = None) -> int:
             return _export(args)
         if args.command == "partition":
             return _partition(args)
+        if args.command == "campaign":
+            from heli_twin.campaigns import cli as campaign_cli
+
+            return campaign_cli.main(args)
         return _experiment(args)
     except HeliTwinError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -23,7 +23,7 @@ from collections import deque
 
 import numpy as np
 
-from controllers.errors import InfeasibleProblemError, RegionLimitError, SolverError
+from controllers.errors import InfeasibleProblemError, RegionLimitError, SolveLimitError, SolverError
 from controllers.mpqp.kkt import optimal_at
 from controllers.mpqp.lp import chebyshev
 from controllers.mpqp.problem import MPQP
@@ -156,10 +156,11 @@ class _Exploration:
 
 
 def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
-          progress: bool | None = None) -> ExplicitSolution:
+          progress: bool | None = None, time_limit_s: float | None = None) -> ExplicitSolution:
     """Partition the feasible parameter set of ``prob`` into critical regions.
 
-    RegionLimitError when the partition has more than ``max_regions`` regions.
+    RegionLimitError when the partition has more than ``max_regions`` regions; SolveLimitError
+    (a RegionLimitError) when it takes longer than ``time_limit_s`` seconds.
     """
     t0 = time.perf_counter()
     original, prob = prob, prob.row_scaled()  # same partition and laws, better conditioned
@@ -171,6 +172,10 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
             if len(walk.regions) > max_regions:
                 raise RegionLimitError(f"the partition has more than max_regions={max_regions} regions; "
                                        "raise the limit (or shorten the horizon)")
+            if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+                raise SolveLimitError(f"the solve ran past time_limit_s={time_limit_s:g} s with "
+                                      f"{len(walk.regions)} regions found; raise the limit (or shorten "
+                                      "the horizon)")
             reg = walk.regions[walk.queue.popleft()]
             for row in range(reg.A.shape[0]):
                 walk.cross(reg, row)

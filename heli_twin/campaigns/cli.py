@@ -1,0 +1,70 @@
+"""``python -m heli_twin.run campaign robustness|design [options]``: argument parsing and the run."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    from heli_twin.campaigns import CAMPAIGNS
+    from heli_twin.params import PROFILES
+
+    p = sub.add_parser("campaign", help="what-if campaigns on Dask: robustness Monte Carlo, the Ts/N grid")
+    p.add_argument("campaign", choices=CAMPAIGNS.names())
+    p.add_argument("--cases", type=int, default=None,
+                   help="robustness: sampled plants (default 100); design: the first K laws of the grid")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default one per core)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:PORT")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed; a case's randomness is (seed, case id)")
+    p.add_argument("--out", default=None, help="output folder (default renders/campaign_NAME)")
+    p.add_argument("--resume", action="store_true", help="keep the finished cases in --out, run the rest")
+    p.add_argument("--profile", choices=sorted(PROFILES), default=None,
+                   help="nominal rig (default: lab for robustness, paper for design)")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default each "
+                                                                 "scenario's own)")
+    p.add_argument("--scenarios", default=None, help="robustness: comma-separated scenarios (default all)")
+    p.add_argument("--controllers", default=None,
+                   help="robustness: comma-separated controllers (default empc,pid,lqr,mpc)")
+    p.add_argument("--limit", type=float, default=None, help="design: seconds a law's solve may take")
+    p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
+
+
+def options(args) -> dict:
+    """The campaign's options from the command line (checked by the campaign itself)."""
+    from controllers.errors import InvalidInputError
+
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise InvalidInputError(f"--duration must be a positive number of seconds, got {args.duration}")
+    opts: dict = {"seed": args.seed, "duration_s": args.duration}
+    if args.cases is not None:
+        opts["cases"] = args.cases
+    if args.profile is not None:
+        opts["profile"] = args.profile
+    if args.campaign == "robustness":
+        if args.scenarios:
+            opts["scenarios"] = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+        if args.controllers:
+            opts["controllers"] = [s.strip() for s in args.controllers.split(",") if s.strip()]
+    elif args.scenarios or args.controllers:
+        raise InvalidInputError("--scenarios and --controllers are options of the robustness campaign")
+    if args.limit is not None:
+        if args.campaign != "design":
+            raise InvalidInputError("--limit is an option of the design campaign")
+        opts["limit_s"] = args.limit
+    return opts
+
+
+def main(args) -> int:
+    from heli_twin.campaigns import engine, make
+    from heli_twin.campaigns.store import CSV_NAME, PARQUET_NAME, SUMMARY_NAME
+
+    campaign = make(args.campaign, **options(args))
+    out = Path(args.out or Path("renders") / f"campaign_{args.campaign}")
+    summary = engine.execute(campaign, out, workers=args.workers, scheduler=args.scheduler,
+                             resume=args.resume, progress=args.progress)
+    print(campaign.table(summary))
+    print(f"{summary['ran_now']} cases run now, {summary['from_disk']} from disk, on {summary['workers']} "
+          f"workers in {summary['campaign_wall_s']:.0f} s; {out / CSV_NAME}, {out / PARQUET_NAME}, "
+          f"{out / SUMMARY_NAME} and the figures in {out}/")
+    return 0

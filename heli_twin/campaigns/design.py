@@ -1,0 +1,167 @@
+"""The paper's Ts / N trade-off (Remark 16), measured: a grid of explicit laws, their size and
+offline cost, their evaluation time, and their closed loop on the twin.
+
+One case per (problem, Ts, N): the law of the default design (offset-free, LQR terminal cost)
+is solved within ``limit_s`` seconds and ``max_regions`` regions, or recorded as
+``status = "limit"`` with the reason; then its search tree is built, timed over sampled
+parameters, and the scenario of its problem runs on the twin with the law held Ts.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from controllers.errors import InvalidInputError, RegionLimitError
+from heli_twin.campaigns.base import KEY_COLUMNS, RUN_COLUMNS, error_text, positive_int, run_figures
+
+TS_GRID_S = (0.1, 0.2, 0.5, 1.0)  #: the sampling times of the grid [s]
+HORIZONS = (1, 2, 3)  #: the prediction horizons N
+PROBLEMS = {"regulation": "regulation", "tracking": "tracking"}  #: problem -> scenario that runs it
+LIMIT_S = 300.0  #: a law whose solve takes longer is recorded as not built
+MAX_REGIONS = 40_000  #: ... and one with more regions
+TREE_POINTS = 2000  #: sampled parameters the tree evaluation is timed over
+
+DESIGN = ["problem", "ts_s", "horizon", "regions", "n_theta", "solve_wall_s", "tree_build_wall_s",
+          "tree_eval_median_us", "limit_reason"]
+
+
+class DesignCampaign:
+    """Explicit laws over a Ts x N grid for each problem, on ``profile``'s twin."""
+
+    name = "design"
+    columns = KEY_COLUMNS + DESIGN + RUN_COLUMNS
+
+    def __init__(self, ts_s=TS_GRID_S, horizons=HORIZONS, problems=None, profile: str = "paper",
+                 limit_s: float = LIMIT_S, max_regions: int = MAX_REGIONS, duration_s: float | None = None,
+                 seed: int = 0, cases: int | None = None) -> None:
+        from heli_twin.params import PROFILES
+
+        ts_s = [float(t) for t in ts_s]
+        if not ts_s or any(not (math.isfinite(t) and t > 0) for t in ts_s):
+            raise InvalidInputError(f"the sampling times must be positive seconds, got {ts_s}")
+        horizons = [positive_int(n, "a horizon N") for n in horizons]
+        problems = list(problems or PROBLEMS)
+        for p in problems:
+            if p not in PROBLEMS:
+                raise InvalidInputError(f"unknown problem {p!r}; problems: {', '.join(PROBLEMS)}")
+        if profile not in PROFILES:
+            raise InvalidInputError(f"unknown profile {profile!r}; profiles: {', '.join(PROFILES)}")
+        if not (math.isfinite(limit_s) and limit_s > 0):
+            raise InvalidInputError(f"the solve limit must be a positive number of seconds, got {limit_s!r}")
+        positive_int(max_regions, "max_regions")
+        n = len(ts_s) * len(horizons) * len(problems)
+        if cases is not None and positive_int(cases, "the number of cases (--cases)") < n:
+            n = cases  # the first cases of the grid (problem, then Ts, then N)
+        self.options = {"ts_s": ts_s, "horizons": horizons, "problems": problems, "profile": profile,
+                        "limit_s": float(limit_s), "max_regions": int(max_regions), "duration_s": duration_s,
+                        "seed": int(seed), "cases": n}
+
+    def cases(self) -> list[dict]:
+        o = self.options
+        grid = [(p, t, n) for p in o["problems"] for t in o["ts_s"] for n in o["horizons"]]
+        return [{"case": i, "seed": o["seed"], "problem": p, "ts_s": t, "horizon": n}
+                for i, (p, t, n) in enumerate(grid[:o["cases"]])]
+
+    def prepare(self) -> None:
+        """Nothing shared: each case's law is its own (solved once, into the cache, by its worker)."""
+
+    def run_case(self, case: dict) -> list[dict]:
+        import warnings
+
+        from controllers.explicit import ExplicitMPC
+        from heli_twin import baselines, loop, scenarios
+        from heli_twin.cache import cache_dir
+        from heli_twin.params import HeliParams
+
+        o = self.options
+        sc = scenarios.get(PROBLEMS[case["problem"]])
+        params = HeliParams.profile(o["profile"])
+        design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"])
+        row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
+               "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],
+               "horizon": case["horizon"], "limit_reason": ""}
+        try:
+            dparams = baselines.design_params(sc, params)
+            spec, ref, obs = baselines.law_parts(sc, dparams, design.period_s, design)
+            t0 = time.perf_counter()
+            ctrl = ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=design.period_s, observer=obs,
+                               limits={"time_limit_s": o["limit_s"], "max_regions": o["max_regions"]})
+            sol = ctrl.solution
+            row.update(regions=len(sol), n_theta=sol.problem.p,
+                       solve_wall_s=float(sol.info.get("solve_time_s", time.perf_counter() - t0)),
+                       tree_build_wall_s=float(ctrl.tree.stats.get("build_time_s", 0.0)),
+                       tree_eval_median_us=_tree_eval_us(ctrl, case["seed"]))
+            ctrl.v_op = dparams.v_op
+            if design.compensate:
+                from heli_twin.compensation import ThrustCompensation
+
+                ctrl.input_map = ThrustCompensation(dparams.v_op)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                traj = loop.run(sc, ctrl, plant="twin", profile=params, duration_s=o["duration_s"],
+                                controller_name="empc")
+            row.update(status="ok", error="", **run_figures(traj, traj.params))
+        except RegionLimitError as exc:  # too large or too slow to build: recorded as such
+            row.update(status="limit", error="", limit_reason=str(exc), passed=False)
+        except Exception as exc:
+            row.update(status="error", error=error_text(exc), passed=False)
+        return [row]
+
+    def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
+        return [{"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"],
+                 "scenario": PROBLEMS[case["problem"]], "controller": "empc", "problem": case["problem"],
+                 "ts_s": case["ts_s"], "horizon": case["horizon"], "status": "error", "error": error_text(exc),
+                 "passed": False}]
+
+    def summary(self, rows: list[dict]) -> dict:
+        laws = []
+        for r in rows:
+            laws.append({k: r.get(k) for k in ("problem", "ts_s", "horizon", "status", "regions", "solve_wall_s",
+                                                "eps_iae_deg_s", "lam_iae_deg_s", "passed", "limit_reason")})
+        return {"laws": laws, "built": sum(r["status"] == "ok" for r in rows),
+                "limited": sum(r["status"] == "limit" for r in rows),
+                "errors": sum(r["status"] == "error" for r in rows),
+                "limits": {"solve_s": self.options["limit_s"], "max_regions": self.options["max_regions"]}}
+
+    def table(self, summary: dict) -> str:
+        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'status':>6s} {'regions':>8s} {'solve s':>8s} "
+                f"{'IAE eps':>8s} {'IAE lam':>8s} {'pass':>5s}")
+        lines = [head, "-" * len(head)]
+
+        def f(v, fmt):
+            return format(v, fmt) if isinstance(v, (int, float)) and not isinstance(v, bool) else "-"
+
+        for law in summary["laws"]:
+            lines.append(f"{law['problem']:10s} {law['ts_s']:5.2f} {law['horizon']:2d} {law['status']:>6s} "
+                         f"{f(law['regions'], '8d'):>8s} {f(law['solve_wall_s'], '8.1f'):>8s} "
+                         f"{f(law['eps_iae_deg_s'], '8.1f'):>8s} {f(law['lam_iae_deg_s'], '8.1f'):>8s} "
+                         f"{'yes' if law['passed'] else 'no':>5s}")
+        return "\n".join(lines)
+
+    def plots(self, rows: list[dict], folder) -> list:
+        from heli_twin.campaigns.plots import pareto_figure
+
+        return [pareto_figure(rows, folder / "design_pareto.png")]
+
+
+def _tree_eval_us(ctrl, seed: int) -> float:
+    """Median Python search-tree evaluation [us] over parameters sampled inside the partition."""
+    prob = ctrl.solution.problem
+    rng = np.random.default_rng(seed)
+    pts = []
+    for _ in range(50):
+        cand = rng.uniform(prob.theta_lb, prob.theta_ub, size=(4000, prob.p))
+        pts.extend(th for th in cand if ctrl.tree.locate(th) >= 0)
+        if len(pts) >= TREE_POINTS:
+            break
+    if not pts:
+        return float("nan")
+    times = []
+    for th in pts[:TREE_POINTS]:
+        t0 = time.perf_counter_ns()
+        ctrl.tree.evaluate(th)
+        times.append(time.perf_counter_ns() - t0)
+    return float(np.median(times) / 1e3)

@@ -1,0 +1,187 @@
+"""Robustness Monte Carlo: K sampled plants, every scenario and controller, the nominal design.
+
+The controllers are designed on the nominal profile (their quiescent voltage included, as
+on the rig); each case's twin differs from it by the ranges below, drawn from
+``numpy.random.default_rng([seed, case])`` alone, so a case is the same on any worker.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from controllers.errors import InvalidInputError
+from heli_twin.campaigns.base import (KEY_COLUMNS, RUN_COLUMNS, error_text, pass_rates, positive_int,
+                                      run_figures)
+
+MASS_SPREAD = 0.10  #: m_f, m_b, m_w each within +-10 % of nominal
+LENGTH_SPREAD = 0.02  #: l_a, l_w, l_h each within +-2 %
+KF_SPREAD = 0.10  #: thrust constant K_f within +-10 %
+LAG_RANGE_S = (0.0, 0.15)  #: thrust lag time constant [s]
+ENCODER_COUNTS = ((1024, 2048, 4096), (1024, 2048, 4096), (2048, 4096, 8192))  #: counts/rev choices
+NOISE_RANGE_DEG = (0.0, 0.05)  #: white noise on each angle, standard deviation [deg]
+X0_TRAVEL_DEG = 10.0  #: initial travel within +-10 deg of the scenario's
+X0_ELEVATION_DEG = 3.0  #: initial elevation within +-3 deg (runs that start off the table)
+PUSH_RANGE = (0.5, 1.5)  #: the push's wrench scaled by this factor
+
+SAMPLED = ["m_f_kg", "m_b_kg", "m_w_kg", "l_a_m", "l_w_m", "l_h_m", "k_f_n_per_v", "motor_tau_s",
+           "encoder_elevation_counts", "encoder_pitch_counts", "encoder_travel_counts", "sensor_noise_deg",
+           "noise_seed", "x0_eps_offset_deg", "x0_lambda_offset_deg", "push_scale"]
+CONTROLLERS = ("empc", "pid", "lqr", "mpc")
+
+
+def sample(seed: int, case: int, nominal) -> dict:
+    """The sampled parameters of case ``case`` (from (seed, case) alone)."""
+    rng = np.random.default_rng([int(seed), int(case)])
+
+    def scale(spread):
+        return float(rng.uniform(1.0 - spread, 1.0 + spread))
+
+    out = {"m_f_kg": nominal.m_f * scale(MASS_SPREAD), "m_b_kg": nominal.m_b * scale(MASS_SPREAD),
+           "m_w_kg": nominal.m_w * scale(MASS_SPREAD), "l_a_m": nominal.l_a * scale(LENGTH_SPREAD),
+           "l_w_m": nominal.l_w * scale(LENGTH_SPREAD), "l_h_m": nominal.l_h * scale(LENGTH_SPREAD),
+           "k_f_n_per_v": nominal.k_f * scale(KF_SPREAD), "motor_tau_s": float(rng.uniform(*LAG_RANGE_S))}
+    for name, choices in zip(("elevation", "pitch", "travel"), ENCODER_COUNTS):
+        out[f"encoder_{name}_counts"] = int(rng.choice(choices))
+    out.update(sensor_noise_deg=float(rng.uniform(*NOISE_RANGE_DEG)), noise_seed=int(rng.integers(2 ** 31)),
+               x0_eps_offset_deg=float(rng.uniform(-X0_ELEVATION_DEG, X0_ELEVATION_DEG)),
+               x0_lambda_offset_deg=float(rng.uniform(-X0_TRAVEL_DEG, X0_TRAVEL_DEG)),
+               push_scale=float(rng.uniform(*PUSH_RANGE)))
+    return out
+
+
+def plant_params(nominal, case: dict):
+    """The case's rig: the nominal HeliParams with the sampled values."""
+    return nominal.replace(
+        m_f=case["m_f_kg"], m_b=case["m_b_kg"], m_w=case["m_w_kg"], l_a=case["l_a_m"], l_w=case["l_w_m"],
+        l_h=case["l_h_m"], k_f=case["k_f_n_per_v"], motor_tau_s=case["motor_tau_s"],
+        encoder_counts=(case["encoder_elevation_counts"], case["encoder_pitch_counts"],
+                        case["encoder_travel_counts"]),
+        sensor_noise_rad=math.radians(case["sensor_noise_deg"]), noise_seed=case["noise_seed"])
+
+
+def scenario_for(sc, case: dict, elevation_min_rad: float):
+    """The scenario as the case runs it: initial state spread, push scaled."""
+    x0 = list(sc.x0)
+    if x0[0] > elevation_min_rad + 1e-9:  # off the table: the elevation may start elsewhere
+        x0[0] += math.radians(case["x0_eps_offset_deg"])
+    x0[2] += math.radians(case["x0_lambda_offset_deg"])
+    push = sc.push
+    if push is not None:
+        push = dataclasses.replace(push, torque_nm=tuple(case["push_scale"] * v for v in push.torque_nm))
+    return dataclasses.replace(sc, x0=tuple(x0), push=push)
+
+
+class RobustnessCampaign:
+    """``cases`` sampled plants x ``scenarios`` x ``controllers`` on the twin, designs nominal."""
+
+    name = "robustness"
+    columns = KEY_COLUMNS + SAMPLED + RUN_COLUMNS
+
+    def __init__(self, cases: int = 100, seed: int = 0, profile: str = "lab", scenarios=None,
+                 controllers=None, duration_s: float | None = None) -> None:
+        from heli_twin import baselines
+        from heli_twin import scenarios as registry
+        from heli_twin.params import PROFILES
+
+        cases = positive_int(cases, "the number of cases (--cases)")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise InvalidInputError(f"--seed must be a whole number >= 0, got {seed!r}")
+        if profile not in PROFILES:
+            raise InvalidInputError(f"unknown profile {profile!r}; profiles: {', '.join(PROFILES)}")
+        scenarios = list(scenarios or registry.SCENARIOS.names())
+        controllers = list(controllers or CONTROLLERS)
+        for s in scenarios:
+            registry.get(s)
+        for c in controllers:
+            baselines.CONTROLLERS.get(c)
+        if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+            raise InvalidInputError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
+        self.options = {"cases": cases, "seed": seed, "profile": profile, "scenarios": scenarios,
+                        "controllers": controllers, "duration_s": duration_s}
+
+    @property
+    def nominal(self):
+        from heli_twin.params import HeliParams
+
+        return HeliParams.profile(self.options["profile"])
+
+    def cases(self) -> list[dict]:
+        o, nominal = self.options, self.nominal
+        return [{"case": i, "seed": o["seed"], **sample(o["seed"], i, nominal)} for i in range(o["cases"])]
+
+    def prepare(self) -> None:
+        """Solve every explicit law of the nominal design once, into the shared cache."""
+        from heli_twin import baselines, scenarios
+
+        if "empc" in self.options["controllers"]:
+            for s in self.options["scenarios"]:
+                baselines.make("empc", scenarios.get(s), params=self.nominal)
+
+    def run_case(self, case: dict) -> list[dict]:
+        """Every scenario x controller on the case's twin; a run that raises is a row with its error."""
+        import warnings
+
+        from heli_twin import baselines, loop, scenarios
+
+        o, nominal = self.options, self.nominal
+        rig = plant_params(nominal, case)
+        runs = [(s, c) for s in o["scenarios"] for c in o["controllers"]]
+        sampled = {k: case[k] for k in SAMPLED}
+        rows = []
+        for i, (s, c) in enumerate(runs):
+            row = {"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
+                   "scenario": s, "controller": c, **sampled}
+            try:
+                sc = scenarios.get(s)
+                ctrl = baselines.make(c, sc, params=nominal)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # outside-partition warnings: counted in the row
+                    traj = loop.run(scenario_for(sc, case, rig.elevation_min_rad), ctrl, plant="twin",
+                                    profile=rig, duration_s=o["duration_s"], controller_name=c)
+                row.update(status="ok", error="", **run_figures(traj, rig))
+            except Exception as exc:  # recorded, and the campaign goes on
+                row.update(status="error", error=error_text(exc), passed=False)
+            rows.append(row)
+        return rows
+
+    def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
+        runs = [(s, c) for s in self.options["scenarios"] for c in self.options["controllers"]]
+        return [{"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
+                 "scenario": s, "controller": c, "status": "error", "error": error_text(exc), "passed": False,
+                 **{k: case[k] for k in SAMPLED}} for i, (s, c) in enumerate(runs)]
+
+    def summary(self, rows: list[dict]) -> dict:
+        by_scenario = {}
+        for s in self.options["scenarios"]:
+            by_scenario[s] = pass_rates([r for r in rows if r["scenario"] == s])
+        medians = {}
+        for c in self.options["controllers"]:
+            mine = [r for r in rows if r["controller"] == c and r["status"] == "ok"]
+            medians[c] = {k: float(np.median([r[k] for r in mine])) if mine else None
+                          for k in ("eps_iae_deg_s", "lam_iae_deg_s", "eps_final_err_deg", "lam_final_err_deg")}
+        return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
+                "ranges": {"mass": MASS_SPREAD, "length": LENGTH_SPREAD, "k_f": KF_SPREAD,
+                           "lag_s": LAG_RANGE_S, "encoder_counts": ENCODER_COUNTS, "noise_deg": NOISE_RANGE_DEG,
+                           "x0_travel_deg": X0_TRAVEL_DEG, "x0_elevation_deg": X0_ELEVATION_DEG,
+                           "push_scale": PUSH_RANGE}}
+
+    def table(self, summary: dict) -> str:
+        scen = self.options["scenarios"]
+        head = f"{'controller':10s} {'all':>10s} " + " ".join(f"{s:>14s}" for s in scen)
+        lines = [head, "-" * len(head)]
+        for c, d in summary["pass_rate"].items():
+            cells = []
+            for s in scen:
+                e = summary["pass_rate_by_scenario"][s].get(c)
+                cells.append(f"{e['passed']:>5d}/{e['runs']:<4d}{100 * e['pass_rate']:3.0f}%" if e else "")
+            lines.append(f"{c:10s} {d['passed']:>4d}/{d['runs']:<4d}  " + " ".join(f"{x:>14s}" for x in cells))
+        return "\n".join(lines)
+
+    def plots(self, rows: list[dict], folder) -> list:
+        from heli_twin.campaigns.plots import robustness_figure
+
+        return [robustness_figure(rows, self.options["scenarios"], self.options["controllers"],
+                                  folder / "robustness.png")]
