@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
                    help="robustness: sampled plants (default 100); design: the first K laws of the grid")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default one per core)")
     p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:PORT")
-    p.add_argument("--seed", type=int, default=0, help="campaign seed; a case's randomness is (seed, case id)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="campaign seed; a case's randomness is (seed, case id)")
     p.add_argument("--out", default=None, help="output folder (default renders/campaign_NAME)")
     p.add_argument("--resume", action="store_true", help="keep the finished cases in --out, run the rest")
     p.add_argument("--profile", choices=sorted(PROFILES), default=None,

@@ -113,14 +113,13 @@ class DesignCampaign:
     def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
         return [{"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"],
                  "scenario": PROBLEMS[case["problem"]], "controller": "empc", "problem": case["problem"],
-                 "ts_s": case["ts_s"], "horizon": case["horizon"], "status": "error", "error": error_text(exc),
-                 "passed": False}]
+                 "ts_s": case["ts_s"], "horizon": case["horizon"], "status": "error",
+                 "error": error_text(exc), "passed": False}]
 
     def summary(self, rows: list[dict]) -> dict:
-        laws = []
-        for r in rows:
-            laws.append({k: r.get(k) for k in ("problem", "ts_s", "horizon", "status", "regions", "solve_wall_s",
-                                                "eps_iae_deg_s", "lam_iae_deg_s", "passed", "limit_reason")})
+        keys = ("problem", "ts_s", "horizon", "status", "regions", "solve_wall_s", "eps_iae_deg_s",
+                "lam_iae_deg_s", "passed", "limit_reason")
+        laws = [{k: r.get(k) for k in keys} for r in rows]
         return {"laws": laws, "built": sum(r["status"] == "ok" for r in rows),
                 "limited": sum(r["status"] == "limit" for r in rows),
                 "errors": sum(r["status"] == "error" for r in rows),

@@ -52,6 +52,12 @@ def robustness_figure(rows: list[dict], scenarios, controllers, path: Path) -> P
     return path
 
 
+def _beaten(r: dict, rows: list[dict], key: str) -> bool:
+    """Whether another law has no more regions and a smaller ``key`` (or fewer and no larger)."""
+    return any((o["regions"] <= r["regions"] and o[key] < r[key])
+               or (o["regions"] < r["regions"] and o[key] <= r[key]) for o in rows)
+
+
 def pareto_figure(rows: list[dict], path: Path) -> Path:
     """Regions against IAE for each problem, coloured by Ts, the paper's Ts = 0.5 s, N = 1 / 2 ringed."""
     plt = _plt()
@@ -66,24 +72,23 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         for t in ts_all:
             pts = [(r["regions"], r[key], r["horizon"]) for r in mine if r["ts_s"] == t]
             if pts:
-                ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=colour[t], s=40, label=f"Ts {t:g} s")
+                ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=colour[t], s=40,
+                           label=f"Ts {t:g} s")
                 for x, y, n in pts:
                     ax.annotate(f"N{n}", (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
         paper_n = 2 if prob == "tracking" else 1
         for r in mine:
             if abs(r["ts_s"] - 0.5) < 1e-12 and r["horizon"] == paper_n:
-                ax.scatter([r["regions"]], [r[key]], s=180, facecolors="none", edgecolors="red", linewidths=1.5,
-                           label=f"paper (Ts 0.5, N {paper_n})")
+                ax.scatter([r["regions"]], [r[key]], s=180, facecolors="none", edgecolors="red",
+                           linewidths=1.5, label=f"paper (Ts 0.5, N {paper_n})")
         # the Pareto front: no other law has fewer regions and a smaller IAE
-        front = sorted((r["regions"], r[key]) for r in mine if not any(
-            o["regions"] <= r["regions"] and o[key] < r[key] or o["regions"] < r["regions"] and o[key] <= r[key]
-            for o in mine))
+        front = sorted((r["regions"], r[key]) for r in mine if not _beaten(r, mine, key))
         if front:
             ax.step([p[0] for p in front], [p[1] for p in front], where="post", color="grey", lw=0.8)
         limited = [r for r in rows if r["problem"] == prob and r.get("status") != "ok"]
         title = f"{prob}" + (f" ({len(limited)} not built)" if limited else "")
-        ax.set(xscale="log", xlabel="regions", ylabel=f"IAE {'travel' if prob == 'tracking' else 'elevation'} "
-               "[deg s]", title=title)
+        axis = "travel" if prob == "tracking" else "elevation"
+        ax.set(xscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
         ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -13,8 +13,14 @@ import math
 import numpy as np
 
 from controllers.errors import InvalidInputError
-from heli_twin.campaigns.base import (KEY_COLUMNS, RUN_COLUMNS, error_text, pass_rates, positive_int,
-                                      run_figures)
+from heli_twin.campaigns.base import (
+    KEY_COLUMNS,
+    RUN_COLUMNS,
+    error_text,
+    pass_rates,
+    positive_int,
+    run_figures,
+)
 
 MASS_SPREAD = 0.10  #: m_f, m_b, m_w each within +-10 % of nominal
 LENGTH_SPREAD = 0.02  #: l_a, l_w, l_h each within +-2 %
@@ -160,11 +166,12 @@ class RobustnessCampaign:
         medians = {}
         for c in self.options["controllers"]:
             mine = [r for r in rows if r["controller"] == c and r["status"] == "ok"]
-            medians[c] = {k: float(np.median([r[k] for r in mine])) if mine else None
-                          for k in ("eps_iae_deg_s", "lam_iae_deg_s", "eps_final_err_deg", "lam_final_err_deg")}
+            keys = ("eps_iae_deg_s", "lam_iae_deg_s", "eps_final_err_deg", "lam_final_err_deg")
+            medians[c] = {k: float(np.median([r[k] for r in mine])) if mine else None for k in keys}
         return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
                 "ranges": {"mass": MASS_SPREAD, "length": LENGTH_SPREAD, "k_f": KF_SPREAD,
-                           "lag_s": LAG_RANGE_S, "encoder_counts": ENCODER_COUNTS, "noise_deg": NOISE_RANGE_DEG,
+                           "lag_s": LAG_RANGE_S, "encoder_counts": ENCODER_COUNTS,
+                           "noise_deg": NOISE_RANGE_DEG,
                            "x0_travel_deg": X0_TRAVEL_DEG, "x0_elevation_deg": X0_ELEVATION_DEG,
                            "push_scale": PUSH_RANGE}}
 
@@ -177,7 +184,8 @@ class RobustnessCampaign:
             for s in scen:
                 e = summary["pass_rate_by_scenario"][s].get(c)
                 cells.append(f"{e['passed']:>5d}/{e['runs']:<4d}{100 * e['pass_rate']:3.0f}%" if e else "")
-            lines.append(f"{c:10s} {d['passed']:>4d}/{d['runs']:<4d}  " + " ".join(f"{x:>14s}" for x in cells))
+            lines.append(f"{c:10s} {d['passed']:>4d}/{d['runs']:<4d}  "
+                         + " ".join(f"{x:>14s}" for x in cells))
         return "\n".join(lines)
 
     def plots(self, rows: list[dict], folder) -> list:
