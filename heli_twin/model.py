@@ -92,7 +92,7 @@ def _apply_rig(spec: mujoco.MjSpec, p: HeliParams) -> None:
         act.gear = [0, 0, p.k_f, 0, 0, 0]
         act.ctrlrange = [-p.v_max, p.v_max]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        if p.motor_tau_s > 0:
+        if modelled_lag(p):
             # first-order lag: d(act)/dt = (ctrl - act) / tau; force = K_f * act
             act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
             act.dynprm[0] = p.motor_tau_s
@@ -136,7 +136,7 @@ def _apply_keyframes(spec: mujoco.MjSpec, p: HeliParams) -> None:
     ctrl = [p.v_op, p.v_op] + extra
     hover.ctrl = ctrl
     rest.ctrl = [0.0] * len(ctrl)
-    act = [p.v_op, p.v_op] if p.motor_tau_s > 0 else []
+    act = [p.v_op, p.v_op] if modelled_lag(p) else []
     hover.act = act
     rest.act = [0.0] * len(act)
 
@@ -146,6 +146,17 @@ def paper_state_index(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in PAPER_JOINTS]
     return (np.array([model.jnt_qposadr[j] for j in jid]),
             np.array([model.jnt_dofadr[j] for j in jid]))
+
+
+#: thrust lags shorter than this many physics steps are modelled as none: RK4 integrates the
+#: actuator state explicitly and is unstable for tau < dt / 2.8 (a lag far below the step is
+#: not resolved anyway)
+MIN_LAG_STEPS = 2.0
+
+
+def modelled_lag(p: HeliParams) -> bool:
+    """Whether the twin models the thrust lag of ``p`` (tau >= MIN_LAG_STEPS physics steps)."""
+    return p.motor_tau_s >= MIN_LAG_STEPS * p.physics_dt_s
 
 
 class RigPose:

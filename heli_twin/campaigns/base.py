@@ -75,9 +75,12 @@ def timed(fn, *args, **kwargs):
 
 
 def pass_rates(rows: list[dict], by: str = "controller") -> dict:
-    """{value of ``by``: {"runs", "passed", "errors", "pass_rate"}} over ``rows``."""
+    """{value of ``by``: {"runs", "passed", "errors", "pass_rate"}} over ``rows`` (rows of an
+    invalid plant, one no rig could be, are left out)."""
     out: dict = {}
     for r in rows:
+        if r.get("status") == "invalid_plant":
+            continue
         d = out.setdefault(r[by], {"runs": 0, "passed": 0, "errors": 0})
         d["runs"] += 1
         d["passed"] += bool(r.get("passed"))

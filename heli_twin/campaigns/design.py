@@ -90,6 +90,9 @@ class DesignCampaign:
             ctrl = ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=design.period_s, observer=obs,
                                limits={"time_limit_s": o["limit_s"], "max_regions": o["max_regions"]})
             sol = ctrl.solution
+            if len(sol) > o["max_regions"]:  # a law from the cache: the same limit as a fresh solve
+                raise RegionLimitError(f"the partition has more than max_regions={o['max_regions']} regions "
+                                       f"({len(sol)}, from the cache)")
             row.update(regions=len(sol), n_theta=sol.problem.p,
                        solve_wall_s=float(sol.info.get("solve_time_s", time.perf_counter() - t0)),
                        tree_build_wall_s=float(ctrl.tree.stats.get("build_time_s", 0.0)),

@@ -89,7 +89,8 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         title = f"{prob}" + (f" ({len(limited)} not built)" if limited else "")
         axis = "travel" if prob == "tracking" else "elevation"
         ax.set(xscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

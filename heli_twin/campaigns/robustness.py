@@ -133,9 +133,13 @@ class RobustnessCampaign:
         from heli_twin import baselines, loop, scenarios
 
         o, nominal = self.options, self.nominal
-        rig = plant_params(nominal, case)
         runs = [(s, c) for s in o["scenarios"] for c in o["controllers"]]
         sampled = {k: case[k] for k in SAMPLED}
+        try:
+            rig = plant_params(nominal, case)
+        except InvalidInputError as exc:  # e.g. a counterweight side heavier than the helicopter's
+            return [{**row, "status": "invalid_plant", "error": str(exc), "passed": None}
+                    for row in self.error_rows(case, exc)]
         rows = []
         for i, (s, c) in enumerate(runs):
             row = {"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
@@ -168,7 +172,9 @@ class RobustnessCampaign:
             mine = [r for r in rows if r["controller"] == c and r["status"] == "ok"]
             keys = ("eps_iae_deg_s", "lam_iae_deg_s", "eps_final_err_deg", "lam_final_err_deg")
             medians[c] = {k: float(np.median([r[k] for r in mine])) if mine else None for k in keys}
+        invalid = sorted({r["case"] for r in rows if r["status"] == "invalid_plant"})
         return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
+                "invalid_plant_cases": len(invalid),
                 "ranges": {"mass": MASS_SPREAD, "length": LENGTH_SPREAD, "k_f": KF_SPREAD,
                            "lag_s": LAG_RANGE_S, "encoder_counts": ENCODER_COUNTS,
                            "noise_deg": NOISE_RANGE_DEG,

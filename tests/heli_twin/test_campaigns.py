@@ -1,0 +1,162 @@
+"""Campaigns on Dask: determinism across worker counts, resume, faults, an external scheduler with
+a worker killed mid-run, bad options before any work, the design grid's limits."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heli_twin.campaigns import engine, make
+from heli_twin.campaigns.robustness import LAG_RANGE_S, SAMPLED, sample
+from heli_twin.params import HeliParams
+
+ROOT = Path(__file__).resolve().parents[2]
+WALL = ("_wall_s", "_us", "_ns")
+SMALL = dict(cases=3, duration_s=2.0, scenarios=["regulation", "interference"], controllers=["pid", "empc"])
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{k: v for k, v in r.items() if not k.endswith(WALL)} for r in rows]
+
+
+def _cli(*argv, timeout=300, env=None):
+    return subprocess.run([sys.executable, "-m", "heli_twin.run", *argv], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT, env=env)
+
+
+def test_sampling_comes_from_seed_and_case_alone():
+    lab = HeliParams.profile("lab")
+    a, b, c = sample(4, 17, lab), sample(4, 17, lab), sample(4, 18, lab)
+    assert a == b and a != c
+    assert set(a) == set(SAMPLED)
+    draws = [sample(0, i, lab) for i in range(400)]
+    m_w = np.array([d["m_w_kg"] for d in draws]) / lab.m_w
+    l_a = np.array([d["l_a_m"] for d in draws]) / lab.l_a
+    lag = np.array([d["motor_tau_s"] for d in draws])
+    assert 0.9 <= m_w.min() < 0.92 and 1.08 < m_w.max() <= 1.1  # +-10 %, and the range is used
+    assert 0.98 <= l_a.min() and l_a.max() <= 1.02
+    assert LAG_RANGE_S[0] <= lag.min() and lag.max() <= LAG_RANGE_S[1]
+
+
+def test_one_and_two_workers_write_identical_rows_and_resume_runs_the_rest(tmp_path):
+    camp = make("robustness", **SMALL)
+    one, two = tmp_path / "one", tmp_path / "two"
+    s1 = engine.execute(camp, one, workers=1, progress=False)
+    s2 = engine.execute(camp, two, workers=2, progress=False)
+    assert s1["workers"] == 1 and s2["workers"] == 2
+    rows = _rows(one / "results.csv")
+    assert len(rows) == 3 * 2 * 2 and rows == _rows(two / "results.csv")
+    assert [int(r["case"]) for r in rows] == sorted(int(r["case"]) for r in rows)
+    # seed 0's case 2 has a counterweight side heavier than the helicopter's (T_g < 0): no rig
+    assert [r["status"] for r in rows] == ["ok"] * 8 + ["invalid_plant"] * 4, [r["error"] for r in rows]
+    assert "T_g" in rows[-1]["error"] and rows[-1]["passed"] == ""
+    assert (one / "results.parquet").stat().st_size > 1000
+    assert (one / "robustness.png").stat().st_size > 10_000
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(one / "results.parquet")
+    assert table.num_rows == len(rows) and "eps_iae_deg_s" in table.column_names
+    # interrupted after case 0, with a torn line of case 1: resume runs cases 1 and 2 only
+    text = (one / "results.csv").read_text().splitlines()
+    case0 = [line for line in text[1:] if line.startswith("0,")]
+    (one / "results.csv").write_text("\n".join([text[0], *case0, "1,0,4,0,regul"]) + "\n")
+    s3 = engine.execute(camp, one, workers=1, resume=True, progress=False)
+    assert s3["from_disk"] == 1 and s3["ran_now"] == 2
+    assert _rows(one / "results.csv") == rows
+
+
+def test_a_failing_run_is_recorded_and_the_campaign_goes_on(tmp_path):
+    # a law sampled at 0.0033 s is no whole number of 2 ms samples: the loop raises for it
+    camp = make("design", ts_s=[0.5, 0.0033], horizons=[1], problems=["regulation"], duration_s=2.0)
+    engine.execute(camp, tmp_path, workers=1, progress=False)
+    rows = _rows(tmp_path / "results.csv")
+    assert [r["status"] for r in rows] == ["ok", "error"]
+    assert "whole multiple" in rows[1]["error"]
+    raw = list(csv.DictReader(open(tmp_path / "results.csv")))
+    assert int(rows[0]["regions"]) > 10 and float(raw[0]["tree_eval_median_us"]) > 0
+    # a law past its region limit is recorded as such, not dropped
+    limited = make("design", ts_s=[0.5], horizons=[1], problems=["regulation"], max_regions=3, duration_s=2.0)
+    engine.execute(limited, tmp_path / "lim", workers=1, progress=False)
+    (row,) = _rows(tmp_path / "lim" / "results.csv")
+    assert row["status"] == "limit" and "max_regions=3" in row["limit_reason"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--cases", "0"], "must be a whole number > 0"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
+    (["--out", "{blocker}/x"], "cannot write the campaign's results"),
+    (["--limit", "5"], "--limit is an option of the design campaign"),
+])
+def test_bad_options_fail_before_any_work_with_one_line(tmp_path, argv, message):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    argv = [a.replace("{blocker}", str(blocker)) for a in argv]
+    out = [] if "--out" in argv else ["--out", str(tmp_path / "out")]
+    t0 = time.perf_counter()
+    proc = _cli("campaign", "robustness", *argv, *out, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert not (tmp_path / "out" / "results.csv").exists()
+    assert time.perf_counter() - t0 < 60
+
+
+def _start(cmd, log):
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, start_new_session=True)
+
+
+def test_external_scheduler_with_a_worker_killed_mid_run(tmp_path):
+    dask = str(Path(sys.executable).parent / "dask")
+    sched_file = tmp_path / "scheduler.json"
+    log = open(tmp_path / "dask.log", "w")
+    procs = [_start([dask, "scheduler", "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
+                    log)]
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size > 0:
+                break
+            time.sleep(0.1)
+        import json
+
+        address = json.loads(sched_file.read_text())["address"]
+        for name in ("w1", "w2"):
+            procs.append(_start([dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--name",
+                                 name, "--no-dashboard"], log))
+        out = tmp_path / "out"
+        camp = _cli_process(["campaign", "robustness", "--cases", "6", "--duration", "6", "--scenarios",
+                             "regulation", "--controllers", "pid,lqr", "--scheduler", address,
+                             "--out", str(out)])
+        # once the first case is on disk, kill one worker (its running case is Dask's to run again)
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < 240:
+            if (out / "results.csv").exists() and len((out / "results.csv").read_text().splitlines()) > 1:
+                break
+            time.sleep(0.05)
+        os.killpg(procs[1].pid, signal.SIGKILL)
+        stdout, stderr = camp.communicate(timeout=300)
+        assert camp.returncode == 0, stderr[-3000:]
+        rows = _rows(out / "results.csv")
+        assert sorted({int(r["case"]) for r in rows}) == list(range(6)) and len(rows) == 12
+        assert {r["status"] for r in rows} <= {"ok", "invalid_plant"}
+        assert sum(r["status"] == "ok" for r in rows) >= 6
+        assert "6 cases run now" in stdout
+    finally:
+        for p in procs:
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        log.close()
+
+
+def _cli_process(argv):
+    return subprocess.Popen([sys.executable, "-m", "heli_twin.run", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
