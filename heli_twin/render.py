@@ -143,15 +143,18 @@ class RigRenderer:
         scene.ngeom += 1
 
     def _overlay(self, img: np.ndarray, lines: list[str]) -> np.ndarray:
+        """The text box drawn into ``img`` (only the box goes through PIL, not the whole frame)."""
         from PIL import Image, ImageDraw
 
-        pil = Image.fromarray(img)
-        draw = ImageDraw.Draw(pil)
         h = 17
-        draw.rectangle([4, 4, 300, 8 + h * len(lines)], fill=(0, 0, 0))
+        box_h, box_w = min(5 + h * len(lines), img.shape[0] - 4), min(297, img.shape[1] - 4)
+        pil = Image.new("RGB", (box_w, box_h), (0, 0, 0))
+        draw = ImageDraw.Draw(pil)
         for i, text in enumerate(lines):
-            draw.text((9, 6 + h * i), text, fill=(255, 255, 255), font=self._font)
-        return np.asarray(pil)
+            draw.text((5, 2 + h * i), text, fill=(255, 255, 255), font=self._font)
+        out = np.array(img)  # the renderer's buffer is reused by the next frame
+        out[4:4 + box_h, 4:4 + box_w] = np.asarray(pil)
+        return out
 
 
 def _push_at(traj, t: float) -> np.ndarray | None:
@@ -236,8 +239,11 @@ def video(traj, path: str | Path, *, fps: int = FPS, width: int = WIDTH, height:
         streams.append(frames(side_by_side, fps, width, height, camera, backend,
                               str(side_by_side.meta.get("controller", "")).upper(), ghost))
     if path.suffix == ".mp4":
+        # x264's veryfast preset: a third of the medium preset's encoding time at this size, the
+        # same quality target (the files are ~20 % larger)
         writer = imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8,
-                                    ffmpeg_log_level="error", pixelformat="yuv420p")
+                                    ffmpeg_log_level="error", pixelformat="yuv420p",
+                                    output_params=["-preset", "veryfast"])
     else:
         writer = imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
     poster_at = poster_frame if poster_frame is not None else int(traj.duration_s * fps) // 2

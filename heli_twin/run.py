@@ -79,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     allp.add_argument("--plant", choices=PLANTS.names(), default="twin")
     allp.add_argument("--side-by-side", action="store_true",
                       help="also write <scenario>_empc_vs_pid.mp4 with both controllers side by side")
+    allp.add_argument("--workers", type=int, default=None,
+                      help="Dask worker processes for the runs and videos (default one per core)")
     _common(allp)
     lst = sub.add_parser("list", help="the registered scenarios, controllers, plants and GL backends")
     lst.add_argument("--markdown", action="store_true", help="as the README's Markdown tables")
@@ -217,35 +219,72 @@ def _experiment(args) -> int:
     return 0
 
 
+def _all_job(name: str, controller: str, plant: str, profile: str, every_sample: bool, out: str,
+             opts: dict, ext: str, video: bool, poster: bool) -> tuple[dict, str]:
+    """One run of ``all`` on a worker: simulate, save the trajectory, render its video."""
+    t1 = time.perf_counter()
+    traj = _run_one(name, controller, plant, profile, None, every_sample)
+    out_dir = Path(out)
+    traj.save(out_dir / f"{name}_{controller}.npz")
+    msg = f"{name:12s} {controller:4s} simulated in {time.perf_counter() - t1:.1f} s"
+    if video:
+        path = _video(traj, out_dir / f"{name}_{controller}{ext}", opts,
+                      out_dir / "posters" / f"{name}.png" if poster else None)
+        msg += f", video {path}"
+    return traj.metrics(), msg
+
+
+def _side_by_side_job(name: str, first: str, second: str, out: str, opts: dict, ext: str) -> str:
+    from heli_twin.trajectory import Trajectory
+
+    out_dir = Path(out)
+    a, b = (Trajectory.load(out_dir / f"{name}_{c}.npz") for c in (first, second))
+    return str(_video(a, out_dir / f"{name}_{first}_vs_{second}{ext}", opts, other=b))
+
+
 def _all(args) -> int:
+    """Every scenario x controller of ``all``: the laws solved once first, then the runs and their
+    videos as tasks on a Dask LocalCluster (one worker per core unless --workers)."""
+    from distributed import as_completed
+
+    from heli_twin.campaigns.engine import connect
     from heli_twin.plots import plot_comparison
+    from heli_twin.trajectory import Trajectory
 
     out, opts, ext = _prepare_outputs(args)
-    results, t0 = [], time.perf_counter()
+    t0 = time.perf_counter()
     in_all = [n for n, e in CONTROLLERS.items() if e.in_all]
-    for name in SCENARIOS:
-        trajs = {}
-        for controller in in_all:
-            t1 = time.perf_counter()
-            traj = _run_one(name, controller, args.plant, args.profile, None, args.every_sample)
-            trajs[controller.upper()] = traj
-            results.append(traj.metrics())
-            traj.save(out / f"{name}_{controller}.npz")
-            msg = f"[{time.perf_counter() - t0:6.1f} s] {name:12s} {controller:4s} simulated in " \
-                  f"{time.perf_counter() - t1:.1f} s"
-            if not args.no_video:
-                poster = out / "posters" / f"{name}.png" if controller == in_all[0] else None
-                path = _video(traj, out / f"{name}_{controller}{ext}", opts, poster)
-                msg += f", video {path}"
-            print(msg, flush=True)
-        plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
+    # the runs whose laws take longest to build go first, so the other workers render meanwhile;
+    # a law is solved by the first run that needs it and read from the cache by the others
+    jobs = sorted(((name, c) for name in SCENARIOS for c in in_all),
+                  key=lambda j: not (CONTROLLERS.get(j[1]).mpc and SCENARIOS.get(j[0]).tracking))
+    client, cluster = connect(None, args.workers)
+    results = {}
+    try:
+        futures = {client.submit(_all_job, name, c, args.plant, args.profile, args.every_sample, str(out),
+                                 opts, ext, not args.no_video, c == in_all[0], pure=False): (name, c)
+                   for name, c in jobs}
+        pairs, sides = [], []
         if args.side_by_side and not args.no_video and len(in_all) >= 2:
-            first, second = in_all[:2]
-            path = _video(trajs[first.upper()], out / f"{name}_{first}_vs_{second}{ext}", opts,
-                          other=trajs[second.upper()])
-            print(f"           side by side: {path}", flush=True)
-    (out / "metrics.json").write_text(json.dumps(results, indent=2))
-    print(format_table(results))
+            pairs = [(name, *in_all[:2]) for name in SCENARIOS]
+        for fut in as_completed(futures):
+            metrics, msg = fut.result()
+            results[futures[fut]] = metrics
+            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)
+            for pair in [p for p in pairs if (p[0], p[1]) in results and (p[0], p[2]) in results]:
+                pairs.remove(pair)  # both runs saved: their side-by-side video is a task of its own
+                sides.append(client.submit(_side_by_side_job, *pair, str(out), opts, ext, pure=False))
+        for side in sides:
+            print(f"           side by side: {side.result()}", flush=True)
+    finally:
+        client.close()
+        cluster.close()
+    ordered = [results[(name, c)] for name in SCENARIOS for c in in_all]
+    for name in SCENARIOS:
+        trajs = {c.upper(): Trajectory.load(out / f"{name}_{c}.npz") for c in in_all}
+        plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
+    (out / "metrics.json").write_text(json.dumps(ordered, indent=2))
+    print(format_table(ordered))
     print(f"plots, metrics.json and videos in {out}/ ({time.perf_counter() - t0:.0f} s)")
     return 0
 
