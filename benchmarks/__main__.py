@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render")  #: the default run (< 15 min)
+SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render", "campaign")  #: the default run (< 15 min)
 EXTRA = ("mpqp_large",)  #: by name only: the tracking N=3 and Ts=0.05 N=5 laws (~10 min)
 
 

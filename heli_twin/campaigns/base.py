@@ -81,10 +81,12 @@ def pass_rates(rows: list[dict], by: str = "controller") -> dict:
     for r in rows:
         if r.get("status") == "invalid_plant":
             continue
-        d = out.setdefault(r[by], {"runs": 0, "passed": 0, "errors": 0})
+        d = out.setdefault(r[by], {"runs": 0, "passed": 0, "errors": 0, "settled": 0, "in_bounds": 0,
+                                   "volts_ok": 0})
         d["runs"] += 1
-        d["passed"] += bool(r.get("passed"))
         d["errors"] += r.get("status") != "ok"
+        for k in ("passed", "settled", "in_bounds", "volts_ok"):
+            d[k] += bool(r.get(k))
     for d in out.values():
         d["pass_rate"] = d["passed"] / d["runs"] if d["runs"] else 0.0
     return out

@@ -21,7 +21,7 @@ TS_GRID_S = (0.1, 0.2, 0.5, 1.0)  #: the sampling times of the grid [s]
 HORIZONS = (1, 2, 3)  #: the prediction horizons N
 PROBLEMS = {"regulation": "regulation", "tracking": "tracking"}  #: problem -> scenario that runs it
 LIMIT_S = 300.0  #: a law whose solve takes longer is recorded as not built
-MAX_REGIONS = 40_000  #: ... and one with more regions
+MAX_REGIONS = 25_000  #: ... and one with more regions (its search tree would take minutes more)
 TREE_POINTS = 2000  #: sampled parameters the tree evaluation is timed over
 
 DESIGN = ["problem", "ts_s", "horizon", "regions", "n_theta", "solve_wall_s", "tree_build_wall_s",

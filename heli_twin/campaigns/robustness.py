@@ -183,15 +183,21 @@ class RobustnessCampaign:
 
     def table(self, summary: dict) -> str:
         scen = self.options["scenarios"]
-        head = f"{'controller':10s} {'all':>10s} " + " ".join(f"{s:>14s}" for s in scen)
+        head = (f"{'controller':10s} {'passed':>10s} " + " ".join(f"{s:>14s}" for s in scen)
+                + f" | {'settled':>7s} {'bounds':>7s} {'<=24 V':>7s}")
         lines = [head, "-" * len(head)]
         for c, d in summary["pass_rate"].items():
             cells = []
             for s in scen:
                 e = summary["pass_rate_by_scenario"][s].get(c)
                 cells.append(f"{e['passed']:>5d}/{e['runs']:<4d}{100 * e['pass_rate']:3.0f}%" if e else "")
-            lines.append(f"{c:10s} {d['passed']:>4d}/{d['runs']:<4d}  "
-                         + " ".join(f"{x:>14s}" for x in cells))
+            crit = " ".join(f"{100 * d[k] / max(d['runs'], 1):6.0f}%"
+                            for k in ("settled", "in_bounds", "volts_ok"))
+            lines.append(f"{c:10s} {d['passed']:>4d}/{d['runs']:<4d}  " + " ".join(f"{x:>14s}" for x in cells)
+                         + f" | {crit}")
+        n_invalid = summary.get("invalid_plant_cases", 0)
+        if n_invalid:
+            lines.append(f"({n_invalid} sampled plants are no rig, T_g <= 0: left out)")
         return "\n".join(lines)
 
     def plots(self, rows: list[dict], folder) -> list:
