@@ -48,7 +48,8 @@ class ExplicitMPC(MPCLaw):
         self.cache_path = None if cache is None else npz_path(cache)
         t0 = time.perf_counter()
         self.solution, self.from_cache = self._load_or_solve(progress)
-        self.tree = self._load_or_build_tree()
+        #: the search tree (built or loaded now for search="tree"; see :meth:`use_tree`)
+        self.tree = self._load_or_build_tree() if search == "tree" else None
         self.offline_time_s = time.perf_counter() - t0
         self.outside_count = 0
         self._warned = False
@@ -65,6 +66,13 @@ class ExplicitMPC(MPCLaw):
         if cache is not None:
             sol.save(cache)
         return sol, False
+
+    def use_tree(self) -> SearchTree:
+        """Locate regions with the search tree from now on (loaded from the cache or built)."""
+        if self.tree is None:
+            self.tree = self._load_or_build_tree()
+        self.search = "tree"
+        return self.tree
 
     def _load_or_build_tree(self) -> SearchTree:
         path = None if self.cache_path is None else self.cache_path.with_suffix(".tree.npz")
@@ -101,14 +109,21 @@ class ExplicitMPC(MPCLaw):
         else:
             r = sol.locate_sequential(theta)
             if r >= 0:
-                return self.tree.law_at(theta, r), r
+                return self._law(theta, r), r
         i, _ = sol.nearest(theta)
         self.outside_count += 1
         if not self._warned:
             self._warned = True
             warnings.warn(f"theta lies in no critical region (outside the feasible set or the box); "
                           f"using the nearest region's law (region {i})", RuntimeWarning, stacklevel=3)
-        return self.tree.law_at(theta, i), -1
+        return self._law(theta, i), -1
+
+    def _law(self, theta: np.ndarray, r: int) -> np.ndarray:
+        """The first move of region ``r``'s law at theta (the tree's kernel when there is a tree)."""
+        if self.tree is not None:
+            return self.tree.law_at(theta, r)
+        sol = self.solution
+        return sol.F[r, :self.m] @ theta + sol.g[r, :self.m]
 
     def __call__(self, x, t: float = 0.0) -> np.ndarray:
         theta = self.theta(x, t)
@@ -119,8 +134,9 @@ class ExplicitMPC(MPCLaw):
         """First moves at many theta (rows); NaN rows where theta lies in no region."""
         thetas = np.atleast_2d(np.asarray(thetas, dtype=float))
         out = np.full((thetas.shape[0], self.m), np.nan)
+        tree = self.use_tree() if self.tree is None else self.tree
         for k, th in enumerate(thetas):
-            r, u = self.tree.evaluate(np.ascontiguousarray(th))
+            r, u = tree.evaluate(np.ascontiguousarray(th))
             if r >= 0:
                 out[k] = u
         return out

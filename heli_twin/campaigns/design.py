@@ -23,6 +23,7 @@ PROBLEMS = {"regulation": "regulation", "tracking": "tracking"}  #: problem -> s
 LIMIT_S = 300.0  #: a law whose solve takes longer is recorded as not built
 MAX_REGIONS = 25_000  #: ... and one with more regions (its search tree would take minutes more)
 TREE_POINTS = 2000  #: sampled parameters the tree evaluation is timed over
+TREE_MAX_REGIONS = 6000  #: larger laws run with the sequential search (their trees take minutes)
 
 DESIGN = ["problem", "ts_s", "horizon", "regions", "n_theta", "solve_wall_s", "tree_build_wall_s",
           "tree_eval_median_us", "limit_reason"]
@@ -88,15 +89,21 @@ class DesignCampaign:
             spec, ref, obs = baselines.law_parts(sc, dparams, design.period_s, design)
             t0 = time.perf_counter()
             ctrl = ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=design.period_s, observer=obs,
+                               search="sequential",
                                limits={"time_limit_s": o["limit_s"], "max_regions": o["max_regions"]})
             sol = ctrl.solution
             if len(sol) > o["max_regions"]:  # a law from the cache: the same limit as a fresh solve
                 raise RegionLimitError(f"the partition has more than max_regions={o['max_regions']} regions "
                                        f"({len(sol)}, from the cache)")
             row.update(regions=len(sol), n_theta=sol.problem.p,
-                       solve_wall_s=float(sol.info.get("solve_time_s", time.perf_counter() - t0)),
-                       tree_build_wall_s=float(ctrl.tree.stats.get("build_time_s", 0.0)),
-                       tree_eval_median_us=_tree_eval_us(ctrl, case["seed"]))
+                       solve_wall_s=float(sol.info.get("solve_time_s", time.perf_counter() - t0)))
+            if len(sol) <= TREE_MAX_REGIONS:
+                ctrl.use_tree()
+                row.update(tree_build_wall_s=float(ctrl.tree.stats.get("build_time_s", 0.0)),
+                           tree_eval_median_us=_tree_eval_us(ctrl, case["seed"]))
+            else:
+                row["limit_reason"] = (f"no search tree above {TREE_MAX_REGIONS} regions: the loop used the "
+                                       "sequential search")
             ctrl.v_op = dparams.v_op
             if design.compensate:
                 from heli_twin.compensation import ThrustCompensation

@@ -35,7 +35,8 @@ def robustness_figure(rows: list[dict], scenarios, controllers, path: Path) -> P
         ax = axes[2, j]
         rates = []
         for c in controllers:
-            mine = [r for r in rows if r["scenario"] == s and r["controller"] == c]
+            mine = [r for r in rows if r["scenario"] == s and r["controller"] == c
+                    and r.get("status") != "invalid_plant"]
             rates.append(100.0 * sum(bool(r.get("passed")) for r in mine) / len(mine) if mine else 0.0)
         ax.bar([c.upper() for c in controllers], rates, color="tab:green")
         ax.set_ylim(0, 100)
@@ -44,7 +45,9 @@ def robustness_figure(rows: list[dict], scenarios, controllers, path: Path) -> P
         if j == 0:
             ax.set_ylabel("pass rate [%]")
     n = len({r["case"] for r in rows})
-    fig.suptitle(f"robustness: {n} sampled plants, designs nominal (pass: settles, in bounds, no clipping)")
+    bad = len({r["case"] for r in rows if r.get("status") == "invalid_plant"})
+    fig.suptitle(f"robustness: {n} sampled plants ({bad} no rig, left out), designs nominal "
+                 "(pass: settles, in bounds, no clipping)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
