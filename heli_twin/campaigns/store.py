@@ -78,16 +78,19 @@ class ResultStore:
         """Open for appending: keep the complete rows when resuming, else start empty."""
         keep = self.read() if resume else []
         done = self.finished() if resume else set()
-        keep = [r for r in keep if int(r["case"]) in done]
+        self._rewrite([r for r in keep if int(r["case"]) in done])
+        self._file = open(self.path, "a", newline="")
+        self._writer = csv.writer(self._file)
+
+    def _rewrite(self, rows: list[dict]) -> None:
+        """The CSV replaced atomically by the header and ``rows`` (temporary file, then rename)."""
         tmp = self.path.with_suffix(".csv.tmp")
         with open(tmp, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(self.columns)
-            for row in keep:
+            for row in rows:
                 w.writerow([row[c] for c in self.columns])
         os.replace(tmp, self.path)
-        self._file = open(self.path, "a", newline="")
-        self._writer = csv.writer(self._file)
 
     def append(self, rows: list[dict]) -> None:
         """Write one case's rows and flush them to disk."""
@@ -105,13 +108,7 @@ class ResultStore:
         self._file.close()
         rows = self.read()
         rows.sort(key=lambda r: (int(r["case"]), int(r["row"])))
-        tmp = self.path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(self.columns)
-            for row in rows:
-                w.writerow([row[c] for c in self.columns])
-        os.replace(tmp, self.path)
+        self._rewrite(rows)
         typed = [typed_row(r) for r in rows]
         write_parquet(self.folder / PARQUET_NAME, typed, self.columns)
         return typed
