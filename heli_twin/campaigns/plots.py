@@ -91,7 +91,7 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         limited = [r for r in rows if r["problem"] == prob and r.get("status") != "ok"]
         title = f"{prob}" + (f" ({len(limited)} not built)" if limited else "")
         axis = "travel" if prob == "tracking" else "elevation"
-        ax.set(xscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
+        ax.set(xscale="log", yscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     fig.tight_layout()
