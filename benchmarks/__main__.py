@@ -3,7 +3,14 @@
 from __future__ import annotations
 
 import importlib
+import os
 import sys
+
+# one BLAS thread, as Dask's workers run (distributed's nanny sets these before a worker starts):
+# on 2 cores a second OpenBLAS thread spins after each small matrix product and takes the core a
+# measurement runs on (the loop's CPU time rose by 1.4x with it)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render", "campaign")  #: the default run (< 15 min)
 EXTRA = ("mpqp_large",)  #: by name only: the tracking N=3 and Ts=0.05 N=5 laws (~10 min)

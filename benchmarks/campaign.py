@@ -4,6 +4,8 @@ the per-case overhead of the campaign against calling the closed loop directly.
 A case here is one sampled lab plant with the regulation and interference scenarios (30 s and
 40 s simulated) under PID and EMPC, so a case is ~2 s of work and the engine's cost shows.
 Targets: 2 workers >= 1.8x the cases per minute of 1 worker (on 2 cores); overhead <= 5 %.
+The per-case cost is measured as the difference between a 32-case and a 16-case campaign, so the
+fixed cost of a campaign (its figures, the Parquet file) is reported on its own.
 Each worker is started and warmed (imports, compiled kernels) before the timing: that is a cost
 per worker, not per case.
 """
@@ -20,7 +22,7 @@ from heli_twin.campaigns import engine, make
 from heli_twin.campaigns.robustness import plant_params, scenario_for
 
 OPTIONS = dict(scenarios=["regulation", "interference"], controllers=["pid", "empc"], seed=1)
-CASES = 24
+CASES = 16  #: the per-case cost is the difference between a campaign of 2 x CASES and one of CASES
 
 
 def _direct(camp, cases) -> float:
@@ -52,30 +54,38 @@ def _warm() -> None:
                  profile="lab", duration_s=1.0)
 
 
+def _campaign(workers: int, cases: int, folder: Path) -> float:
+    """Wall seconds of a campaign of ``cases`` cases on a started, warmed cluster of ``workers``."""
+    camp = make("robustness", cases=cases, **OPTIONS)
+    client, cluster = engine.connect(None, workers)
+    try:
+        client.run(_warm)
+        t0 = time.perf_counter()
+        engine.execute(camp, folder, client=client, progress=False)
+        return time.perf_counter() - t0
+    finally:
+        client.close()
+        cluster.close()
+
+
 def main() -> None:
-    camp = make("robustness", cases=CASES, **OPTIONS)
+    camp = make("robustness", cases=2 * CASES, **OPTIONS)
     camp.prepare()  # the laws in the cache before any timing
+    _warm()
     folder = Path(tempfile.mkdtemp(prefix="heli-campaign-"))
-    rates = {}
-    for workers in (1, 2):
-        client, cluster = engine.connect(None, workers)
-        try:
-            client.run(_warm)  # imports and compiled kernels loaded once per worker, outside the timing
-            t0 = time.perf_counter()
-            engine.execute(camp, folder / f"w{workers}", client=client, progress=False)
-            wall = time.perf_counter() - t0
-        finally:
-            client.close()
-            cluster.close()
-        rates[workers] = CASES / wall * 60.0
-        print(f"campaign robustness, {CASES} cases x 4 runs, {workers} worker(s): {wall:6.1f} s = "
-              f"{rates[workers]:5.1f} cases/min", flush=True)
-    ratio = rates[2] / rates[1]
+    one_small = _campaign(1, CASES, folder / "a")
+    one = _campaign(1, 2 * CASES, folder / "b")
+    two = _campaign(2, 2 * CASES, folder / "c")
+    for label, wall in (("1 worker ", one), ("2 workers", two)):
+        print(f"campaign robustness, {2 * CASES} cases x 4 runs, {label}: {wall:6.1f} s = "
+              f"{2 * CASES / wall * 60:5.1f} cases/min", flush=True)
+    ratio = one / two
     print(f"2 workers / 1 worker: {ratio:4.2f}x (target >= 1.8: {'met' if ratio >= 1.8 else 'NOT met'})")
-    cases = camp.cases()
-    direct = _direct(camp, cases)
-    one = CASES / rates[1] * 60.0
-    overhead = one / direct - 1.0
-    print(f"per-case overhead of the campaign (1 worker, results to disk, plots) against the loop called "
-          f"directly ({direct:.1f} s): {100 * overhead:+5.1f} % (target <= 5 %: "
-          f"{'met' if overhead <= 0.05 else 'NOT met'})")
+    direct = _direct(camp, camp.cases()[CASES:])  # the cases the larger campaign added
+    per_case = (one - one_small) / CASES
+    overhead = per_case / (direct / CASES) - 1.0
+    print(f"per case: campaign {per_case:.2f} s (1 worker, the {CASES} cases a {2 * CASES}-case campaign "
+          f"adds to a {CASES}-case one) against the loop called directly {direct / CASES:.2f} s: "
+          f"{100 * overhead:+5.1f} % (target <= 5 %: {'met' if overhead <= 0.05 else 'NOT met'}); fixed cost "
+          f"of a campaign (cluster warm: store, scheduling, Parquet, summary, figures) "
+          f"{one_small - CASES * per_case:.1f} s")

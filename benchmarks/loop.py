@@ -1,6 +1,7 @@
 """The closed loop against the plant alone: a 60 s ``regulation`` on the twin with the EMPC law
 (held 0.5 s, and evaluated at 500 Hz), as physics steps per second and as a ratio to
-``HeliPlant.step`` driven at the same sample period with no controller, in the same run."""
+``HeliPlant.step`` driven at the same sample period with no controller, in the same run.
+Target (law held 0.5 s): >= 0.9x."""
 
 from __future__ import annotations
 
@@ -21,26 +22,40 @@ def _plant_alone(sample_s: float) -> float:
     plant.reset(np.zeros(6))
     n = int(round(SECONDS / sample_s))
     u = np.zeros(2)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(n):
         plant.step(u, sample_s)
-    return SECONDS / plant.dt / (time.perf_counter() - t0)
+    return SECONDS / plant.dt / (time.process_time() - t0)
+
+
+def _loop_rate(sc, ctrl) -> tuple[float, object]:
+    """(physics steps/s of a SECONDS-long loop run, its trajectory)."""
+    t0 = time.process_time()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        traj = loop.run(sc, ctrl, plant="twin", duration_s=SECONDS)
+    return SECONDS / 0.001 / (time.process_time() - t0), traj
 
 
 def main() -> None:
+    """Each figure is the median of three runs, interleaved with three runs of the plant alone, in
+    CPU time of this process (this virtual machine's wall-clock speed drifts by up to 1.4x between
+    runs a few seconds apart: time stolen by its host is not the code's)."""
     sc = scenarios.get("regulation")
-    alone = _plant_alone(0.002)
     for every_sample in (False, True):
         ctrl = baselines.make("empc", sc, every_sample=every_sample)
         ctrl(np.array(sc.x0), 0.0)  # load the law outside the timing
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            traj = loop.run(sc, ctrl, plant="twin", duration_s=SECONDS)
-        wall = time.perf_counter() - t0
-        rate = SECONDS / 0.001 / wall
+        alone, rates = [], []
+        for _ in range(3):
+            alone.append(_plant_alone(0.002))
+            rate, traj = _loop_rate(sc, ctrl)
+            rates.append(rate)
+        ratios = sorted(r / a for r, a in zip(rates, alone))
+        rate, ref = float(np.median(rates)), float(np.median(alone))
         label = "law at 500 Hz   " if every_sample else "law held 0.5 s  "
+        target = "" if every_sample else f" (target >= 0.9: {'met' if ratios[1] >= 0.9 else 'NOT met'})"
+        median_us = traj.metrics()["controller_time_us"]["median"]
         print(f"loop regulation {SECONDS:.0f} s, twin, EMPC {label}: {rate / 1e3:6.1f}k physics steps/s = "
-              f"{rate / alone:4.2f}x HeliPlant.step alone at 2 ms ({alone / 1e3:.1f}k/s, same run); "
-              f"{SECONDS / wall:5.1f}x real time; controller median "
-              f"{traj.metrics()['controller_time_us']['median']:.1f} us", flush=True)
+              f"{ratios[1]:4.2f}x HeliPlant.step alone at 2 ms ({ref / 1e3:.1f}k/s, interleaved; ratios "
+              f"{ratios[0]:.2f}-{ratios[2]:.2f}){target}; {rate * 0.001:5.1f}x real time; controller median "
+              f"{median_us:.1f} us", flush=True)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+_cos = math.cos
+
 #: the map is held at this pitch [rad] beyond it (cos p >= 0.17): past the rig's stops
 MAX_PITCH_RAD = math.radians(80.0)
 
@@ -27,9 +29,13 @@ class ThrustCompensation:
         self.v_op = float(v_op)
 
     def __call__(self, u, y):
-        eps, p = float(y[0]), float(y[1])
-        p = max(-MAX_PITCH_RAD, min(MAX_PITCH_RAD, p))
-        c = float(u[0]) + float(u[1])
+        u0, u1 = float(u[0]), float(u[1])
+        p = float(y[1])
+        if p > MAX_PITCH_RAD:
+            p = MAX_PITCH_RAD
+        elif p < -MAX_PITCH_RAD:
+            p = -MAX_PITCH_RAD
+        c = u0 + u1
         lift = 2.0 * self.v_op
-        extra = 0.5 * ((lift * math.cos(eps) + c) / math.cos(p) - lift - c)
-        return (float(u[0]) + extra, float(u[1]) + extra)
+        extra = 0.5 * ((lift * _cos(float(y[0])) + c) / _cos(p) - lift - c)
+        return (u0 + extra, u1 + extra)

@@ -8,6 +8,7 @@ keyframes) from the parameters, and adds the lead-screw ADS when it is installed
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import mujoco
@@ -52,8 +53,21 @@ def load_spec(params: HeliParams, path: Path | str = SCENE_XML) -> mujoco.MjSpec
 
 
 def compile_model(params: HeliParams, path: Path | str = SCENE_XML) -> mujoco.MjModel:
-    """Compile the twin for ``params``."""
-    return load_spec(params, path).compile()
+    """The twin compiled for ``params``: a copy of this process's compiled model for the same
+    parameters and file when there is one (a copy takes ~3 ms, a compile ~20 ms; every loop run
+    builds its plant), else a fresh compile."""
+    key = (params, str(path))
+    model = _COMPILED.get(key)
+    if model is None:
+        model = load_spec(params, path).compile()
+        if len(_COMPILED) >= _COMPILED_MAX:
+            _COMPILED.pop(next(iter(_COMPILED)))
+        _COMPILED[key] = model
+    return copy.copy(model)
+
+
+_COMPILED: dict = {}  #: (params, path) -> compiled model, the oldest dropped first
+_COMPILED_MAX = 16
 
 
 def _apply_rig(spec: mujoco.MjSpec, p: HeliParams) -> None:

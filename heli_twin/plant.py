@@ -22,6 +22,7 @@ ADS_POSITION_GAIN = 20.0  #: outer position loop of the ADS carriage [1/s]
 CHUNK_STEPS = 20  #: physics steps between contact-gating decisions
 CONTACT_SLACK_M = 0.005  #: extra clearance before table contacts are switched on [m]
 _CONTACT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+_mj_step = mujoco.mj_step
 _CONSTRAINT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
 
 
@@ -81,9 +82,12 @@ class HeliPlant:
         self._ie = (int(self._qadr[0]), int(self._vadr[0]))  # elevation (qpos, qvel) index
         self._ip = (int(self._qadr[1]), int(self._vadr[1]))  # pitch
         self._it = (int(self._qadr[2]), int(self._vadr[2]))  # travel
+        self._flat_index = (self._ie[0], self._ip[0], self._it[0], self._ie[1], self._ip[1], self._it[1])
+        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl  # views
         self._v_op = p.v_op
         self._steps_cache: dict[float, int] = {}
         self._sample_n = self.steps(1.0 / p.sample_rate_hz)  #: physics steps per sensor sample
+        self._sample_h = self._sample_n * self.dt - 1e-12  #: their duration, as _gate_contacts tests it
         self._gate_until = -1.0
         #: skip the constraint pipeline while no stop or table contact can engage (exact)
         self.gate_constraints = True
@@ -203,16 +207,20 @@ class HeliPlant:
     def sample_step(self, u0: float, u1: float) -> None:
         """One sensor sample (``params.sample_steps`` physics steps) with V_op + [u0, u1] (V, finite
         floats: the closed loop's fast path, which checks them; :meth:`step` is the checked API)."""
-        ctrl = self.data.ctrl
+        ctrl = self._ctrl
         ctrl[self._act_f] = self._v_op + u0
         ctrl[self._act_b] = self._v_op + u1
-        self._advance(self._sample_n)
+        d = self.data
+        if self._push is None and self._ads_ref is None and self._gate_until - d.time >= self._sample_h:
+            # what _advance does here: the last gating decision covers this sample, nothing else acts
+            _mj_step(self.model, d, nstep=self._sample_n)
+        else:
+            self._advance(self._sample_n)
 
     def state_into(self, out: np.ndarray) -> None:
         """Write the true state [eps, p, lambda, rates] into ``out`` (6 floats), allocating nothing."""
-        qp, qv = self.data.qpos, self.data.qvel
-        out[0], out[1], out[2] = qp[self._ie[0]], qp[self._ip[0]], qp[self._it[0]]
-        out[3], out[4], out[5] = qv[self._ie[1]], qv[self._ip[1]], qv[self._it[1]]
+        qp, qv, (e, p, t, de, dp, dt) = self._qpos, self._qvel, self._flat_index
+        out[0], out[1], out[2], out[3], out[4], out[5] = qp[e], qp[p], qp[t], qv[de], qv[dp], qv[dt]
 
     def _advance(self, n: int) -> None:
         """``n`` physics steps under the current controls: pushes end on time, the ADS servo is

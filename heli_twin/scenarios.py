@@ -84,6 +84,17 @@ class Scenario:
         lam = square_wave(*self.travel_wave, t) if self.travel_wave else 0.0
         return np.array([e, 0.0, lam])
 
+    def references(self, t: np.ndarray) -> np.ndarray:
+        """The references at every time of ``t`` (n x 3, rad): :meth:`reference` row by row,
+        computed at once (the same IEEE operations, so equal bit for bit)."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros((t.size, 3))
+        for col, wave in ((0, self.eps_wave), (2, self.travel_wave)):
+            if wave:
+                amp, freq = wave
+                out[:, col] = np.where(np.mod(t * freq, 1.0) < 0.5, amp, -amp)
+        return out
+
     @property
     def disturbances(self) -> tuple[ADS | Push, ...]:
         """The scenario's disturbances in the order they start."""
