@@ -46,7 +46,12 @@ def test_registry_refuses_duplicates_and_lists_valid_names():
 def test_cli_choices_come_from_the_registries():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    assert set(SCENARIOS.names()) | {"fidelity", "all", "list", "export", "partition"} == set(sub.choices)
+    assert set(SCENARIOS.names()) | {"fidelity", "all", "list", "export", "partition", "campaign"} \
+        == set(sub.choices)
+    from heli_twin.campaigns import CAMPAIGNS
+
+    camp = {a.dest: a for a in sub.choices["campaign"]._actions}
+    assert tuple(camp["campaign"].choices) == CAMPAIGNS.names()
     exp = {a.dest: a for a in sub.choices["regulation"]._actions}
     assert tuple(exp["controller"].choices) == CONTROLLERS.names()
     assert tuple(exp["plant"].choices) == PLANTS.names()
