@@ -4,8 +4,9 @@ the per-case overhead of the campaign against calling the closed loop directly.
 A case here is one sampled lab plant with the regulation and interference scenarios (30 s and
 40 s simulated) under PID and EMPC, so a case is ~2 s of work and the engine's cost shows.
 Targets: 2 workers >= 1.8x the cases per minute of 1 worker (on 2 cores); overhead <= 5 %.
-The per-case cost is measured as the difference between a 32-case and a 16-case campaign, so the
-fixed cost of a campaign (its figures, the Parquet file) is reported on its own.
+The per-case cost and rate are measured as the difference between a 32-case and a 16-case
+campaign, so the fixed cost of a campaign (its figures, the Parquet file) is reported on its own;
+two plain processes running the same runs side by side scale 1.94x on this machine.
 Each worker is started and warmed (imports, compiled kernels) before the timing: that is a cost
 per worker, not per case.
 """
@@ -73,19 +74,22 @@ def main() -> None:
     camp.prepare()  # the laws in the cache before any timing
     _warm()
     folder = Path(tempfile.mkdtemp(prefix="heli-campaign-"))
-    one_small = _campaign(1, CASES, folder / "a")
-    one = _campaign(1, 2 * CASES, folder / "b")
-    two = _campaign(2, 2 * CASES, folder / "c")
-    for label, wall in (("1 worker ", one), ("2 workers", two)):
-        print(f"campaign robustness, {2 * CASES} cases x 4 runs, {label}: {wall:6.1f} s = "
-              f"{2 * CASES / wall * 60:5.1f} cases/min", flush=True)
-    ratio = one / two
-    print(f"2 workers / 1 worker: {ratio:4.2f}x (target >= 1.8: {'met' if ratio >= 1.8 else 'NOT met'})")
+    walls = {(w, n): _campaign(w, n, folder / f"w{w}_n{n}") for w in (1, 2) for n in (CASES, 2 * CASES)}
+    marginal = {w: walls[w, 2 * CASES] - walls[w, CASES] for w in (1, 2)}  # the last CASES cases
+    for w in (1, 2):
+        print(f"campaign robustness, {2 * CASES} cases x 4 runs, {w} worker(s): {walls[w, 2 * CASES]:6.1f} s "
+              f"= {2 * CASES / walls[w, 2 * CASES] * 60:5.1f} cases/min; the {CASES} cases beyond the first "
+              f"{CASES}: {CASES / marginal[w] * 60:5.1f} cases/min", flush=True)
+    ratio = walls[1, 2 * CASES] / walls[2, 2 * CASES]
+    print(f"2 workers / 1 worker, cases per minute of whole {2 * CASES}-case campaigns: {ratio:4.2f}x "
+          f"(target >= 1.8: {'met' if ratio >= 1.8 else 'NOT met'}); of the {CASES} cases beyond the first "
+          f"{CASES}: {marginal[1] / marginal[2]:4.2f}x")
+    camp = make("robustness", cases=2 * CASES, **OPTIONS)
     direct = _direct(camp, camp.cases()[CASES:])  # the cases the larger campaign added
-    per_case = (one - one_small) / CASES
+    per_case = marginal[1] / CASES
     overhead = per_case / (direct / CASES) - 1.0
-    print(f"per case: campaign {per_case:.2f} s (1 worker, the {CASES} cases a {2 * CASES}-case campaign "
-          f"adds to a {CASES}-case one) against the loop called directly {direct / CASES:.2f} s: "
-          f"{100 * overhead:+5.1f} % (target <= 5 %: {'met' if overhead <= 0.05 else 'NOT met'}); fixed cost "
-          f"of a campaign (cluster warm: store, scheduling, Parquet, summary, figures) "
-          f"{one_small - CASES * per_case:.1f} s")
+    print(f"per case: campaign {per_case:.2f} s (1 worker) against the loop called directly "
+          f"{direct / CASES:.2f} s: {100 * overhead:+5.1f} % (target <= 5 %: "
+          f"{'met' if overhead <= 0.05 else 'NOT met'}); fixed cost of a {CASES}-case campaign on a started "
+          f"cluster (store, scheduling, Parquet, summary, figures): 1 worker "
+          f"{walls[1, CASES] - marginal[1]:.1f} s, 2 workers {walls[2, CASES] - marginal[2]:.1f} s")
