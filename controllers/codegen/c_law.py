@@ -1,9 +1,11 @@
 """C99 for a first-move law and its search tree: ``PREFIX.h`` and ``PREFIX.c``.
 
 The generated code is self-contained: ``static const`` arrays, no heap, no libm, no global
-that changes, ``<stdint.h>`` only.  It evaluates exactly what the Python tree evaluates
-(the same node and region rows, the same tolerances, the same order of operations), so a
-double build returns the same region and the same move to round-off:
+that changes, ``<stdint.h>`` only (and the compiler's own SSE2 intrinsics header where the
+target has SSE2; ``-DPREFIX_NO_SIMD`` builds the portable loop instead, with the same results).
+It evaluates exactly what the Python tree evaluates (the same node and region rows, the same
+tolerances, the same order of operations), so a double build returns the same region and the
+same move to round-off:
 
     int PREFIX_evaluate(const PREFIX_real *theta, PREFIX_real *u);
 
@@ -170,7 +172,7 @@ def _source(P: str, real: str, p: int, clamp: bool, n_bounds: int, data: str) ->
 #define {P}_TOL (({P}_real){TOL[real]!r})
 #define {P}_BOX_TOL (({P}_real){BOX_TOL[real]!r})
 #define {P}_NEAREST_TIE (({P}_real){NEAREST_TIE[real]!r})
-""" + (_clamp_code(P, p, n_bounds) if clamp else "") + _law_code(P, p, clamp) + _rows_code(P, p)
+""" + (_clamp_code(P, p, n_bounds) if clamp else "") + _law_code(P, p, clamp) + _rows_code(P, p, real)
             + _locate_code(P, p) + _evaluate_code(P, p))
 
 
@@ -212,12 +214,47 @@ static void {P}_law_at(int r, const {P}_real *theta, {P}_real *u)
 """
 
 
-def _rows_code(P: str, p: int) -> str:
+def _simd_slack(P: str, p: int, real: str) -> str:
+    """The slack with SSE2 vectors whose lanes are the four partial sums: lane k of the vector
+    accumulators adds the entries i = k mod 4 in the same order as the scalar code, so the result
+    is the same to the bit (no fused multiply-add: products and sums round as in the scalar code)."""
+    full, rest = (p // 4) * 4, p % 4
+    if real == "double":
+        body = ["  __m128d v01 = _mm_setzero_pd(), v23 = _mm_setzero_pd();", "  double s[4];"]
+        for i in range(0, full, 4):
+            body.append(f"  v01 = _mm_add_pd(v01, _mm_mul_pd(_mm_loadu_pd(ab + {i}), "
+                        f"_mm_loadu_pd(theta + {i})));")
+            body.append(f"  v23 = _mm_add_pd(v23, _mm_mul_pd(_mm_loadu_pd(ab + {i + 2}), "
+                        f"_mm_loadu_pd(theta + {i + 2})));")
+        body.append("  _mm_storeu_pd(s, v01);")
+        body.append("  _mm_storeu_pd(s + 2, v23);")
+    else:
+        body = ["  __m128 v = _mm_setzero_ps();", "  float s[4];"]
+        for i in range(0, full, 4):
+            body.append(f"  v = _mm_add_ps(v, _mm_mul_ps(_mm_loadu_ps(ab + {i}), "
+                        f"_mm_loadu_ps(theta + {i})));")
+        body.append("  _mm_storeu_ps(s, v);")
+    body += [f"  s[{k}] += ab[{full + k}] * theta[{full + k}];" for k in range(rest)]
+    body.append(f"  return ((s[0] + s[1]) + (s[2] + s[3])) - ab[{p}];")
+    return "\n".join(body)
+
+
+def _rows_code(P: str, p: int, real: str = "double") -> str:
     """Half-space tests: a row's slack, a region's worst slack, whether theta is inside a region."""
     p1 = p + 1
+    header = "emmintrin.h" if real == "double" else "xmmintrin.h"
     return f"""
 /* a'theta - b of the row [a | b] at ab: four interleaved partial sums ((s0 + s1) + (s2 + s3)),
- * the order the Python tree uses, so both round alike (and four independent add chains) */
+ * the order the Python tree uses, so both round alike (and four independent add chains).  With
+ * SSE2 (every x86-64 compiler) the four sums are the lanes of vector accumulators: the same
+ * operations in the same order, so the same bits; {P}_NO_SIMD forces the portable loop. */
+#if defined(__SSE2__) && !defined({P}_NO_SIMD)
+#include <{header}>
+static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *theta)
+{{
+{_simd_slack(P, p, real)}
+}}
+#else
 static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *theta)
 {{
   {P}_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
@@ -233,6 +270,7 @@ static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *theta)
   if (i + 2 < {p}) s2 += ab[i + 2] * theta[i + 2];
   return ((s0 + s1) + (s2 + s3)) - ab[{p}];
 }}
+#endif
 
 static {P}_real {P}_violation(int r, const {P}_real *theta)
 {{

@@ -71,6 +71,20 @@ def test_double_build_equals_python(built, name):
     assert (r_c >= 0).mean() > 0.2  # the test exercises the regions, not only the fallback
 
 
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_simd_and_portable_builds_agree_to_the_bit(built, real):
+    """The SSE2 slack's lanes are the portable loop's four partial sums: the same bits."""
+    ctrl, law, libs, folder = built["track"]
+    prefix = f"track_{real}"
+    lib = compile_c([libs[real][1]], folder / f"{prefix}_portable.so", extra=(f"-D{prefix}_NO_SIMD",))
+    portable = CLaw(lib, prefix, law.p, law.m, real)
+    pts = np.vstack([_random(ctrl.solution, 20_000, 5), _facet_points(ctrl.solution, 1e-9)[:20_000]])
+    for th in pts:
+        r_a, u_a = libs[real][0](th)
+        r_b, u_b = portable(th)
+        assert r_a == r_b and np.array_equal(u_a, u_b), th
+
+
 @pytest.mark.parametrize("name", ["reg", "track"])
 def test_float_build_within_1e4_volt_away_from_facets(built, name):
     ctrl, law, libs, _ = built[name]
@@ -118,7 +132,8 @@ def test_generated_code_is_self_contained(built):
     _, law, libs, folder = built["track"]
     src = libs["double"][1].read_text()
     header = libs["double"][1].with_suffix(".h").read_text()
-    assert re.findall(r"#include\s*[<\"]([^>\"]+)", src) == ["stdint.h", "track_double.h"]
+    # the compiler's SSE2 intrinsics where the target has them (the portable loop otherwise)
+    assert re.findall(r"#include\s*[<\"]([^>\"]+)", src) == ["stdint.h", "track_double.h", "emmintrin.h"]
     assert "malloc" not in src and "math.h" not in src
     globals_ = re.findall(r"^(static const|static|\w[\w ]*\*?\s*\w+\s*\[)", src, flags=re.M)
     assert all(g == "static const" or g == "static" for g in globals_)
