@@ -49,6 +49,15 @@ def _quiescent_voltage(controller, sim) -> tuple[float, str]:
     return float(v_op), "controller"
 
 
+def _held_map(input_map, u):
+    """``y -> mapped u`` for the held ``u``: the map's own ``held(u)`` when it has one (its hot
+    path), else ``input_map(u, y)``; None without a map."""
+    if input_map is None:
+        return None
+    held = getattr(input_map, "held", None)
+    return held(u) if held is not None else (lambda y: input_map(u, y))
+
+
 def _period(controller, ctrl_period_s: float | None, ts: float) -> int:
     """Samples per controller call: the controller's own period (or ``ctrl_period_s``)."""
     period = ctrl_period_s if ctrl_period_s is not None else getattr(controller, "period_s", None)
@@ -100,6 +109,7 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     held = None if sensors.ideal else np.empty((n, 3))  # measured angles of held samples
     times = []
     u = (0.0, 0.0)
+    mapped = _held_map(getattr(controller, "input_map", None), u)
     v_max, v_plant = params.v_max, sim.v_op
     v_op, v_op_source = _quiescent_voltage(controller, sim)
     observe = getattr(controller, "observe", None)
@@ -132,6 +142,7 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             u = (float(out[0]), float(out[1]))
             if not (math.isfinite(u[0]) and math.isfinite(u[1])):
                 raise InvalidInputError(f"the controller returned a non-finite input {list(out)} at t={t} s")
+            mapped = _held_map(input_map, u)
         # this sample, then the held ones up to the next controller call or disturbance: the plant is
         # stepped sample by sample (the input map sees each sample's angles), the rate filter and the
         # observer take the held samples' angles at once
@@ -143,10 +154,11 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             if j > k:
                 x_true = xs[j]
                 read(x_true)
-                y_ang = angles(x_true)
                 if held is not None:
-                    held[j] = y_ang
-            um = u if input_map is None else input_map(u, y_ang)
+                    y_ang = held[j] = angles(x_true)
+                else:
+                    y_ang = x_true  # ideal sensors: the angles are the state's
+            um = u if mapped is None else mapped(y_ang)
             v0, v1, clipped = amplifier(v_op, um, v_max)
             clip += clipped
             volts[j, 0], volts[j, 1] = v0, v1

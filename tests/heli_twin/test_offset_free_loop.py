@@ -77,3 +77,17 @@ def test_thrust_map_keeps_the_lift_of_the_linear_model():
     lift = (2 * v_op + sum(mapped)) * math.cos(math.radians(30.0))
     assert lift == pytest.approx(2 * v_op * math.cos(math.radians(10.0)) + 0.5, abs=1e-12)
     assert mapped[0] - mapped[1] == pytest.approx(1.5, abs=1e-12)
+
+
+def test_held_thrust_map_is_the_map_bit_for_bit():
+    """The loop's hot path (ThrustCompensation.held) gives exactly what the map gives."""
+    import numpy as np
+
+    from heli_twin.compensation import ThrustCompensation
+
+    comp = ThrustCompensation(3.9)
+    rng = np.random.default_rng(2)
+    for u in rng.uniform(-5, 5, size=(20, 2)):
+        mapped = comp.held(u)
+        for y in rng.uniform(-1.6, 1.6, size=(50, 3)):
+            assert mapped(y) == comp(u, y)
