@@ -101,27 +101,13 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     controller.reset()
     sensors.reset(np.array(scenario.x0))
     n = int(round(duration / ts))
-    t_arr = np.arange(n) * ts
-    xs = np.empty((n, 6))
-    refs = scenario.references(t_arr)
-    volts = np.empty((n, 2))
-    ads = np.zeros(n)
-    held = None if sensors.ideal else np.empty((n, 3))  # measured angles of held samples
-    times = []
-    u = (0.0, 0.0)
-    mapped = _held_map(getattr(controller, "input_map", None), u)
-    v_max, v_plant = params.v_max, sim.v_op
+    rec = _Record(n, sensors.ideal)
     v_op, v_op_source = _quiescent_voltage(controller, sim)
-    observe = getattr(controller, "observe", None)
-    observe_many = getattr(controller, "observe_many", None)
-    input_map = getattr(controller, "input_map", None)
-    read = getattr(sim, "state_into", None) or (lambda out: out.__setitem__(slice(None), sim.state()))
-    advance = getattr(sim, "sample_step", None) or (lambda a, b: sim.step((a, b), ts))
-    angles = sensors.angles
-    clip = 0
-    events = []
+    hold = _Hold(sim, sensors, controller, rec, v_op, params.v_max, ts)
+    observe = hold.observe
+    u, mapped = (0.0, 0.0), _held_map(hold.input_map, (0.0, 0.0))
+    times, events = [], []
     pending = list(scenario.disturbances)  # sorted by start time
-    ads_on = False
     t_wall = time.perf_counter()
     k = 0
     while k < n:
@@ -129,26 +115,82 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
         while pending and t >= pending[0].start_s - 1e-12:
             dist = pending.pop(0)
             events.append({**dist.apply(sim), "t": t})
-            ads_on = ads_on or dist.kind == "ads"
-        x_true = xs[k]
-        read(x_true)
+            hold.ads_on = hold.ads_on or dist.kind == "ads"
+        x_true = rec.xs[k]
+        hold.read(x_true)
         y = sensors.measure(x_true)
         if observe is not None:
             observe(y)
         if k % ctrl_every == 0:
-            t0 = time.perf_counter_ns()
-            out = controller(y, t)
-            times.append(time.perf_counter_ns() - t0)
-            u = (float(out[0]), float(out[1]))
-            if not (math.isfinite(u[0]) and math.isfinite(u[1])):
-                raise InvalidInputError(f"the controller returned a non-finite input {list(out)} at t={t} s")
-            mapped = _held_map(input_map, u)
-        # this sample, then the held ones up to the next controller call or disturbance: the plant is
-        # stepped sample by sample (the input map sees each sample's angles), the rate filter and the
-        # observer take the held samples' angles at once
+            u = _call(controller, y, t, times)
+            mapped = _held_map(hold.input_map, u)
+        # this sample, then the held ones up to the next controller call or disturbance
         stop = min(n, (k // ctrl_every + 1) * ctrl_every)
         if pending:
             stop = min(stop, max(k + 1, math.ceil((pending[0].start_s - 1e-12) / ts)))
+        hold.samples(k, stop, y, u, mapped)
+        hold.feed_held(k, stop)
+        k = stop
+    wall = time.perf_counter() - t_wall
+    meta = {"scenario": scenario.name, "controller": controller_name or type(controller).__name__,
+            "plant": plant if isinstance(plant, str) else type(plant).__name__,
+            "profile": profile if isinstance(profile, str) and isinstance(plant, str) else "custom",
+            "ctrl_period_s": ctrl_every * ts, "v_op": v_op, "v_op_source": v_op_source,
+            "every_sample": ctrl_every == 1, "clip_count": hold.clip,
+            "sim_time_s": duration, "wall_time_s": wall, "events": events,
+            "outside_count": int(getattr(controller, "outside_count", 0))}
+    log.info("%s/%s on %s: %.1f s simulated in %.2f s", scenario.name, meta["controller"], meta["plant"],
+             duration, wall)
+    t_arr = np.arange(n) * ts
+    return Trajectory(t_arr, rec.xs, scenario.references(t_arr), rec.volts - v_op, rec.volts, rec.ads,
+                      np.array(times, dtype=np.int64), meta, params=params, scenario=scenario)
+
+
+def _call(controller, y, t: float, times: list) -> tuple[float, float]:
+    """The controller's output at sample time ``t`` as two floats (its call time into ``times``)."""
+    t0 = time.perf_counter_ns()
+    out = controller(y, t)
+    times.append(time.perf_counter_ns() - t0)
+    u = (float(out[0]), float(out[1]))
+    if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+        raise InvalidInputError(f"the controller returned a non-finite input {list(out)} at t={t} s")
+    return u
+
+
+class _Record:
+    """What a run records per sample: true states, applied voltages, the ADS carriage and, with
+    real sensors, the measured angles of the held samples."""
+
+    def __init__(self, n: int, ideal_sensors: bool) -> None:
+        self.xs = np.empty((n, 6))
+        self.volts = np.empty((n, 2))
+        self.ads = np.zeros(n)
+        self.held = None if ideal_sensors else np.empty((n, 3))
+
+
+class _Hold:
+    """Steps the plant through the samples of one held controller output, and afterwards brings
+    the rate filter and the observer past them."""
+
+    def __init__(self, sim, sensors, controller, rec: _Record, v_op: float, v_max: float, ts: float) -> None:
+        self.sim, self.sensors, self.rec = sim, sensors, rec
+        self.v_op, self.v_max, self.v_plant = v_op, v_max, sim.v_op
+        self.input_map = getattr(controller, "input_map", None)
+        self.observe = getattr(controller, "observe", None)
+        self.observe_many = getattr(controller, "observe_many", None)
+        self.read = getattr(sim, "state_into", None) or (
+            lambda out: out.__setitem__(slice(None), sim.state()))
+        self.advance = getattr(sim, "sample_step", None) or (lambda a, b: sim.step((a, b), ts))
+        self.ads_on = False
+        self.clip = 0
+
+    def samples(self, k: int, stop: int, y, u, mapped) -> None:
+        """Samples k .. stop-1 under the held ``u``: sample k's state is read already (``y`` its
+        measurement); the input map sees each sample's angles.  The hot path of every run."""
+        xs, volts, ads, held = self.rec.xs, self.rec.volts, self.rec.ads, self.rec.held
+        read, advance, angles, sim = self.read, self.advance, self.sensors.angles, self.sim
+        v_op, v_max, v_plant, ads_on = self.v_op, self.v_max, self.v_plant, self.ads_on
+        clip = 0
         y_ang = y
         for j in range(k, stop):
             if j > k:
@@ -165,25 +207,17 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             if ads_on:
                 ads[j] = sim.ads_position()
             advance(v0 - v_plant, v1 - v_plant)
-        if stop > k + 1:
-            block = xs[k + 1:stop, :3] if held is None else held[k + 1:stop]
-            sensors.advance(block)
-            if observe_many is not None:
-                observe_many(block)
-            elif observe is not None:
-                for row in block:
-                    observe(row)
-        k = stop
-    wall = time.perf_counter() - t_wall
-    us = volts - v_op
-    meta = {"scenario": scenario.name, "controller": controller_name or type(controller).__name__,
-            "plant": plant if isinstance(plant, str) else type(plant).__name__,
-            "profile": profile if isinstance(profile, str) and isinstance(plant, str) else "custom",
-            "ctrl_period_s": ctrl_every * ts, "v_op": v_op, "v_op_source": v_op_source,
-            "every_sample": ctrl_every == 1, "clip_count": clip,
-            "sim_time_s": duration, "wall_time_s": wall, "events": events,
-            "outside_count": int(getattr(controller, "outside_count", 0))}
-    log.info("%s/%s on %s: %.1f s simulated in %.2f s", scenario.name, meta["controller"], meta["plant"],
-             duration, wall)
-    return Trajectory(t_arr, xs, refs, us, volts, ads, np.array(times, dtype=np.int64), meta,
-                      params=params, scenario=scenario)
+        self.clip += clip
+
+    def feed_held(self, k: int, stop: int) -> None:
+        """The rate filter and the observer past the held samples k+1 .. stop-1, at once."""
+        if stop <= k + 1:
+            return
+        held = self.rec.held
+        block = self.rec.xs[k + 1:stop, :3] if held is None else held[k + 1:stop]
+        self.sensors.advance(block)
+        if self.observe_many is not None:
+            self.observe_many(block)
+        elif self.observe is not None:
+            for row in block:
+                self.observe(row)
