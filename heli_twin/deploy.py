@@ -162,18 +162,16 @@ def _observer_theta(P: str, layout, n_state: int) -> str:
 def _observer_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
     """The step of an offset-free law: the Kalman filter at every sample, the law every
     CTRL_EVERY samples on theta = [x^, (u(k-1)), (eps_ref, lambda_ref), clip(d^)], u = Cu_z theta + v."""
-    import numpy as np
+    return (_observer_header(prefix, params, ctrl, v_op),
+            _observer_source(prefix, real, ctrl, getattr(ctrl, "input_map", None) is not None))
 
-    from heli_twin.compensation import MAX_PITCH_RAD
 
-    P = prefix
+def _observer_header(P: str, params: HeliParams, ctrl, v_op: float) -> str:
+    """The step's declarations: the caller-owned state (the estimate and the held input)."""
     obs = ctrl.observer
     na = obs.n + obs.nd
-    sizes = dict(ctrl.layout)
-    compensate = getattr(ctrl, "input_map", None) is not None
-    lo, hi = ctrl._d_box
-    reads = "eps and lambda are read" if "ref" in sizes else "unused, may be NULL"
-    header = _common_header(P, params, _every(ctrl, params), v_op) + f"""\
+    reads = "eps and lambda are read" if "ref" in dict(ctrl.layout) else "unused, may be NULL"
+    return _common_header(P, params, _every(ctrl, params), v_op) + f"""\
 #define {P}_N_EST {na} /* observer [x^, d^]: {obs.n} states, {obs.nd} disturbances */
 
 typedef struct {{
@@ -193,9 +191,38 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3]);
    region's law was applied). */
 int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2]);
 """
+
+
+def _kalman_code(P: str, na: int) -> str:
+    """The filter's sample: the first one sets the estimate at the measured angles, every later
+    one is a <- Phi a + Gamma u + L y."""
+    return f"""if (c->k == 0) {{ /* the first sample: at rest at the measured angles */
+    for (i = 0; i < 3; ++i) c->a[i] = angles[i];
+  }} else {{ /* a <- Phi a + Gamma u + L y: the Kalman filter */
+    {P}_real next[{na}];
+    for (i = 0; i < {na}; ++i) {{
+      {P}_real s = 0;
+      for (j = 0; j < {na}; ++j) s += {P}_phi[i * {na} + j] * c->a[j];
+      s += {P}_gamma[i * 2] * c->u[0] + {P}_gamma[i * 2 + 1] * c->u[1];
+      for (j = 0; j < 3; ++j) s += {P}_gain[i * 3 + j] * angles[j];
+      next[i] = s;
+    }}
+    for (i = 0; i < {na}; ++i) c->a[i] = next[i];
+  }}"""
+
+
+def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
+    """The step's data (filter matrices, Cu_z, the disturbance box) and its two functions."""
+    import numpy as np
+
+    from heli_twin.compensation import MAX_PITCH_RAD
+
+    obs = ctrl.observer
+    na = obs.n + obs.nd
+    lo, hi = ctrl._d_box
     theta = _observer_theta(P, ctrl.layout, obs.n)
     cu = np.asarray(ctrl.spec.Cu_z)
-    source = f"""
+    return f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
 #include <math.h>
 #define {P}_MAX_PITCH {c_literal(MAX_PITCH_RAD, "double")}
@@ -221,19 +248,7 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
 {{
   int i, j;
   double extra = 0.0;
-  if (c->k == 0) {{ /* the first sample: at rest at the measured angles */
-    for (i = 0; i < 3; ++i) c->a[i] = angles[i];
-  }} else {{ /* a <- Phi a + Gamma u + L y: the Kalman filter */
-    {P}_real next[{na}];
-    for (i = 0; i < {na}; ++i) {{
-      {P}_real s = 0;
-      for (j = 0; j < {na}; ++j) s += {P}_phi[i * {na} + j] * c->a[j];
-      s += {P}_gamma[i * 2] * c->u[0] + {P}_gamma[i * 2 + 1] * c->u[1];
-      for (j = 0; j < 3; ++j) s += {P}_gain[i * 3 + j] * angles[j];
-      next[i] = s;
-    }}
-    for (i = 0; i < {na}; ++i) c->a[i] = next[i];
-  }}
+  {_kalman_code(P, na)}
   if (c->k % {P}_CTRL_EVERY == 0) {{
     {P}_real theta[{P}_N_THETA], v[{P}_N_U];
     {theta}
@@ -246,11 +261,10 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
   }}
   ++c->k;
   {_volts(P, compensate)}
-  {"(void)ref;" if "ref" not in sizes else ""}
+  {"(void)ref;" if "ref" not in dict(ctrl.layout) else ""}
   return c->region;
 }}
 """
-    return header, source
 
 
 def _filter_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
