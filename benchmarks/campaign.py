@@ -20,29 +20,17 @@ from pathlib import Path
 
 from heli_twin import baselines, loop, scenarios
 from heli_twin.campaigns import engine, make
-from heli_twin.campaigns.robustness import plant_params, scenario_for
 
 OPTIONS = dict(scenarios=["regulation", "interference"], controllers=["pid", "empc"], seed=1)
 CASES = 16  #: the per-case cost is the difference between a campaign of 2 x CASES and one of CASES
 
 
 def _direct(camp, cases) -> float:
-    """Wall seconds of the same runs called in this process, no campaign around them."""
+    """Wall seconds of the same cases' runs called in this process (``run_case``: the loop and each
+    run's figures), no engine, store or scheduler around them."""
     t0 = time.perf_counter()
     for case in cases:
-        try:
-            rig = plant_params(camp.nominal, case)
-        except ValueError:
-            continue
-        for s in OPTIONS["scenarios"]:
-            for c in OPTIONS["controllers"]:
-                sc = scenarios.get(s)
-                ctrl = baselines.make(c, sc, params=camp.nominal)
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    traj = loop.run(scenario_for(sc, case, rig.elevation_min_rad), ctrl, plant="twin",
-                                    profile=rig, controller_name=c)
-                traj.metrics()
+        camp.run_case(case)
     return time.perf_counter() - t0
 
 

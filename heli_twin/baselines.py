@@ -114,9 +114,14 @@ def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, eve
     period = entry.period_s(params, every_sample)
     if entry.mpc and not every_sample:
         period = design.period_s
-    ctrl = entry.build(scenario, params, period, design)
+    return equip(entry.build(scenario, params, period, design), params, design, mpc=entry.mpc)
+
+
+def equip(ctrl, params: HeliParams, design: MPCDesign, *, mpc: bool):
+    """``ctrl`` with what the loop reads of it: ``v_op``, the quiescent voltage of its design model
+    ``params``, and, for an MPC law designed to compensate, the thrust map as ``input_map``."""
     ctrl.v_op = params.v_op
-    if entry.mpc and design.compensate:
+    if mpc and design.compensate:
         from heli_twin.compensation import ThrustCompensation
 
         ctrl.input_map = ThrustCompensation(params.v_op)

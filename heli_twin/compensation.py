@@ -29,31 +29,18 @@ class ThrustCompensation:
         self.v_op = float(v_op)
 
     def held(self, u):
-        """``y -> u'`` for an input ``u`` held over many samples: :meth:`__call__` with ``u``
-        bound (the same operations in the same order, so the same bits), for the loop's hot path."""
+        """``y -> u'`` for an input ``u`` held over many samples, ``u`` bound once (the loop's hot
+        path; :meth:`__call__` is this map applied once)."""
         u0, u1 = float(u[0]), float(u[1])
         c = u0 + u1
         lift = 2.0 * self.v_op
 
         def mapped(y):
-            p = float(y[1])
-            if p > MAX_PITCH_RAD:
-                p = MAX_PITCH_RAD
-            elif p < -MAX_PITCH_RAD:
-                p = -MAX_PITCH_RAD
+            p = max(-MAX_PITCH_RAD, min(MAX_PITCH_RAD, float(y[1])))
             extra = 0.5 * ((lift * _cos(float(y[0])) + c) / _cos(p) - lift - c)
             return (u0 + extra, u1 + extra)
 
         return mapped
 
     def __call__(self, u, y):
-        u0, u1 = float(u[0]), float(u[1])
-        p = float(y[1])
-        if p > MAX_PITCH_RAD:
-            p = MAX_PITCH_RAD
-        elif p < -MAX_PITCH_RAD:
-            p = -MAX_PITCH_RAD
-        c = u0 + u1
-        lift = 2.0 * self.v_op
-        extra = 0.5 * ((lift * _cos(float(y[0])) + c) / _cos(p) - lift - c)
-        return (u0 + extra, u1 + extra)
+        return self.held(u)(y)

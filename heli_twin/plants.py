@@ -46,9 +46,9 @@ def amplifier(v_op: float, u, v_max: float) -> tuple[float, float, bool]:
     """Motor voltages (V_f, V_b) = V_op + u saturated at +-v_max [V], and whether it clipped."""
     v0 = v_op + u[0]
     v1 = v_op + u[1]
-    if -v_max <= v0 <= v_max and -v_max <= v1 <= v_max:
-        return v0, v1, False
-    return min(max(v0, -v_max), v_max), min(max(v1, -v_max), v_max), True
+    if v0 > v_max or v0 < -v_max or v1 > v_max or v1 < -v_max:
+        return min(max(v0, -v_max), v_max), min(max(v1, -v_max), v_max), True
+    return v0, v1, False
 
 
 class LinearPlant:

@@ -174,8 +174,10 @@ def _rig_params(traj) -> HeliParams:
     return traj.params
 
 
-def _moving_reference(traj) -> bool:
-    """Whether the reference of ``traj`` changes (tracking): then the video draws its ghost."""
+def _draws_ghost(traj, ghost: bool | None) -> bool:
+    """``ghost`` if given, else whether the reference of ``traj`` changes (tracking)."""
+    if ghost is not None:
+        return bool(ghost)
     ref = np.asarray(traj.ref, dtype=float)
     return bool(len(ref) and np.ptp(ref, axis=0).max() > 1e-9)
 
@@ -207,7 +209,7 @@ def frames(traj, fps: int = FPS, width: int = WIDTH, height: int = HEIGHT, camer
         raise InvalidInputError(f"fps must be a positive number, got {fps!r}")
     n = max(1, int(math.floor(traj.duration_s * fps + 1e-9)))
     has_ads = _rig_params(traj).ads_installed
-    ghost = _moving_reference(traj) if ghost is None else bool(ghost)
+    ghost = _draws_ghost(traj, ghost)
     with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
         for k in range(n):
             yield _frame_at(rr, traj, k / fps, title, has_ads, ghost)
@@ -269,8 +271,7 @@ def poster(traj, path: str | Path, t: float | None = None, *, width: int = WIDTH
     if not 0.0 <= t < traj.duration_s:
         raise InvalidInputError(f"t={t} s is outside the trajectory (0 to {traj.duration_s:g} s)")
     with RigRenderer(_rig_params(traj), width, height, camera, backend) as rr:
-        img = _frame_at(rr, traj, t, title, _rig_params(traj).ads_installed,
-                        _moving_reference(traj) if ghost is None else bool(ghost))
+        img = _frame_at(rr, traj, t, title, _rig_params(traj).ads_installed, _draws_ghost(traj, ghost))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         imageio.imwrite(path, img)

@@ -243,8 +243,8 @@ def _side_by_side_job(name: str, first: str, second: str, out: str, opts: dict, 
 
 
 def _all(args) -> int:
-    """Every scenario x controller of ``all``: the laws solved once first, then the runs and their
-    videos as tasks on a Dask LocalCluster (one worker per core unless --workers)."""
+    """Every scenario x controller of ``all``: the runs and their videos as tasks on a Dask
+    LocalCluster (one worker per core unless --workers), the longest law build first."""
     from distributed import as_completed
 
     from heli_twin.campaigns.engine import connect

@@ -104,11 +104,7 @@ class DesignCampaign:
             else:
                 row["limit_reason"] = (f"no search tree above {TREE_MAX_REGIONS} regions: the loop used the "
                                        "sequential search")
-            ctrl.v_op = dparams.v_op
-            if design.compensate:
-                from heli_twin.compensation import ThrustCompensation
-
-                ctrl.input_map = ThrustCompensation(dparams.v_op)
+            baselines.equip(ctrl, dparams, design, mpc=True)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 traj = loop.run(sc, ctrl, plant="twin", profile=params, duration_s=o["duration_s"],

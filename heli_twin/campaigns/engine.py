@@ -79,7 +79,7 @@ def execute(campaign, out: str | Path, *, workers: int | None = None, scheduler:
         client, cluster = connect(scheduler, workers)
     t0 = time.perf_counter()
     try:
-        store.start(resume)
+        store.start(done)
         campaign.prepare()
         n_workers = len(client.scheduler_info().get("workers", {}))
         log.info("campaign %s: %d cases to run (%d on disk) on %d workers", campaign.name, len(todo),

@@ -133,35 +133,38 @@ class RobustnessCampaign:
         from heli_twin import baselines, loop, scenarios
 
         o, nominal = self.options, self.nominal
-        runs = [(s, c) for s in o["scenarios"] for c in o["controllers"]]
-        sampled = {k: case[k] for k in SAMPLED}
         try:
             rig = plant_params(nominal, case)
         except InvalidInputError as exc:  # e.g. a counterweight side heavier than the helicopter's
             return [{**row, "status": "invalid_plant", "error": str(exc), "passed": None}
-                    for row in self.error_rows(case, exc)]
+                    for row in self._skeletons(case)]
         rows = []
-        for i, (s, c) in enumerate(runs):
-            row = {"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
-                   "scenario": s, "controller": c, **sampled}
+        for row in self._skeletons(case):
             try:
-                sc = scenarios.get(s)
-                ctrl = baselines.make(c, sc, params=nominal)
+                sc = scenarios.get(row["scenario"])
+                ctrl = baselines.make(row["controller"], sc, params=nominal)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # outside-partition warnings: counted in the row
-                    traj = loop.run(scenario_for(sc, case, rig.elevation_min_rad), ctrl, plant="twin",
-                                    profile=rig, duration_s=o["duration_s"], controller_name=c)
+                    run_sc = scenario_for(sc, case, rig.elevation_min_rad)
+                    traj = loop.run(run_sc, ctrl, plant="twin", profile=rig, duration_s=o["duration_s"],
+                                    controller_name=row["controller"])
                 row.update(status="ok", error="", **run_figures(traj, rig))
             except Exception as exc:  # recorded, and the campaign goes on
                 row.update(status="error", error=error_text(exc), passed=False)
             rows.append(row)
         return rows
 
-    def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
+    def _skeletons(self, case: dict) -> list[dict]:
+        """The case's rows before any run: its keys and sampled parameters, one per scenario x
+        controller."""
         runs = [(s, c) for s in self.options["scenarios"] for c in self.options["controllers"]]
+        sampled = {k: case[k] for k in SAMPLED}
         return [{"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
-                 "scenario": s, "controller": c, "status": "error", "error": error_text(exc), "passed": False,
-                 **{k: case[k] for k in SAMPLED}} for i, (s, c) in enumerate(runs)]
+                 "scenario": s, "controller": c, **sampled} for i, (s, c) in enumerate(runs)]
+
+    def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
+        return [{**row, "status": "error", "error": error_text(exc), "passed": False}
+                for row in self._skeletons(case)]
 
     def summary(self, rows: list[dict]) -> dict:
         by_scenario = {}

@@ -74,10 +74,9 @@ class ResultStore:
             expected[case] = int(row["rows_in_case"])
         return {c for c, n in counts.items() if n >= expected[c]}
 
-    def start(self, resume: bool) -> None:
-        """Open for appending: keep the complete rows when resuming, else start empty."""
-        keep = self.read() if resume else []
-        done = self.finished() if resume else set()
+    def start(self, done: set[int]) -> None:
+        """Open for appending, keeping the rows of the finished cases ``done`` (empty: a fresh start)."""
+        keep = self.read() if done else []
         self._rewrite([r for r in keep if int(r["case"]) in done])
         self._file = open(self.path, "a", newline="")
         self._writer = csv.writer(self._file)
