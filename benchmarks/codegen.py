@@ -1,11 +1,11 @@
 """Generated C against Python and online QP solvers, in the same run.
 
 For both paper laws: ``PREFIX_evaluate`` timed call by call in a C driver (-O2) over 10^5
-pre-generated parameters inside the partition (double and float), beside the Python search
-tree and an online solve of the same QP (daqp through qpsolvers, proxsuite with a warm
-workspace); then the code and data size of each object (``size``) and of the generated data,
-before and after each reduction.  Targets: <= 100 ns median on the tracking law (double),
->= 100x faster than the online QP.
+pre-generated parameters inside the partition (double and float; each figure the median of the
+quietest of several passes), beside the Python search tree and an online solve of the same QP
+(daqp through qpsolvers, proxsuite with a warm workspace); then the code and data size of each
+object (``size``) and of the generated data, before and after each reduction. Targets: <= 100 ns
+median on the tracking law (double), >= 100x faster than the online QP.
 """
 
 from __future__ import annotations
@@ -61,13 +61,25 @@ def _run_thetas(ctrl) -> np.ndarray:
     return np.array(seen)
 
 
+PASSES = 3  #: every figure is the median of its quietest pass (the machine's load drifts)
+
+
 def _per_call_us(fn, pts) -> float:
-    ts = np.empty(len(pts))
-    for k, th in enumerate(pts):
-        t0 = time.perf_counter_ns()
-        fn(th)
-        ts[k] = time.perf_counter_ns() - t0
-    return float(np.median(ts) / 1e3)
+    best = np.inf
+    for _ in range(PASSES):
+        ts = np.empty(len(pts))
+        for k, th in enumerate(pts):
+            t0 = time.perf_counter_ns()
+            fn(th)
+            ts[k] = time.perf_counter_ns() - t0
+        best = min(best, float(np.median(ts) / 1e3))
+    return best
+
+
+def _c_timing(exe, pts, m, folder) -> tuple[float, float]:
+    """(median, p99) ns of the quietest of PASSES driver runs of 5 passes each."""
+    runs = [harness.run(exe, pts, m, folder, repeat=5)[2] for _ in range(PASSES)]
+    return min(runs)
 
 
 def _size(obj: Path) -> tuple[int, int]:
@@ -95,18 +107,18 @@ def main() -> None:
         pts = _points(ctrl, N)
         law = FirstMoveLaw.from_solution(ctrl.solution, ctrl.m)
         tree_us = _per_call_us(ctrl.tree.evaluate, pts[:20_000])
-        online = {k: _per_call_us(fn, pts[:2000]) for k, fn in _online(ctrl.problem).items()}
+        online = {k: _per_call_us(fn, pts[:1000]) for k, fn in _online(ctrl.problem).items()}
         slowest_qp = min(online.values())
         for real in ("double", "float"):
             prefix = f"{name}_{real}"
             _, src = generate(law, ctrl.tree, prefix=prefix, real=real).write(folder)
             exe = harness.build(prefix, src, folder)
-            _, _, (med, p99), _ = harness.run(exe, pts, law.m, folder, repeat=5)
+            med, p99 = _c_timing(exe, pts, law.m, folder)
             target = f" (target <= 100 ns: {'met' if med <= 100 else 'NOT met'})" if (
                 name == "tracking" and real == "double") else ""
             if name == "tracking" and real == "double":
                 run = _run_thetas(ctrl)
-                _, _, (rmed, rp99), _ = harness.run(exe, run, law.m, folder, repeat=5)
+                rmed, rp99 = _c_timing(exe, run, law.m, folder)
                 target += (f"; over the {len(run)} parameters of a tracking run (law at 500 Hz, successive "
                            f"theta close): median {rmed:.1f} ns, p99 {rp99:.1f} ns")
             print(f"C {name:10s} {real:6s}: median {med:7.1f} ns  p99 {p99:7.1f} ns{target} | Python tree "

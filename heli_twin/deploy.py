@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from controllers.codegen import CCode, generate
-from controllers.codegen.c_law import c_literal
-from controllers.errors import unknown_name
+from controllers.codegen.c_law import REALS, c_literal, check_prefix
+from controllers.errors import InvalidInputError, unknown_name
 from heli_twin import design
 from heli_twin.params import HeliParams
 from heli_twin.scenarios import SCENARIOS
@@ -79,12 +79,14 @@ def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: s
 
     if name not in LAWS:
         raise unknown_name("law", name, LAWS)
+    prefix = check_prefix(prefix or f"empc_{name}")  # a bad name fails before the law is built
+    if real not in REALS:
+        raise InvalidInputError(f"real must be one of {REALS}, got {real!r}")
     scenario = SCENARIOS.get(name)
     rig = rig or HeliParams.profile("lab")
     model = baselines.design_params(scenario, design or rig)
     ctrl = baselines.make("empc", scenario, params=model)
     law, tree = first_move_law(ctrl, reduce)
-    prefix = prefix or f"empc_{name}"
     code = generate(law, tree, prefix=prefix, real=real)
     extra_h, extra_c = step_code(prefix, real, rig, ctrl, model.v_op)
     h, c = code.write(out_dir, extra_h, extra_c)

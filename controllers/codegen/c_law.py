@@ -91,7 +91,8 @@ def _int_type(values: np.ndarray) -> str:
     return "int64_t"
 
 
-def _check_prefix(prefix: str) -> str:
+def check_prefix(prefix: str) -> str:
+    """``prefix`` when it is a C identifier, else InvalidInputError (before any work)."""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,40}", prefix or ""):
         raise InvalidInputError(f"the C prefix must be an identifier (letters, digits, _), got {prefix!r}")
     return prefix
@@ -99,7 +100,7 @@ def _check_prefix(prefix: str) -> str:
 
 def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double") -> CCode:
     """C code for ``law`` located by ``tree`` (a SearchTree over the same regions)."""
-    prefix = _check_prefix(prefix)
+    prefix = check_prefix(prefix)
     if real not in REALS:
         raise InvalidInputError(f"real must be one of {REALS}, got {real!r}")
     p, m, n_regions = law.p, law.m, len(law)
@@ -109,11 +110,17 @@ def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double"
     if tree.leaf_range.size and not np.array_equal(starts[1:], tree.leaf_range[:-1, 1]):
         raise InvalidInputError("the tree's leaves are not stored contiguously")
     leaf_start = np.concatenate([starts, tree.leaf_range[-1:, 1]]) if tree.leaf_range.size else np.zeros(1)
+    tree = tree.with_leaf_rows()  # the same answers from the rows the leaves' cells do not imply
+    item_start, item_rows = tree.leaf_rows()
+    # a kept row is stored as its place in its region (a byte for regions of up to 256 rows)
+    owner = np.repeat(np.asarray(tree.leaf_items, dtype=np.int64), np.diff(item_start))
+    item_rows = np.asarray(item_rows, dtype=np.int64) - np.asarray(law.offsets, dtype=np.int64)[owner]
     P = prefix
     arrays = {
         "box_lo": (law.theta_lb, True), "box_hi": (law.theta_ub, True),
         "node_ab": (tree.node_ab, True), "node_child": (tree.child, False),
         "leaf_start": (leaf_start, False), "leaf_items": (tree.leaf_items, False),
+        "item_start": (item_start, False), "item_rows": (item_rows, False),
         "region_ab": (np.hstack([law.A, law.b[:, None]]), True), "region_start": (law.offsets, False),
         "region_law": (law.law_of, False), "law": (law.laws, True),
     }
@@ -130,6 +137,7 @@ def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double"
     stats = {"regions": n_regions, "laws": int(law.laws.shape[0]), "nodes": int(tree.node_ab.shape[0]),
              "leaves": int(tree.leaf_range.shape[0]), "depth": int(tree.stats.get("depth", 0)),
              "rows": int(law.A.shape[0]), "data_bytes": nbytes, "real": real, "clamp": bool(law.clamp)}
+    stats["leaf_rows"] = int(item_rows.size)
     return CCode(prefix, real, _header(P, real, p, m, n_regions, stats),
                  _source(P, real, p, law.clamp, law.bounds.shape[0], "".join(data)), stats)
 
@@ -173,7 +181,7 @@ def _source(P: str, real: str, p: int, clamp: bool, n_bounds: int, data: str) ->
 #define {P}_BOX_TOL (({P}_real){BOX_TOL[real]!r})
 #define {P}_NEAREST_TIE (({P}_real){NEAREST_TIE[real]!r})
 """ + (_clamp_code(P, p, n_bounds) if clamp else "") + _law_code(P, p, clamp) + _rows_code(P, p, real)
-            + _locate_code(P, p) + _evaluate_code(P, p))
+            + _node_code(P, p, real) + _locate_code(P, p) + _evaluate_code(P, p))
 
 
 def _clamp_code(P: str, p: int, n_bounds: int) -> str:
@@ -197,7 +205,9 @@ static void {P}_clamp(const {P}_real *theta, {P}_real *u)
 
 
 def _law_code(P: str, p: int, clamp: bool) -> str:
-    """The first move of a region's law (the constant first, then the terms in order, as Python)."""
+    """The first move of a region's law (the constant first, then the terms in order, as Python:
+    the same bits; a pairwise sum would be shorter but differs by up to 2e-12 on the tracking
+    law, where terms cancel)."""
     p1 = p + 1
     clamp_call = f"\n  {P}_clamp(theta, u);" if clamp else ""
     return f"""
@@ -282,15 +292,65 @@ static {P}_real {P}_violation(int r, const {P}_real *theta)
   }}
   return worst;
 }}
+"""
 
-static int {P}_inside(int r, const {P}_real *theta)
+
+def pairwise(items: list[str], add) -> str:
+    """The sum of ``items`` in the tree's order: adjacent pairs, level by level, an odd last
+    item carried up unchanged (``add(x, y)`` writes one addition)."""
+    while len(items) > 1:
+        nxt = [add(items[k], items[k + 1]) for k in range(0, len(items) - 1, 2)]
+        items = nxt + ([items[-1]] if len(items) % 2 else [])
+    return items[0]
+
+
+def _node_code(P: str, p: int, real: str) -> str:
+    """Whether theta is on the left of a node's hyperplane, a'theta <= b, as the Python tree
+    decides it (``tree._left``): the sign of the terms a_i theta_i and -b summed in pairs, even
+    and odd positions apart, each in a pairwise tree, then even + odd, then the last term when
+    p + 1 is odd; so the same bits and the same turn. With SSE2 the even and odd halves are the
+    two lanes of the vectors (theta's entry p taken as -1). A walk waits on each node's sum,
+    and this chain is about log2 p additions long."""
+    q = p + 1
+    half = q // 2
+
+    def term(i: int) -> str:
+        return f"ab[{i}] * t[{i}]" if i < p else f"-ab[{p}]"
+
+    even = pairwise([term(2 * k) for k in range(half)], lambda x, y: f"({x} + {y})")
+    odd = pairwise([term(2 * k + 1) for k in range(half)], lambda x, y: f"({x} + {y})")
+    last = f" - ab[{p}]" if q % 2 else ""
+    portable = f"""static int {P}_left(const {P}_real *ab, const {P}_real *t)
 {{
-  int row;
-  for (row = (int){P}_region_start[r]; row < (int){P}_region_start[r + 1]; ++row) {{
-    if ({P}_slack({P}_region_ab + row * {p1}, theta) > {P}_TOL) return 0;
-  }}
-  return 1;
+  return ({even} + {odd}){last} <= 0;
+}}"""
+    if real != "double":
+        return "\n" + portable + "\n"
+    lines = []
+    for k in range(half):
+        i = 2 * k
+        x = f"_mm_loadu_pd(t + {i})" if i + 1 < p else "tail"
+        lines.append(f"  const __m128d v{k} = _mm_mul_pd(_mm_loadu_pd(ab + {i}), {x});")
+    out: list[str] = []
+
+    def add(x: str, y: str) -> str:
+        name = f"w{len(out)}"
+        out.append(f"  const __m128d {name} = _mm_add_pd({x}, {y});")
+        return name
+
+    top = pairwise([f"v{k}" for k in range(half)], add)
+    tail = f"  const __m128d tail = _mm_set_pd(-1.0, t[{p - 1}]);\n" if p % 2 else ""
+    simd = (tail + "\n".join(lines + out)
+            + f"\n  return _mm_cvtsd_f64(_mm_add_sd({top}, _mm_unpackhi_pd({top}, {top}))){last} <= 0;")
+    return f"""
+#if defined(__SSE2__) && !defined({P}_NO_SIMD)
+static int {P}_left(const {P}_real *ab, const {P}_real *t)
+{{
+{simd}
 }}
+#else
+{portable}
+#endif
 """
 
 
@@ -305,13 +365,17 @@ static int {P}_locate(const {P}_real *theta)
     if (!({P}_box_lo[i] - {P}_BOX_TOL <= theta[i] && theta[i] <= {P}_box_hi[i] + {P}_BOX_TOL)) return -1;
   }}
   while (node >= 0) {{
-    node = {P}_slack({P}_node_ab + node * {p1}, theta) <= 0 ? (int){P}_node_child[2 * node]
-                                                           : (int){P}_node_child[2 * node + 1];
+    node = {P}_left({P}_node_ab + node * {p1}, theta) ? (int){P}_node_child[2 * node]
+                                                     : (int){P}_node_child[2 * node + 1];
   }}
   node = -node - 1;
   for (k = (int){P}_leaf_start[node]; k < (int){P}_leaf_start[node + 1]; ++k) {{
-    const int r = (int){P}_leaf_items[k];
-    if ({P}_inside(r, theta)) return r;
+    /* only the rows of the region that the leaf's cell does not imply (the same answer) */
+    const int r = (int){P}_leaf_items[k], end = (int){P}_item_start[k + 1];
+    const {P}_real *ab = {P}_region_ab + (long)(int){P}_region_start[r] * {p1};
+    int j = (int){P}_item_start[k];
+    while (j < end && {P}_slack(ab + (int){P}_item_rows[j] * {p1}, theta) <= {P}_TOL) ++j;
+    if (j == end) return r;
   }}
   return -1;
 }}
@@ -319,22 +383,23 @@ static int {P}_locate(const {P}_real *theta)
 
 
 def _evaluate_code(P: str, p: int) -> str:
-    """The public entry: NaN/inf, the located region's law, else the nearest region's law."""
+    """The public entry: the located region's law; else NaN/inf (the box test has failed for
+    them already); else the nearest region's law."""
     return f"""
 int {P}_evaluate(const {P}_real *theta, {P}_real *u)
 {{
   int i, r, best;
   {P}_real least = 1e30;
+  r = {P}_locate(theta);
+  if (r >= 0) {{
+    {P}_law_at(r, theta, u);
+    return r;
+  }}
   for (i = 0; i < {p}; ++i) {{
     if (!(theta[i] - theta[i] == 0)) {{ /* NaN or inf */
       for (r = 0; r < {P}_N_U; ++r) u[r] = 0;
       return -1;
     }}
-  }}
-  r = {P}_locate(theta);
-  if (r >= 0) {{
-    {P}_law_at(r, theta, u);
-    return r;
   }}
   for (r = 0; r < {P}_N_REGIONS; ++r) {{
     const {P}_real v = {P}_violation(r, theta);

@@ -9,7 +9,10 @@ candidates that split its regions' interior balls most evenly, the one whose exa
 split leaves the fewest regions on its larger side.  A node becomes a leaf when
 its regions share one first-move law or are few; at a leaf the point is checked
 against each region's half-spaces, so ``locate`` returns the same regions as
-the sequential search (and -1 outside them).
+the sequential search (and -1 outside them). ``with_leaf_rows`` gives the same tree with each
+leaf testing only the rows of a region that its cell (the box and the half-spaces on the way
+down) does not imply (:mod:`controllers.mpqp.cells`): the same answers, from about half the
+rows (what the generated C code walks).
 """
 
 from __future__ import annotations
@@ -21,14 +24,15 @@ import numpy as np
 from numba import njit
 
 from controllers.errors import ArtifactError
-from controllers.mpqp import artifact, dense_lp
+from controllers.mpqp import artifact, cells, dense_lp
 
 log = logging.getLogger(__name__)
 
-SCHEMA = "heli-twin.search-tree/2"
+SCHEMA = "heli-twin.search-tree/3"
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items")
 LEAF_SIZE = 12
-N_CANDIDATES = 24
+N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
+SAMPLES = 20_000  #: uniform parameters that weigh the regions by volume
 MAX_DEPTH = 64
 TOL = 1e-9
 
@@ -56,31 +60,67 @@ def _slack(f, base, theta):  # pragma: no cover
     return ((s0 + s1) + (s2 + s3)) - f[base + p]
 
 
+@njit(cache=True, inline="always")
+def _left(f, base, theta, even, odd):  # pragma: no cover
+    """a'theta <= b for the node row [a | b] at f[base:], decided by the sign of a'theta - b
+    summed in pairs: the terms a_i theta_i (i < p) and -b, even and odd positions apart, each in
+    a pairwise tree (adjacent pairs level by level, an odd last one carried up), then even + odd,
+    then the last term when p + 1 is odd. The generated C code sums in the same order (its
+    vector lanes are the even and odd halves), so both take the same turn. A walk waits on each
+    node's sum: this chain is about log2 p additions long. ``even``, ``odd``: scratch of
+    (p + 1) // 2 entries."""
+    p = theta.shape[0]
+    q = p + 1
+    n = q // 2
+    for k in range(n):
+        i = 2 * k
+        even[k] = f[base + i] * theta[i]
+        odd[k] = f[base + i + 1] * theta[i + 1] if i + 1 < p else -f[base + p]
+    while n > 1:
+        h = n // 2
+        for k in range(h):
+            even[k] = even[2 * k] + even[2 * k + 1]
+            odd[k] = odd[2 * k] + odd[2 * k + 1]
+        if n % 2:
+            even[h] = even[n - 1]
+            odd[h] = odd[n - 1]
+            n = h + 1
+        else:
+            n = h
+    s = even[0] + odd[0]
+    if q % 2:
+        s = s - f[base + p]
+    return s <= 0.0
+
+
 # The tree travels to the kernels as two flat arrays (numba's per-argument dispatch cost dominates
 # a call otherwise): reals = [node rows | region rows | laws | box], ints = [header | child |
-# leaf ranges | leaf items | region offsets], header = (p, m, nodes, leaves, items, regions, rows).
-_HEADER = 7
+# leaf ranges | leaf items | region offsets | item starts | item rows], header = (p, m, nodes,
+# leaves, items, regions, rows, item rows).
+_HEADER = 8
 
 
 @njit(cache=True)
 def _walk(theta, f, g, tol):  # pragma: no cover
-    p, n_nodes, n_leaves, n_items = g[0], g[2], g[3], g[4]
+    p, n_nodes, n_leaves, n_items, n_regions = g[0], g[2], g[3], g[4], g[5]
     child, leaf, items = _HEADER, _HEADER + 2 * n_nodes, _HEADER + 2 * n_nodes + 2 * n_leaves
-    offsets = items + n_items
+    starts = items + n_items + n_regions + 1
+    item_rows = starts + n_items + 1
     rows = n_nodes * (p + 1)
+    even = np.empty((p + 1) // 2)
+    odd = np.empty((p + 1) // 2)
     node = 0
     while node >= 0:
-        node = g[child + 2 * node] if _slack(f, node * (p + 1), theta) <= 0.0 else g[child + 2 * node + 1]
+        node = g[child + 2 * node] if _left(f, node * (p + 1), theta, even, odd) else g[child + 2 * node + 1]
     lf = -node - 1
     for k in range(g[leaf + 2 * lf], g[leaf + 2 * lf + 1]):
-        r = g[items + k]
         inside = True
-        for row in range(g[offsets + r], g[offsets + r + 1]):
-            if _slack(f, rows + row * (p + 1), theta) > tol:
+        for j in range(g[starts + k], g[starts + k + 1]):  # the rows the leaf's cell does not imply
+            if _slack(f, rows + g[item_rows + j] * (p + 1), theta) > tol:
                 inside = False
                 break
         if inside:
-            return r
+            return g[items + k]
     return -1
 
 
@@ -120,7 +160,8 @@ class SearchTree:
     """Flat-array binary search tree over the regions of an ExplicitSolution."""
 
     def __init__(self, node_ab, child, leaf_range, leaf_items, region_ab, offsets, law, stats,
-                 box: np.ndarray | None = None) -> None:
+                 box: np.ndarray | None = None, item_start: np.ndarray | None = None,
+                 item_rows: np.ndarray | None = None) -> None:
         self.node_ab, self.child = node_ab, child
         self.leaf_range, self.leaf_items = leaf_range, leaf_items
         self.region_ab, self.offsets, self.law = region_ab, offsets, law
@@ -128,10 +169,18 @@ class SearchTree:
         self._out = np.empty(law.shape[1])
         p = node_ab.shape[1] - 1
         self.box = np.array([[-np.inf] * p, [np.inf] * p]) if box is None else np.ascontiguousarray(box)
+        if item_start is None:  # every row of every leaf item (see cells.leaf_rows for fewer)
+            counts = offsets[leaf_items + 1] - offsets[leaf_items]
+            item_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+            item_rows = (np.concatenate([np.arange(offsets[r], offsets[r + 1]) for r in leaf_items])
+                         if leaf_items.size else np.zeros(0)).astype(np.int64)
+        self.item_start, self.item_rows = item_start, item_rows
+        self._reduced: SearchTree | None = None
         header = [p, law.shape[1], node_ab.shape[0], leaf_range.shape[0], leaf_items.size,
-                  law.shape[0], region_ab.shape[0]]
+                  law.shape[0], region_ab.shape[0], item_rows.size]
         self._ints = np.ascontiguousarray(np.concatenate(
-            [header, child.ravel(), leaf_range.ravel(), leaf_items, offsets]), dtype=np.int64)
+            [header, child.ravel(), leaf_range.ravel(), leaf_items, offsets, item_start, item_rows]),
+            dtype=np.int64)
         self._reals = np.ascontiguousarray(np.concatenate(
             [node_ab.ravel(), region_ab.ravel(), law.ravel(), self.box.ravel()]), dtype=np.float64)
 
@@ -150,15 +199,35 @@ class SearchTree:
         return r, self._out
 
     # --- construction and storage -------------------------------------------------------
+    def leaf_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(item_start, item_rows): leaf item k tests the region rows
+        ``item_rows[item_start[k]:item_start[k + 1]]``."""
+        return self.item_start, self.item_rows
+
+    def with_leaf_rows(self) -> SearchTree:
+        """This tree with each leaf testing only the region rows its cell does not imply
+        (:func:`controllers.mpqp.cells.leaf_rows`): the same answers from fewer rows. Computed
+        once per tree (an LP per row and leaf: 1.6 s on the tracking law's 651 743 leaf rows);
+        the generated C code uses it."""
+        if self._reduced is None:
+            start, rows, st = cells.leaf_rows(self, TOL)
+            stats = {**self.stats, "leaf_rows": st["rows_kept"], "leaf_rows_full": st["rows_full"],
+                     "leaf_row_lps": st["lps"]}
+            self._reduced = SearchTree(self.node_ab, self.child, self.leaf_range, self.leaf_items,
+                                       self.region_ab, self.offsets, self.law, stats, box=self.box,
+                                       item_start=start, item_rows=rows)
+            self._reduced._reduced = self._reduced
+        return self._reduced
+
     @classmethod
     def from_solution(cls, sol, m: int, node_ab, child, leaf_range, leaf_items,
-                      stats: dict) -> SearchTree:
+                      stats: dict, item_start=None, item_rows=None) -> SearchTree:
         """A tree over ``sol`` from its node arrays; the region rows, first-move laws
         (first ``m`` entries of U*) and parameter box come from the solution."""
         law, region_ab = _flat(sol, m)
         box = np.vstack([sol.problem.theta_lb, sol.problem.theta_ub])
         return cls(node_ab, child, leaf_range, leaf_items, region_ab, sol.offsets.astype(np.int64), law,
-                   stats, box=box)
+                   stats, box=box, item_start=item_start, item_rows=item_rows)
 
     def save(self, path, sol) -> None:
         """The node arrays (atomically) with a verified manifest: schema, the digests of the
@@ -223,6 +292,12 @@ class _Builder:
         self.poly_a = np.ascontiguousarray(stacked)
         self.poly_b = np.concatenate([b for _, b in polys]) if polys else np.zeros(0)
         self.poly_off = np.concatenate([[0], np.cumsum([b.size for _, b in polys])]).astype(np.int64)
+        _, hits = _partition_samples(sol, rng)
+        self.hits = np.bincount(hits, minlength=len(sol)).astype(float)
+        # a leaf tests its regions in one global order, most samples first (then the largest
+        # ball, then the index), so any tree of these regions returns the same one where two meet
+        self.rank = np.empty(len(sol), dtype=np.int64)
+        self.rank[np.lexsort((np.arange(len(sol)), -sol.radius, -self.hits))] = np.arange(len(sol))
         self.lps = 0
         self.nodes: list[np.ndarray] = []
         self.children: list[list[int]] = []
@@ -244,8 +319,7 @@ class _Builder:
         return node_ab, child, leaf_range, leaf_items
 
     def _leaf(self, items: np.ndarray) -> int:
-        # the largest regions (Chebyshev radius) first: a point is found after fewer checks
-        self.leaves.append(items[np.argsort(-self.sol.radius[items], kind="stable")])
+        self.leaves.append(items[np.argsort(self.rank[items], kind="stable")])
         return -len(self.leaves)
 
     def _same_law(self, items: np.ndarray) -> bool:
@@ -305,6 +379,40 @@ class _Builder:
         self.children[idx][0] = self._grow(li, depth + 1)
         self.children[idx][1] = self._grow(ri, depth + 1)
         return idx
+
+
+def _partition_samples(sol, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(points, their regions): up to SAMPLES points drawn uniformly from the box, those that
+    lie in a region (the first one, as the sequential search finds it)."""
+    prob = sol.problem
+    if len(sol) == 0 or not np.all(np.isfinite(prob.theta_lb) & np.isfinite(prob.theta_ub)):
+        return np.zeros((0, prob.p)), np.zeros(0, dtype=np.int64)
+    pts = rng.uniform(prob.theta_lb, prob.theta_ub, size=(SAMPLES, prob.p))
+    ab = np.ascontiguousarray(np.hstack([sol.A, sol.b[:, None]]))
+    hits = _first_regions(pts, ab, sol.offsets.astype(np.int64), TOL)
+    keep = hits >= 0
+    return np.ascontiguousarray(pts[keep]), hits[keep]
+
+
+@njit(cache=True)
+def _first_regions(pts, ab, offsets, tol):  # pragma: no cover - compiled
+    """Per point, the first region whose rows it satisfies within tol, or -1."""
+    n, p = pts.shape
+    out = np.full(n, -1, dtype=np.int64)
+    for k in range(n):
+        for r in range(offsets.shape[0] - 1):
+            inside = True
+            for row in range(offsets[r], offsets[r + 1]):
+                s = -ab[row, p]
+                for i in range(p):
+                    s += ab[row, i] * pts[k, i]
+                if s > tol:
+                    inside = False
+                    break
+            if inside:
+                out[k] = r
+                break
+    return out
 
 
 @njit(cache=True)

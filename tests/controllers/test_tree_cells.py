@@ -1,0 +1,92 @@
+"""The search tree's leaves test only the region rows their cells do not imply: the same answers."""
+
+import numpy as np
+
+from controllers.mpqp import cells
+from controllers.mpqp.tree import TOL, SearchTree
+
+
+def _leaf_of(tree, theta):
+    p = tree.node_ab.shape[1] - 1
+    node = 0
+    while node >= 0:
+        a = tree.node_ab[node]
+        node = tree.child[node, 0] if a[:p] @ theta - a[p] <= 0 else tree.child[node, 1]
+    return -node - 1
+
+
+def _points(sol, n, seed):
+    """Uniform points of the box and points 1e-9 either side of every facet."""
+    rng = np.random.default_rng(seed)
+    pts = [rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(n, sol.problem.p))]
+    for i in range(len(sol)):
+        reg = sol.region(i)
+        for a, b in zip(reg["A"], reg["b"]):
+            c = reg["center"] + (b - a @ reg["center"]) * a
+            pts.append(np.array([c + 1e-9 * a, c - 1e-9 * a]))
+    return np.clip(np.vstack(pts), sol.problem.theta_lb, sol.problem.theta_ub)
+
+
+def test_reduced_leaf_test_equals_the_full_test(track_empc):
+    """At every leaf item a point reaches, the kept rows accept it exactly when all rows do."""
+    tree, sol = track_empc.tree.with_leaf_rows(), track_empc.solution
+    p = sol.problem.p
+    ab = tree.region_ab
+    checked = differ = 0
+    for th in _points(sol, 20_000, 5)[::3]:
+        lf = _leaf_of(tree, th)
+        slack = ab[:, :p] @ th - ab[:, p]  # once, so that both tests see the same bits
+        for k in range(*tree.leaf_range[lf]):
+            r = tree.leaf_items[k]
+            full = np.all(slack[tree.offsets[r]:tree.offsets[r + 1]] <= TOL)
+            kept = np.all(slack[tree.item_rows[tree.item_start[k]:tree.item_start[k + 1]]] <= TOL)
+            checked += 1
+            differ += int(full != kept)
+    assert checked > 50_000 and differ == 0
+
+
+def test_leaves_drop_a_large_share_of_rows(track_empc):
+    tree = track_empc.tree.with_leaf_rows()
+    st = tree.stats
+    assert st["leaf_rows"] <= 0.7 * st["leaf_rows_full"]
+    assert track_empc.tree.with_leaf_rows() is tree and tree.with_leaf_rows() is tree  # computed once
+    # every item keeps its rows in the region's order and only rows of its own region
+    owner = np.repeat(tree.leaf_items, np.diff(tree.item_start))
+    assert np.all((tree.item_rows >= tree.offsets[owner]) & (tree.item_rows < tree.offsets[owner + 1]))
+
+
+def test_cells_are_the_half_spaces_on_the_way_down(track_empc):
+    """A point that reaches a leaf satisfies every row of that leaf's cell."""
+    tree, sol = track_empc.tree, track_empc.solution
+    p = sol.problem.p
+    leaf_cells = cells.leaf_cells(tree.node_ab, tree.child, tree.leaf_range.shape[0])
+    rng = np.random.default_rng(2)
+    for th in rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(2000, p)):
+        cell = leaf_cells[_leaf_of(tree, th)]
+        assert np.all(cell[:, :p] @ th - cell[:, p] <= 1e-12)
+
+
+def test_rows_the_cell_implies_go_and_the_others_stay():
+    """In the box [-1, 1]^2 split by a node y <= 0.25, a region stated by x <= 0.5 (twice),
+    x <= 0.8, x <= 2, -x <= 0.5, y <= 0.5, -y <= 0.5: the box implies x <= 2 at both leaves, the
+    node implies y <= 0.5 on its left and -y <= 0.5 on its right; the rest, duplicated rows
+    included, stay (a row goes on the cell's word alone, never on another row's)."""
+    A = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    b = np.array([0.5, 0.5, 0.8, 2.0, 0.5, 0.5, 0.5])
+    tree = SearchTree(np.array([[0.0, 1.0, 0.25]]), np.array([[-1, -2]]), np.array([[0, 1], [1, 2]]),
+                      np.array([0, 0]), np.hstack([A, b[:, None]]), np.array([0, 7]), np.zeros((1, 1, 3)), {},
+                      box=np.array([[-1.0, -1.0], [1.0, 1.0]]))
+    start, rows, stats = cells.leaf_rows(tree, TOL)
+    assert rows[start[0]:start[1]].tolist() == [0, 1, 2, 4, 6]
+    assert rows[start[1]:start[2]].tolist() == [0, 1, 2, 4, 5]
+    assert stats["rows_full"] == 14 and stats["rows_kept"] == 10
+
+
+def test_reduced_tree_locates_as_the_full_tree(track_empc):
+    """The compiled walk over the kept rows returns the full tree's region everywhere."""
+    full, sol = track_empc.tree, track_empc.solution
+    reduced = full.with_leaf_rows()
+    pts = _points(sol, 20_000, 6)
+    a = np.array([full.locate(th) for th in pts])
+    b = np.array([reduced.locate(th) for th in pts])
+    assert np.array_equal(a, b) and (a >= 0).mean() > 0.3
