@@ -9,10 +9,10 @@ candidates that split its regions' interior balls most evenly, the one whose exa
 split leaves the fewest regions on its larger side.  A node becomes a leaf when
 its regions share one first-move law or are few; at a leaf the point is checked
 against each region's half-spaces, so ``locate`` returns the same regions as
-the sequential search (and -1 outside them). ``with_leaf_rows`` gives the same tree with each
-leaf testing only the rows of a region that its cell (the box and the half-spaces on the way
-down) does not imply (:mod:`controllers.mpqp.cells`): the same answers, from about half the
-rows (what the generated C code walks).
+the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
+cell (the box and the half-spaces on the way down) does not imply (:mod:`controllers.mpqp.cells`):
+the same answers from fewer rows, which lets leaves hold more regions (48) and the walk be
+shorter.
 """
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ from controllers.mpqp import artifact, cells, dense_lp
 log = logging.getLogger(__name__)
 
 SCHEMA = "heli-twin.search-tree/3"
-NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items")
-LEAF_SIZE = 12
+NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
+LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
-SAMPLES = 20_000  #: uniform parameters that weigh the regions by volume
+SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
 MAX_DEPTH = 64
 TOL = 1e-9
 
@@ -207,8 +207,7 @@ class SearchTree:
     def with_leaf_rows(self) -> SearchTree:
         """This tree with each leaf testing only the region rows its cell does not imply
         (:func:`controllers.mpqp.cells.leaf_rows`): the same answers from fewer rows. Computed
-        once per tree (an LP per row and leaf: 1.6 s on the tracking law's 651 743 leaf rows);
-        the generated C code uses it."""
+        once per tree (an LP per row and leaf); ``build`` and ``load`` give reduced trees."""
         if self._reduced is None:
             start, rows, st = cells.leaf_rows(self, TOL)
             stats = {**self.stats, "leaf_rows": st["rows_kept"], "leaf_rows_full": st["rows_full"],
@@ -247,17 +246,21 @@ class SearchTree:
             raise ArtifactError(f"{path} is the search tree of another problem or first-move size")
         if manifest.get("solution_sha256") != sol.digest:  # same problem, regions in another order
             raise ArtifactError(f"{path} is the search tree of another solution of this problem")
-        node_ab, child, leaf_range, leaf_items = (arrays[k] for k in NODE_ARRAYS)
+        node_ab, child, leaf_range, leaf_items, item_start, item_rows = (arrays[k] for k in NODE_ARRAYS)
         n_nodes, p = node_ab.shape[0], sol.problem.p
         ok = (node_ab.ndim == 2 and node_ab.shape[1] == p + 1 and child.shape == (n_nodes, 2)
               and leaf_range.ndim == 2 and leaf_range.shape[1] == 2
               and np.all(child < n_nodes) and np.all(child >= -leaf_range.shape[0])
               and np.all((leaf_range >= 0) & (leaf_range <= leaf_items.size))
-              and np.all((leaf_items >= 0) & (leaf_items < len(sol))))
+              and np.all((leaf_items >= 0) & (leaf_items < len(sol)))
+              and _item_rows_ok(item_start, item_rows, leaf_items, sol.offsets))
         if not ok:
             raise ArtifactError(f"{path} is not a consistent search tree for this solution")
-        return cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items,
-                                 {**manifest.get("stats", {}), "from_cache": True})
+        tree = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items,
+                                 {**manifest.get("stats", {}), "from_cache": True},
+                                 item_start=item_start, item_rows=item_rows)
+        tree._reduced = tree  # the saved rows are the reduced ones
+        return tree
 
     @classmethod
     def build(cls, sol, m: int | None = None, leaf_size: int = LEAF_SIZE, seed: int = 0) -> SearchTree:
@@ -270,8 +273,10 @@ class SearchTree:
         stats = {"nodes": int(node_ab.shape[0]), "leaves": int(leaf_range.shape[0]),
                  "depth": _max_depth(child), "max_leaf": int(sizes.max(initial=0)), "lps": builder.lps,
                  "build_time_s": time.perf_counter() - t0}
-        log.info("search tree: %s", stats)
-        return cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
+        tree = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats).with_leaf_rows()
+        tree.stats["build_time_s"] = time.perf_counter() - t0
+        log.info("search tree: %s", tree.stats)
+        return tree
 
 
 class _Builder:
@@ -292,7 +297,8 @@ class _Builder:
         self.poly_a = np.ascontiguousarray(stacked)
         self.poly_b = np.concatenate([b for _, b in polys]) if polys else np.zeros(0)
         self.poly_off = np.concatenate([[0], np.cumsum([b.size for _, b in polys])]).astype(np.int64)
-        _, hits = _partition_samples(sol, rng)
+        self.samples, self.sample_region = _partition_samples(sol, rng)
+        hits = self.sample_region
         self.hits = np.bincount(hits, minlength=len(sol)).astype(float)
         # a leaf tests its regions in one global order, most samples first (then the largest
         # ball, then the index), so any tree of these regions returns the same one where two meet
@@ -306,7 +312,8 @@ class _Builder:
     def run(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(node_ab, child, leaf_range, leaf_items) of the whole tree."""
         p = self.p
-        root = self._leaf(np.arange(0)) if len(self.sol) == 0 else self._grow(np.arange(len(self.sol)), 0)
+        root = (self._leaf(np.arange(0), np.arange(0)) if len(self.sol) == 0
+                else self._grow(np.arange(len(self.sol)), np.arange(self.samples.shape[0]), 0))
         if root < 0:  # the whole partition is one leaf: a node that always goes left
             self.nodes.append(np.concatenate([np.zeros(p), [1.0]]))
             self.children.append([root, root])
@@ -318,8 +325,12 @@ class _Builder:
         leaf_range = np.stack([ends - sizes, ends], axis=1).astype(np.int64).reshape(-1, 2)
         return node_ab, child, leaf_range, leaf_items
 
-    def _leaf(self, items: np.ndarray) -> int:
-        self.leaves.append(items[np.argsort(self.rank[items], kind="stable")])
+    def _leaf(self, items: np.ndarray, sidx: np.ndarray) -> int:
+        """A leaf testing ``items`` in the order a query in its cell most likely needs: the
+        regions that hold most of the cell's samples ``sidx`` first, then by the global order
+        (the C code and Python walk the same tree, so any fixed order gives both one answer)."""
+        local = np.bincount(self.sample_region[sidx], minlength=len(self.sol))[items]
+        self.leaves.append(items[np.lexsort((self.rank[items], -local))])
         return -len(self.leaves)
 
     def _same_law(self, items: np.ndarray) -> bool:
@@ -360,9 +371,9 @@ class _Builder:
         balance = np.maximum(left, items.size - left - cut) + cut
         return np.argsort(balance, kind="stable")
 
-    def _grow(self, items: np.ndarray, depth: int) -> int:
+    def _grow(self, items: np.ndarray, sidx: np.ndarray, depth: int) -> int:
         if items.size <= self.leaf_size or depth >= MAX_DEPTH or self._same_law(items):
-            return self._leaf(items)
+            return self._leaf(items, sidx)
         p = self.p
         best = None  # (regions on the larger side, hyperplane, left, right): the exact split
         for a_b in self._ranked_candidates(items):
@@ -371,13 +382,14 @@ class _Builder:
             if best is None or max(li.size, ri.size) < best[0]:
                 best = (max(li.size, ri.size), a_b, li, ri)
         if best[0] > 0.9 * items.size:
-            return self._leaf(items)  # no hyperplane tried splits well enough
+            return self._leaf(items, sidx)  # no hyperplane tried splits well enough
         _, a_b, li, ri = best
+        left = self.samples[sidx] @ a_b[:p] - a_b[p] <= 0  # the walk's turn, near enough
         idx = len(self.nodes)
         self.nodes.append(a_b)
         self.children.append([0, 0])
-        self.children[idx][0] = self._grow(li, depth + 1)
-        self.children[idx][1] = self._grow(ri, depth + 1)
+        self.children[idx][0] = self._grow(li, sidx[left], depth + 1)
+        self.children[idx][1] = self._grow(ri, sidx[~left], depth + 1)
         return idx
 
 
@@ -450,6 +462,16 @@ def _flat(sol, m: int) -> tuple[np.ndarray, np.ndarray]:
     """(first-move laws [F_i | g_i] (regions x m x p+1), region rows [A | b]) as contiguous arrays."""
     law = np.ascontiguousarray(np.concatenate([sol.F[:, :m, :], sol.g[:, :m, None]], axis=2))
     return law, np.ascontiguousarray(np.hstack([sol.A, sol.b[:, None]]))
+
+
+def _item_rows_ok(item_start, item_rows, leaf_items, offsets) -> bool:
+    """Leaf item k's rows are rows of its own region."""
+    if item_start.shape != (leaf_items.size + 1,) or item_start[0] != 0 or item_start[-1] != item_rows.size:
+        return False
+    if np.any(np.diff(item_start) < 0):
+        return False
+    owner = np.repeat(leaf_items, np.diff(item_start))
+    return bool(np.all((item_rows >= offsets[owner]) & (item_rows < offsets[owner + 1])))
 
 
 def _max_depth(child: np.ndarray) -> int:
