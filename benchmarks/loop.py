@@ -60,6 +60,6 @@ def main() -> None:
         target = "" if every_sample else f" (target >= 0.9: {'met' if best >= 0.9 else 'NOT met'})"
         median_us = traj.metrics()["controller_time_us"]["median"]
         print(f"loop regulation {SECONDS:.0f} s, twin, EMPC {label}: {max(rates) / 1e3:6.1f}k physics "
-              f"steps/s = {best:4.2f}x HeliPlant.step alone at 2 ms ({max(alone) / 1e3:.1f}k/s; best of {REPEATS} "
-              f"interleaved runs each; medians {median:.2f}x){target}; {max(rates) * 0.001:5.1f}x real time; "
+              f"steps/s = {best:4.2f}x HeliPlant.step alone at 2 ms ({max(alone) / 1e3:.1f}k/s; best of "
+              f"{REPEATS} interleaved runs each; medians {median:.2f}x){target}; {max(rates) * 0.001:5.1f}x real time; "
               f"controller median {median_us:.1f} us", flush=True)
