@@ -61,5 +61,5 @@ def main() -> None:
         median_us = traj.metrics()["controller_time_us"]["median"]
         print(f"loop regulation {SECONDS:.0f} s, twin, EMPC {label}: {max(rates) / 1e3:6.1f}k physics "
               f"steps/s = {best:4.2f}x HeliPlant.step alone at 2 ms ({max(alone) / 1e3:.1f}k/s; best of "
-              f"{REPEATS} interleaved runs each; medians {median:.2f}x){target}; {max(rates) * 0.001:5.1f}x real time; "
-              f"controller median {median_us:.1f} us", flush=True)
+              f"{REPEATS} interleaved runs each; medians {median:.2f}x){target}; "
+              f"{max(rates) * 0.001:5.1f}x real time; controller median {median_us:.1f} us", flush=True)
