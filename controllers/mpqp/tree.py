@@ -28,47 +28,26 @@ from controllers.mpqp import artifact, cells, dense_lp
 
 log = logging.getLogger(__name__)
 
-SCHEMA = "heli-twin.search-tree/3"
+SCHEMA = "heli-twin.search-tree/4"
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
 LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
+FIRST_SHARE = 0.1  #: a region holding this share of the samples is tested before the walk
+MAX_FIRST = 4
 SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
 MAX_DEPTH = 64
 TOL = 1e-9
 
 
 @njit(cache=True, inline="always")
-def _slack(f, base, theta):  # pragma: no cover
-    """a'theta - b of the row [a | b] stored at f[base:base + p + 1], summed in four interleaved
-    partial sums ((s0 + s1) + (s2 + s3), s_k over the entries i = k mod 4): four independent add
-    chains, and the order the generated C code uses, so both round alike."""
-    p = theta.shape[0]
-    s0 = s1 = s2 = s3 = 0.0
-    i = 0
-    while i + 3 < p:
-        s0 += f[base + i] * theta[i]
-        s1 += f[base + i + 1] * theta[i + 1]
-        s2 += f[base + i + 2] * theta[i + 2]
-        s3 += f[base + i + 3] * theta[i + 3]
-        i += 4
-    if i < p:
-        s0 += f[base + i] * theta[i]
-    if i + 1 < p:
-        s1 += f[base + i + 1] * theta[i + 1]
-    if i + 2 < p:
-        s2 += f[base + i + 2] * theta[i + 2]
-    return ((s0 + s1) + (s2 + s3)) - f[base + p]
-
-
-@njit(cache=True, inline="always")
-def _left(f, base, theta, even, odd):  # pragma: no cover
-    """a'theta <= b for the node row [a | b] at f[base:], decided by the sign of a'theta - b
-    summed in pairs: the terms a_i theta_i (i < p) and -b, even and odd positions apart, each in
-    a pairwise tree (adjacent pairs level by level, an odd last one carried up), then even + odd,
-    then the last term when p + 1 is odd. The generated C code sums in the same order (its
-    vector lanes are the even and odd halves), so both take the same turn. A walk waits on each
-    node's sum: this chain is about log2 p additions long. ``even``, ``odd``: scratch of
-    (p + 1) // 2 entries."""
+def _slack(f, base, theta, even, odd):  # pragma: no cover
+    """a'theta - b of the row [a | b] at f[base:], summed in pairs: the terms a_i theta_i
+    (i < p) and -b, even and odd positions apart, each in a pairwise tree (adjacent pairs level
+    by level, an odd last one carried up), then even + odd, then the last term when p + 1 is
+    odd. The generated C code sums in the same order (its SSE2 lanes are the even and odd
+    halves), so both round alike. A walk waits on each node's sum, and this chain is about
+    log2 p additions long; with no partial sums to store and reload, a leaf's rows go faster
+    too. ``even``, ``odd``: scratch of (p + 1) // 2 entries."""
     p = theta.shape[0]
     q = p + 1
     n = q // 2
@@ -90,7 +69,7 @@ def _left(f, base, theta, even, odd):  # pragma: no cover
     s = even[0] + odd[0]
     if q % 2:
         s = s - f[base + p]
-    return s <= 0.0
+    return s
 
 
 # The tree travels to the kernels as two flat arrays (numba's per-argument dispatch cost dominates
@@ -98,6 +77,21 @@ def _left(f, base, theta, even, odd):  # pragma: no cover
 # leaf ranges | leaf items | region offsets | item starts | item rows], header = (p, m, nodes,
 # leaves, items, regions, rows, item rows).
 _HEADER = 8
+
+
+@njit(cache=True, inline="always")
+def _leaf_hit(theta, f, g, tol, lf, leaf, items, starts, item_rows, rows, even, odd):  # pragma: no cover
+    """The first region of leaf ``lf`` whose kept rows theta satisfies within tol, or -1."""
+    p = theta.shape[0]
+    for k in range(g[leaf + 2 * lf], g[leaf + 2 * lf + 1]):
+        inside = True
+        for j in range(g[starts + k], g[starts + k + 1]):  # the rows the leaf's cell does not imply
+            if _slack(f, rows + g[item_rows + j] * (p + 1), theta, even, odd) > tol:
+                inside = False
+                break
+        if inside:
+            return g[items + k]
+    return -1
 
 
 @njit(cache=True)
@@ -109,19 +103,15 @@ def _walk(theta, f, g, tol):  # pragma: no cover
     rows = n_nodes * (p + 1)
     even = np.empty((p + 1) // 2)
     odd = np.empty((p + 1) // 2)
+    # the last leaf holds the regions tested before the walk (those that hold most of the box)
+    r = _leaf_hit(theta, f, g, tol, n_leaves - 1, leaf, items, starts, item_rows, rows, even, odd)
+    if r >= 0:
+        return r
     node = 0
     while node >= 0:
-        node = g[child + 2 * node] if _left(f, node * (p + 1), theta, even, odd) else g[child + 2 * node + 1]
-    lf = -node - 1
-    for k in range(g[leaf + 2 * lf], g[leaf + 2 * lf + 1]):
-        inside = True
-        for j in range(g[starts + k], g[starts + k + 1]):  # the rows the leaf's cell does not imply
-            if _slack(f, rows + g[item_rows + j] * (p + 1), theta) > tol:
-                inside = False
-                break
-        if inside:
-            return g[items + k]
-    return -1
+        left = _slack(f, node * (p + 1), theta, even, odd) <= 0.0
+        node = g[child + 2 * node] if left else g[child + 2 * node + 1]
+    return _leaf_hit(theta, f, g, tol, -node - 1, leaf, items, starts, item_rows, rows, even, odd)
 
 
 @njit(cache=True)
@@ -251,6 +241,7 @@ class SearchTree:
         ok = (node_ab.ndim == 2 and node_ab.shape[1] == p + 1 and child.shape == (n_nodes, 2)
               and leaf_range.ndim == 2 and leaf_range.shape[1] == 2
               and np.all(child < n_nodes) and np.all(child >= -leaf_range.shape[0])
+              and not np.any(child == -leaf_range.shape[0])  # the last leaf is tested before the walk
               and np.all((leaf_range >= 0) & (leaf_range <= leaf_items.size))
               and np.all((leaf_items >= 0) & (leaf_items < len(sol)))
               and _item_rows_ok(item_start, item_rows, leaf_items, sol.offsets))
@@ -273,7 +264,12 @@ class SearchTree:
         stats = {"nodes": int(node_ab.shape[0]), "leaves": int(leaf_range.shape[0]),
                  "depth": _max_depth(child), "max_leaf": int(sizes.max(initial=0)), "lps": builder.lps,
                  "build_time_s": time.perf_counter() - t0}
-        tree = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats).with_leaf_rows()
+        reduced = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats).with_leaf_rows()
+        rows = first_rows(reduced, builder.samples, builder.sample_region)
+        tree = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, reduced.stats,
+                                 item_start=reduced.item_start, item_rows=rows)
+        tree._reduced = tree
+        tree.stats["first_regions"] = int(leaf_range[-1, 1] - leaf_range[-1, 0])
         tree.stats["build_time_s"] = time.perf_counter() - t0
         log.info("search tree: %s", tree.stats)
         return tree
@@ -312,11 +308,15 @@ class _Builder:
     def run(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(node_ab, child, leaf_range, leaf_items) of the whole tree."""
         p = self.p
-        root = (self._leaf(np.arange(0), np.arange(0)) if len(self.sol) == 0
-                else self._grow(np.arange(len(self.sol)), np.arange(self.samples.shape[0]), 0))
+        first = self._first_regions()
+        rest = np.setdiff1d(np.arange(len(self.sol)), first)
+        outside = ~np.isin(self.sample_region, first)  # the samples the walk still sees
+        root = (self._leaf(rest, np.nonzero(outside)[0]) if rest.size <= self.leaf_size
+                else self._grow(rest, np.nonzero(outside)[0], 0))
         if root < 0:  # the whole partition is one leaf: a node that always goes left
             self.nodes.append(np.concatenate([np.zeros(p), [1.0]]))
             self.children.append([root, root])
+        self.leaves.append(first)  # the last leaf: tested before the walk, reached by no node
         node_ab = np.array(self.nodes, dtype=float).reshape(-1, p + 1)
         child = np.array(self.children, dtype=np.int64).reshape(-1, 2)
         leaf_items = np.concatenate(self.leaves).astype(np.int64) if self.leaves else np.zeros(0, np.int64)
@@ -324,6 +324,18 @@ class _Builder:
         ends = np.cumsum(sizes)
         leaf_range = np.stack([ends - sizes, ends], axis=1).astype(np.int64).reshape(-1, 2)
         return node_ab, child, leaf_range, leaf_items
+
+    def _first_regions(self) -> np.ndarray:
+        """The regions a query tests before the walk, in order: each that holds at least
+        FIRST_SHARE of the samples (the tracking law has two with 29 % each). A query in one
+        of them is answered after its rows alone; any other leaves it after one or two (its
+        rows are ordered by how many samples they reject, see :func:`first_rows`), and the tree
+        is built over the remaining regions. Only for partitions larger than a leaf."""
+        if len(self.sol) <= self.leaf_size or self.sample_region.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        share = self.hits / self.sample_region.size
+        order = np.argsort(-share, kind="stable")
+        return order[share[order] >= FIRST_SHARE][:MAX_FIRST].astype(np.int64)
 
     def _leaf(self, items: np.ndarray, sidx: np.ndarray) -> int:
         """A leaf testing ``items`` in the order a query in its cell most likely needs: the
@@ -391,6 +403,25 @@ class _Builder:
         self.children[idx][0] = self._grow(li, sidx[left], depth + 1)
         self.children[idx][1] = self._grow(ri, sidx[~left], depth + 1)
         return idx
+
+
+def first_rows(tree, samples: np.ndarray, sample_region: np.ndarray) -> np.ndarray:
+    """``tree.item_rows`` with the rows of each region tested before the walk (the last leaf)
+    ordered by how many samples outside that region they reject, most first, so a query in
+    none of them leaves each after a row or two. A region holds theta only when every row
+    passes: the order changes no answer."""
+    out = np.array(tree.item_rows, dtype=np.int64, copy=True)
+    p = tree.region_ab.shape[1] - 1
+    lo, hi = tree.leaf_range[-1]
+    for k in range(lo, hi):
+        a, b = tree.item_start[k], tree.item_start[k + 1]
+        others = samples[sample_region != tree.leaf_items[k]]
+        if b - a < 2 or others.shape[0] == 0:
+            continue
+        ab = tree.region_ab[out[a:b]]
+        rejects = (others @ ab[:, :p].T - ab[:, p] > TOL).sum(axis=0)
+        out[a:b] = out[a:b][np.argsort(-rejects, kind="stable")]
+    return out
 
 
 def _partition_samples(sol, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -90,3 +90,29 @@ def test_reduced_tree_locates_as_the_full_tree(track_empc):
     a = np.array([full.locate(th) for th in pts])
     b = np.array([reduced.locate(th) for th in pts])
     assert np.array_equal(a, b) and (a >= 0).mean() > 0.3
+
+
+def test_regions_holding_most_of_the_box_are_tested_before_the_walk(track_empc, tmp_path):
+    """The last leaf holds the regions with >= 10 % of the samples; no node leads to it, and the
+    walk's tree holds the other regions only."""
+    import pytest
+
+    from controllers.errors import ArtifactError
+
+    tree, sol = track_empc.tree, track_empc.solution
+    lo, hi = tree.leaf_range[-1]
+    first = tree.leaf_items[lo:hi]
+    assert 1 <= first.size <= 4 and tree.stats["first_regions"] == first.size
+    assert not np.any(tree.child == -tree.leaf_range.shape[0])
+    assert not np.isin(tree.leaf_items[:lo], first).any()
+    rng = np.random.default_rng(8)
+    pts = rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(20_000, sol.problem.p))
+    found = np.array([tree.locate(th) for th in pts])
+    assert np.isin(found, first).mean() >= 0.1 * first.size  # they hold that much of the box
+    # a saved tree whose nodes reach the last leaf is not one this code walks
+    bad = SearchTree(tree.node_ab, np.where(tree.child == -1, -tree.leaf_range.shape[0], tree.child),
+                     tree.leaf_range, tree.leaf_items, tree.region_ab, tree.offsets, tree.law, {},
+                     box=tree.box, item_start=tree.item_start, item_rows=tree.item_rows)
+    bad.save(tmp_path / "t.npz", sol)
+    with pytest.raises(ArtifactError, match="consistent"):
+        SearchTree.load(tmp_path / "t.npz", sol, track_empc.m)
