@@ -71,10 +71,12 @@ def test_double_build_equals_python(built, name):
     assert (r_c >= 0).mean() > 0.2  # the test exercises the regions, not only the fallback
 
 
-@pytest.mark.parametrize("real", ["double", "float"])
-def test_simd_and_portable_builds_agree_to_the_bit(built, real):
-    """The SSE2 slack's lanes are the portable loop's four partial sums: the same bits."""
+def test_simd_and_portable_builds_agree_to_the_bit(built):
+    """The SSE2 slack's lanes are the portable code's even and odd pairwise sums: the same bits
+    (the float build has the portable code only)."""
     ctrl, law, libs, folder = built["track"]
+    real = "double"
+    assert "_mm_add_pd" in libs[real][1].read_text()  # the SSE2 path exists to be compared
     prefix = f"track_{real}"
     lib = compile_c([libs[real][1]], folder / f"{prefix}_portable.so", extra=(f"-D{prefix}_NO_SIMD",))
     portable = CLaw(lib, prefix, law.p, law.m, real)
