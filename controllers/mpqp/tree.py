@@ -12,7 +12,9 @@ against each region's half-spaces, so ``locate`` returns the same regions as
 the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
 cell (the box and the half-spaces on the way down) does not imply (:mod:`controllers.mpqp.cells`):
 the same answers from fewer rows, which lets leaves hold more regions (48) and the walk be
-shorter.
+shorter. Seeded uniform samples order each leaf's regions (most of its cell's samples first),
+and the regions holding at least a tenth of them are tested before the walk, from a last leaf
+that no node reaches; the tree is built over the others.
 """
 
 from __future__ import annotations
