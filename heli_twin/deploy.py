@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from controllers.codegen import CCode, generate
-from controllers.codegen.c_law import REALS, c_literal, check_prefix
-from controllers.errors import InvalidInputError, unknown_name
+from controllers.codegen.c_law import c_literal, check_prefix, check_real
+from controllers.errors import unknown_name
 from heli_twin import design
 from heli_twin.params import HeliParams
 from heli_twin.scenarios import SCENARIOS
@@ -79,9 +79,8 @@ def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: s
 
     if name not in LAWS:
         raise unknown_name("law", name, LAWS)
-    prefix = check_prefix(prefix or f"empc_{name}")  # a bad name fails before the law is built
-    if real not in REALS:
-        raise InvalidInputError(f"real must be one of {REALS}, got {real!r}")
+    prefix = check_prefix(prefix or f"empc_{name}")  # bad names fail before the law is built
+    real = check_real(real)
     scenario = SCENARIOS.get(name)
     rig = rig or HeliParams.profile("lab")
     model = baselines.design_params(scenario, design or rig)

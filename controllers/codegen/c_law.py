@@ -98,11 +98,16 @@ def check_prefix(prefix: str) -> str:
     return prefix
 
 
-def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double") -> CCode:
-    """C code for ``law`` located by ``tree`` (a SearchTree over the same regions)."""
-    prefix = check_prefix(prefix)
+def check_real(real: str) -> str:
+    """``real`` when it is a C floating type the generator writes, else InvalidInputError."""
     if real not in REALS:
         raise InvalidInputError(f"real must be one of {REALS}, got {real!r}")
+    return real
+
+
+def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double") -> CCode:
+    """C code for ``law`` located by ``tree`` (a SearchTree over the same regions)."""
+    prefix, real = check_prefix(prefix), check_real(real)
     p, m, n_regions = law.p, law.m, len(law)
     if tree.region_ab.shape[0] != law.A.shape[0] or tree.law.shape[0] != n_regions:
         raise InvalidInputError("the search tree was built over other regions than this law")
@@ -136,8 +141,8 @@ def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double"
         nbytes += max(np.size(values), 1) * size
     stats = {"regions": n_regions, "laws": int(law.laws.shape[0]), "nodes": int(tree.node_ab.shape[0]),
              "leaves": int(tree.leaf_range.shape[0]), "depth": int(tree.stats.get("depth", 0)),
-             "rows": int(law.A.shape[0]), "data_bytes": nbytes, "real": real, "clamp": bool(law.clamp)}
-    stats["leaf_rows"] = int(item_rows.size)
+             "rows": int(law.A.shape[0]), "leaf_rows": int(item_rows.size), "data_bytes": nbytes,
+             "real": real, "clamp": bool(law.clamp)}
     return CCode(prefix, real, _header(P, real, p, m, n_regions, stats),
                  _source(P, real, p, law.clamp, law.bounds.shape[0], "".join(data), tree.leaf_range.shape[0]),
                  stats)

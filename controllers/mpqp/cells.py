@@ -21,8 +21,6 @@ from numba import njit, prange
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, lp_max
 
-OFF = 1e30  #: the right-hand side of a row left out of an LP (it never blocks)
-
 
 def leaf_cells(node_ab: np.ndarray, child: np.ndarray, n_leaves: int) -> list[np.ndarray]:
     """Per leaf, its cell's node rows [a | b] in the form a'theta <= b (a right turn negated)."""

@@ -38,6 +38,20 @@ class Expansion:
     stats: dict[str, int] = field(default_factory=dict)
 
 
+def flatten(results: list[Expansion], p: int):
+    """(guesses, guess_points, exact, stalled, stats) of ``results`` put end to end: every guess
+    with its point (a guesses x p array), every QP's active set, the stalled points, and the
+    counts summed."""
+    guesses = [g for r in results for g in r.guesses]
+    points = [r.guess_points for r in results if r.guesses]
+    stats: dict[str, int] = {}
+    for r in results:
+        for name, value in r.stats.items():
+            stats[name] = stats.get(name, 0) + value
+    return (guesses, np.vstack(points) if points else np.zeros((0, p)), [e for r in results for e in r.exact],
+            [s for r in results for s in r.stalled], stats)
+
+
 class Expander:
     """Builds regions and crosses their facets for one (row-scaled) problem."""
 

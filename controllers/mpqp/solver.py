@@ -25,7 +25,7 @@ import numpy as np
 
 from controllers.errors import InfeasibleProblemError, RegionLimitError, SolveLimitError, SolverError
 from controllers.mpqp import transport
-from controllers.mpqp.expand import Expander, Expansion
+from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPStatus
@@ -118,14 +118,7 @@ class _Walk:
 
     def merge(self, items, results: list[Expansion]) -> None:
         """Record a round's expansions (in their order), then queue their neighbours."""
-        stats: dict[str, int] = {}
-        for res in results:
-            for name, value in res.stats.items():
-                stats[name] = stats.get(name, 0) + value
-        points = [res.guess_points for res in results if res.guesses]
-        self.merge_parts(items, [res.region for res in results], [g for res in results for g in res.guesses],
-                         np.vstack(points) if points else (), [e for res in results for e in res.exact],
-                         [s for res in results for s in res.stalled], stats)
+        self.merge_parts(items, [res.region for res in results], *flatten(results, self.expander.prob.p))
 
     def merge_parts(self, items, regions, guesses, guess_points, exact, stalled, stats) -> None:
         """Record the regions of ``items`` (one per item, None where it built none), then queue
@@ -223,8 +216,6 @@ class _Rounds:
             walk.merge_parts(part, *transport.unpack(future.result()))
             check(0)
             if walk.next and (len(sent) < 2 * self.n_workers or len(walk.next) >= MAX_CHUNK):
-                submit()
-            elif walk.next and not sent:
                 submit()
 
     def expand(self, items, check) -> list[Expansion]:

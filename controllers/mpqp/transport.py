@@ -15,7 +15,7 @@ import pickle
 
 import numpy as np
 
-from controllers.mpqp.expand import Expansion
+from controllers.mpqp.expand import Expansion, flatten
 from controllers.mpqp.region import CriticalRegion
 
 _NONE = np.zeros(0)
@@ -38,13 +38,7 @@ def pack(results: list[Expansion], p: int) -> bytes:
     """``results`` as one pickle of flat arrays."""
     regions = [r.region for r in results if r.region is not None]
     rows = np.fromiter((reg.A.shape[0] for reg in regions), dtype=np.int64, count=len(regions))
-    guesses = [g for r in results for g in r.guesses]
-    exact = [e for r in results for e in r.exact]
-    stalled = [s for r in results for s in r.stalled]
-    stats: dict[str, int] = {}
-    for r in results:
-        for name, value in r.stats.items():
-            stats[name] = stats.get(name, 0) + value
+    guesses, guess_points, exact, stalled, stats = flatten(results, p)
     arrays = {
         "has_region": np.array([r.region is not None for r in results], dtype=bool),
         "rows": rows,
@@ -54,8 +48,7 @@ def pack(results: list[Expansion], p: int) -> bytes:
         "g": np.array([reg.g for reg in regions]) if regions else _NONE,
         "center": np.array([reg.center for reg in regions]).reshape(len(regions), p),
         "radius": np.array([reg.radius for reg in regions], dtype=float),
-        "guess_points": (np.vstack([r.guess_points for r in results if r.guesses])
-                         if guesses else np.zeros((0, p))),
+        "guess_points": guess_points,
         "stalled": np.array(stalled).reshape(len(stalled), p),
     }
     arrays["region_sets"], arrays["region_offsets"] = _sets([reg.active for reg in regions])

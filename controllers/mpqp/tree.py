@@ -153,7 +153,7 @@ class SearchTree:
 
     def __init__(self, node_ab, child, leaf_range, leaf_items, region_ab, offsets, law, stats,
                  box: np.ndarray | None = None, item_start: np.ndarray | None = None,
-                 item_rows: np.ndarray | None = None) -> None:
+                 item_rows: np.ndarray | None = None, reduced: bool = False) -> None:
         self.node_ab, self.child = node_ab, child
         self.leaf_range, self.leaf_items = leaf_range, leaf_items
         self.region_ab, self.offsets, self.law = region_ab, offsets, law
@@ -167,7 +167,7 @@ class SearchTree:
             item_rows = (np.concatenate([np.arange(offsets[r], offsets[r + 1]) for r in leaf_items])
                          if leaf_items.size else np.zeros(0)).astype(np.int64)
         self.item_start, self.item_rows = item_start, item_rows
-        self._reduced: SearchTree | None = None
+        self._reduced: SearchTree | None = self if reduced else None  #: see with_leaf_rows
         header = [p, law.shape[1], node_ab.shape[0], leaf_range.shape[0], leaf_items.size,
                   law.shape[0], region_ab.shape[0], item_rows.size]
         self._ints = np.ascontiguousarray(np.concatenate(
@@ -201,24 +201,27 @@ class SearchTree:
         (:func:`controllers.mpqp.cells.leaf_rows`): the same answers from fewer rows. Computed
         once per tree (an LP per row and leaf); ``build`` and ``load`` give reduced trees."""
         if self._reduced is None:
-            start, rows, st = cells.leaf_rows(self, TOL)
-            stats = {**self.stats, "leaf_rows": st["rows_kept"], "leaf_rows_full": st["rows_full"],
-                     "leaf_row_lps": st["lps"]}
-            self._reduced = SearchTree(self.node_ab, self.child, self.leaf_range, self.leaf_items,
-                                       self.region_ab, self.offsets, self.law, stats, box=self.box,
-                                       item_start=start, item_rows=rows)
-            self._reduced._reduced = self._reduced
+            self._reduced = self._with_rows(*cells.leaf_rows(self, TOL))
         return self._reduced
+
+    def _with_rows(self, item_start: np.ndarray, item_rows: np.ndarray, row_stats: dict) -> SearchTree:
+        """This tree with the reduced leaf rows ``item_start``/``item_rows`` of
+        :func:`controllers.mpqp.cells.leaf_rows` (``row_stats`` its figures)."""
+        stats = {**self.stats, "leaf_rows": row_stats["rows_kept"], "leaf_rows_full": row_stats["rows_full"],
+                 "leaf_row_lps": row_stats["lps"]}
+        return SearchTree(self.node_ab, self.child, self.leaf_range, self.leaf_items, self.region_ab,
+                          self.offsets, self.law, stats, box=self.box, item_start=item_start,
+                          item_rows=item_rows, reduced=True)
 
     @classmethod
     def from_solution(cls, sol, m: int, node_ab, child, leaf_range, leaf_items,
-                      stats: dict, item_start=None, item_rows=None) -> SearchTree:
+                      stats: dict, item_start=None, item_rows=None, reduced: bool = False) -> SearchTree:
         """A tree over ``sol`` from its node arrays; the region rows, first-move laws
         (first ``m`` entries of U*) and parameter box come from the solution."""
         law, region_ab = _flat(sol, m)
         box = np.vstack([sol.problem.theta_lb, sol.problem.theta_ub])
         return cls(node_ab, child, leaf_range, leaf_items, region_ab, sol.offsets.astype(np.int64), law,
-                   stats, box=box, item_start=item_start, item_rows=item_rows)
+                   stats, box=box, item_start=item_start, item_rows=item_rows, reduced=reduced)
 
     def save(self, path, sol) -> None:
         """The node arrays (atomically) with a verified manifest: schema, the digests of the
@@ -249,11 +252,9 @@ class SearchTree:
               and _item_rows_ok(item_start, item_rows, leaf_items, sol.offsets))
         if not ok:
             raise ArtifactError(f"{path} is not a consistent search tree for this solution")
-        tree = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items,
+        return cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items,
                                  {**manifest.get("stats", {}), "from_cache": True},
-                                 item_start=item_start, item_rows=item_rows)
-        tree._reduced = tree  # the saved rows are the reduced ones
-        return tree
+                                 item_start=item_start, item_rows=item_rows, reduced=True)  # saved reduced
 
     @classmethod
     def build(cls, sol, m: int | None = None, leaf_size: int = LEAF_SIZE, seed: int = 0) -> SearchTree:
@@ -266,11 +267,10 @@ class SearchTree:
         stats = {"nodes": int(node_ab.shape[0]), "leaves": int(leaf_range.shape[0]),
                  "depth": _max_depth(child), "max_leaf": int(sizes.max(initial=0)), "lps": builder.lps,
                  "build_time_s": time.perf_counter() - t0}
-        reduced = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats).with_leaf_rows()
-        rows = first_rows(reduced, builder.samples, builder.sample_region)
-        tree = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, reduced.stats,
-                                 item_start=reduced.item_start, item_rows=rows)
-        tree._reduced = tree
+        full = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
+        item_start, item_rows, row_stats = cells.leaf_rows(full, TOL)
+        item_rows = first_rows(full, item_start, item_rows, builder.samples, builder.sample_region)
+        tree = full._with_rows(item_start, item_rows, row_stats)
         tree.stats["first_regions"] = int(leaf_range[-1, 1] - leaf_range[-1, 0])
         tree.stats["build_time_s"] = time.perf_counter() - t0
         log.info("search tree: %s", tree.stats)
@@ -296,10 +296,9 @@ class _Builder:
         self.poly_b = np.concatenate([b for _, b in polys]) if polys else np.zeros(0)
         self.poly_off = np.concatenate([[0], np.cumsum([b.size for _, b in polys])]).astype(np.int64)
         self.samples, self.sample_region = _partition_samples(sol, rng)
-        hits = self.sample_region
-        self.hits = np.bincount(hits, minlength=len(sol)).astype(float)
-        # a leaf tests its regions in one global order, most samples first (then the largest
-        # ball, then the index), so any tree of these regions returns the same one where two meet
+        self.hits = np.bincount(self.sample_region, minlength=len(sol)).astype(float)
+        # the global order that breaks a leaf's ties (see _leaf): most samples first, then the
+        # largest ball, then the index
         self.rank = np.empty(len(sol), dtype=np.int64)
         self.rank[np.lexsort((np.arange(len(sol)), -sol.radius, -self.hits))] = np.arange(len(sol))
         self.lps = 0
@@ -407,16 +406,17 @@ class _Builder:
         return idx
 
 
-def first_rows(tree, samples: np.ndarray, sample_region: np.ndarray) -> np.ndarray:
-    """``tree.item_rows`` with the rows of each region tested before the walk (the last leaf)
-    ordered by how many samples outside that region they reject, most first, so a query in
-    none of them leaves each after a row or two. A region holds theta only when every row
-    passes: the order changes no answer."""
-    out = np.array(tree.item_rows, dtype=np.int64, copy=True)
+def first_rows(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,
+               sample_region: np.ndarray) -> np.ndarray:
+    """``item_rows`` (leaf rows of ``tree``'s items) with the rows of each region tested before
+    the walk (the last leaf) ordered by how many samples outside that region they reject, most
+    first, so a query in none of them leaves each after a row or two. A region holds theta only
+    when every row passes: the order changes no answer."""
+    out = np.array(item_rows, dtype=np.int64, copy=True)
     p = tree.region_ab.shape[1] - 1
     lo, hi = tree.leaf_range[-1]
     for k in range(lo, hi):
-        a, b = tree.item_start[k], tree.item_start[k + 1]
+        a, b = item_start[k], item_start[k + 1]
         others = samples[sample_region != tree.leaf_items[k]]
         if b - a < 2 or others.shape[0] == 0:
             continue
@@ -434,13 +434,13 @@ def _partition_samples(sol, rng: np.random.Generator) -> tuple[np.ndarray, np.nd
         return np.zeros((0, prob.p)), np.zeros(0, dtype=np.int64)
     pts = rng.uniform(prob.theta_lb, prob.theta_ub, size=(SAMPLES, prob.p))
     ab = np.ascontiguousarray(np.hstack([sol.A, sol.b[:, None]]))
-    hits = _first_regions(pts, ab, sol.offsets.astype(np.int64), TOL)
+    hits = _sequential_hits(pts, ab, sol.offsets.astype(np.int64), TOL)
     keep = hits >= 0
     return np.ascontiguousarray(pts[keep]), hits[keep]
 
 
 @njit(cache=True)
-def _first_regions(pts, ab, offsets, tol):  # pragma: no cover - compiled
+def _sequential_hits(pts, ab, offsets, tol):  # pragma: no cover - compiled
     """Per point, the first region whose rows it satisfies within tol, or -1."""
     n, p = pts.shape
     out = np.full(n, -1, dtype=np.int64)
