@@ -3,7 +3,11 @@
 proxsuite's answer is used only to guess the active set: that set is then polished
 by an exact primal-dual active-set iteration on the KKT system, so the returned
 active set, U and multipliers are exact to round-off.  Infeasibility claimed by
-proxsuite is confirmed by an LP (HiGHS).
+proxsuite is confirmed by an LP (HiGHS).  Where the polish from proxsuite's point stalls
+(a heavily degenerate point, where the primal method cycles), DAQP's answer (at tolerances
+of 1e-12) is the second guess, confirmed by an exact KKT check of its tight rows or polished
+the same way: DAQP is a dual active-set method with anti-cycling safeguards, and it settles
+the points where both of our exact methods stall.
 """
 
 from __future__ import annotations
@@ -11,11 +15,12 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
 import proxsuite
 
 from controllers.mpqp.dual_kernel import gi_solve
-from controllers.mpqp.kkt import independent_support, kkt
+from controllers.mpqp.kkt import independent, independent_support, kkt
 from controllers.mpqp.lp import feasible_point
 from controllers.mpqp.problem import MPQP
 
@@ -65,6 +70,8 @@ class QPOracle:
         qp.init(prob.H, np.zeros(prob.n), None, None, prob.G, np.full(prob.q, -1e20), prob.W.copy())
         self._qp = qp
         self._row_norm = np.maximum(np.linalg.norm(prob.G, axis=1), 1e-300)
+        self._H = np.ascontiguousarray(prob.H, dtype=float)  # DAQP takes C-ordered doubles
+        self._G = np.ascontiguousarray(prob.G, dtype=float)
 
     def solve_raw(self, theta: np.ndarray) -> np.ndarray:
         """proxsuite's own answer at ``theta`` (no polish): what a plain online MPC would apply."""
@@ -89,9 +96,48 @@ class QPOracle:
             guess = point
         else:
             guess = np.array(qp.results.x)
-        slack = (rhs - prob.G @ guess) / self._row_norm
-        active = np.nonzero(slack <= ACTIVE_TOL * max(1.0, np.abs(rhs).max()))[0]
-        return polish(prob, theta, active, guess)
+        res = polish(prob, theta, self._tight(rhs, guess), guess)
+        if res.status is QPStatus.STALLED:
+            return self.solve_daqp(theta)
+        return res
+
+    def _tight(self, rhs: np.ndarray, x: np.ndarray) -> np.ndarray:
+        slack = (rhs - self.prob.G @ x) / self._row_norm
+        return np.nonzero(slack <= ACTIVE_TOL * max(1.0, np.abs(rhs).max()))[0]
+
+    def solve_daqp(self, theta: np.ndarray) -> QPResult:
+        """DAQP's answer at ``theta`` as the guess, made exact: its tight rows' independent
+        support when the exact KKT check says that set is optimal, else a polish from its point.
+        STALLED when neither settles it (DAQP's word alone never decides)."""
+        prob = self.prob
+        rhs = prob.W + prob.E @ theta
+        x, _, flag, _ = daqp.solve(self._H, np.ascontiguousarray(prob.F.T @ theta), self._G, rhs,
+                                   np.full(prob.q, -1e30), np.zeros(prob.q, dtype=np.int32),
+                                   primal_tol=1e-12, dual_tol=1e-12)
+        if flag not in (1, 2):  # 1 optimal, 2 soft optimal; anything else is no usable guess
+            return STALLED
+        x = np.asarray(x, dtype=float)
+        tight = self._tight(rhs, x)
+        # DAQP's tight rows first: on a nearly dependent set, a polish can end on a set one row
+        # short, whose KKT point violates that row by round-off and lies far from the optimum
+        # (all of them when they are independent; the rank test of the support drops rows of a
+        # nearly dependent set that the Cholesky test keeps)
+        for work in (tight, independent_support(prob, theta, x, tight)):
+            if independent(prob, work):
+                u, lam = kkt(prob, theta, work)
+                if _is_kkt_point(prob, rhs, work, u, lam, 1e-12):
+                    return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), u, lam)
+        return polish(prob, theta, tight, x)
+
+
+def _is_kkt_point(prob: MPQP, rhs: np.ndarray, work: np.ndarray, u: np.ndarray, lam: np.ndarray,
+                  tol: float) -> bool:
+    """Whether (u, lam), stationary by construction, is a KKT point: multipliers >= 0, every row
+    held and the working rows tight, within ``tol`` times the largest right-hand side."""
+    lim = tol * max(1.0, float(np.abs(rhs).max()))
+    gu = prob.G @ u
+    return bool((lam.size == 0 or lam.min() >= -lim) and np.max(gu - rhs, initial=-np.inf) <= lim
+                and (work.size == 0 or np.abs(gu[work] - rhs[work]).max() <= lim))
 
 
 def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> QPResult:
@@ -119,7 +165,11 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
         if np.linalg.norm(step) <= 1e-12 * max(1.0, np.linalg.norm(x)):
             if mu.size == 0 or mu.min() >= -1e-12 * max(1.0, np.abs(mu).max()):
                 u, lam = kkt(prob, theta, work)  # exact re-solve on the final set
-                if np.max(prob.G @ u - rhs, initial=-np.inf) > 1e3 * tol:
+                gu = prob.G @ u
+                # feasible, and the set's rows tight (a nearly dependent set's round-off can
+                # leave them slack: then it is no KKT point)
+                if np.max(gu - rhs, initial=-np.inf) > 1e3 * tol or (
+                        work.size and np.abs(gu[work] - rhs[work]).max() > 1e3 * tol):
                     return STALLED
                 return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), u, lam)
             work = np.delete(work, int(np.argmin(mu)))

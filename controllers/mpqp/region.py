@@ -54,7 +54,8 @@ def ray_directions(p: int, rng: np.random.Generator) -> np.ndarray:
     return rng.standard_normal((N_RAYS, p))
 
 
-def build_region(prob: MPQP, active: tuple[int, ...], dirs: np.ndarray) -> CriticalRegion | None:
+def build_region(prob: MPQP, active: tuple[int, ...], dirs: np.ndarray,
+                 radius_tol: float = RADIUS_TOL) -> CriticalRegion | None:
     """The full-dimensional critical region of ``active``, or None (LICQ fails, empty, thin).
 
     One compiled call (:func:`region_kernel.build`); HiGHS only where the dense LP fails."""
@@ -62,12 +63,12 @@ def build_region(prob: MPQP, active: tuple[int, ...], dirs: np.ndarray) -> Criti
     scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
     (status, rows, rhs, kind, F, g, lam_F, lam_g, center, radius, decided,
      points) = region_kernel.build(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub,
-                                   np.asarray(active, dtype=np.int64), dirs, ROW_TOL, RADIUS_TOL, scale)
+                                   np.asarray(active, dtype=np.int64), dirs, ROW_TOL, radius_tol, scale)
     if status == region_kernel.NOT_REGION:
         return None
     if status == region_kernel.NEED_HIGHS:
         ball = chebyshev(rows, rhs, lb, ub)  # HiGHS decides what the fast walk could not
-        if ball is None or ball[1] < RADIUS_TOL * scale:
+        if ball is None or ball[1] < radius_tol * scale:
             return None
         center, radius = ball
         decided, points = region_kernel.facets(rows, rhs, lb, ub, center, dirs, ROW_TOL)

@@ -103,8 +103,9 @@ def _law(GHi, HiF, GHiG, GHiF, W, E, active):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def optimal_at(GHi, HiF, GHiG, GHiF, G, W, E, theta, active, tol):  # pragma: no cover - compiled
-    """Whether ``active`` is independent and optimal at ``theta``: multipliers >= 0 and the
-    primal rows hold, each within ``tol`` times the largest right-hand side (at least 1)."""
+    """Whether ``active`` is independent and optimal at ``theta``: multipliers >= 0, the
+    primal rows hold and the active ones are tight, each within ``tol`` times the largest
+    right-hand side (at least 1)."""
     ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, active)
     if not ok:
         return False
@@ -118,7 +119,12 @@ def optimal_at(GHi, HiF, GHiG, GHiF, G, W, E, theta, active, tol):  # pragma: no
         if lam[i] < -tol * scale:
             return False
     u = F @ theta + g
-    return bool(np.all(G @ u <= rhs + tol * scale))
+    gu = G @ u
+    for i in range(active.shape[0]):  # the active rows tight: on a nearly dependent set the
+        a = active[i]                 # law's round-off can leave them slack (not a KKT point)
+        if abs(gu[a] - rhs[a]) > tol * scale:
+            return False
+    return bool(np.all(gu <= rhs + tol * scale))
 
 
 @njit(cache=True)
@@ -176,15 +182,29 @@ def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragm
         rhs[m] = W[c] - gc @ g
         kind[m] = c
         m += 1
+    # a row is constant (its normal round-off) when its norm is below 1e-10 of the size of the
+    # terms it was summed from: for a primal row |G_c| |F| + |E_c|, for multiplier rows the
+    # largest multiplier row (one solve gives them all).  Each kind on its own scale: a nearly
+    # dependent active set has multiplier rows of 1e12 beside primal rows of 1, and one scale
+    # for all would call the primal rows constant and the region empty.
     norms = np.empty(m)
-    nmax = 0.0
+    tiny = np.empty(m)
+    lam_max = 0.0
     for i in range(m):
         norms[i] = np.sqrt(np.sum(rows[i] * rows[i]))
-        nmax = max(nmax, norms[i])
-    tiny_tol = 1e-10 * max(1.0, nmax)
+        if i < k:
+            lam_max = max(lam_max, norms[i])
+    absF = np.abs(F)
+    for i in range(m):
+        if i < k:
+            tiny[i] = 1e-10 * max(1.0, lam_max)
+        else:
+            c = kind[i]
+            terms = np.abs(G[c]) @ absF + np.abs(E[c])
+            tiny[i] = 1e-10 * max(1.0, np.sqrt(np.sum(terms * terms)))
     keep = np.zeros(m, dtype=np.bool_)
     for i in range(m):
-        if norms[i] <= tiny_tol:
+        if norms[i] <= tiny[i]:
             if rhs[i] < -row_tol * scale:
                 return True, rows[:0], rhs[:0], kind[:0]  # 0 <= negative: empty
             continue
