@@ -36,7 +36,11 @@ class ThrustCompensation:
         lift = 2.0 * self.v_op
 
         def mapped(y):
-            p = max(-MAX_PITCH_RAD, min(MAX_PITCH_RAD, float(y[1])))
+            p = float(y[1])
+            if p > MAX_PITCH_RAD:
+                p = MAX_PITCH_RAD
+            elif p < -MAX_PITCH_RAD:
+                p = -MAX_PITCH_RAD
             extra = 0.5 * ((lift * _cos(float(y[0])) + c) / _cos(p) - lift - c)
             return (u0 + extra, u1 + extra)
 

@@ -181,6 +181,7 @@ class _Hold:
         self.read = getattr(sim, "state_into", None) or (
             lambda out: out.__setitem__(slice(None), sim.state()))
         self.advance = getattr(sim, "sample_step", None) or (lambda a, b: sim.step((a, b), ts))
+        self.hold_samples = getattr(sim, "hold_samples", None)
         self.ads_on = False
         self.clip = 0
 
@@ -190,6 +191,9 @@ class _Hold:
         xs, volts, ads, held = self.rec.xs, self.rec.volts, self.rec.ads, self.rec.held
         read, advance, angles, sim = self.read, self.advance, self.sensors.angles, self.sim
         v_op, v_max, v_plant, ads_on = self.v_op, self.v_max, self.v_plant, self.ads_on
+        if not ads_on and self.hold_samples is not None and (mapped is None or held is None):
+            self._held_block(k, stop, u, mapped)
+            return
         clip = 0
         y_ang = y
         for j in range(k, stop):
@@ -208,6 +212,38 @@ class _Hold:
                 ads[j] = sim.ads_position()
             advance(v0 - v_plant, v1 - v_plant)
         self.clip += clip
+
+    def _held_block(self, k: int, stop: int, u, mapped) -> None:
+        """:meth:`samples` when the plant steps them in one call: the voltages constant, or
+        mapped from each sample's true state (ideal sensors: the measured angles are the
+        state's).  The same numbers as sample by sample."""
+        xs, volts, held = self.rec.xs, self.rec.volts, self.rec.held
+        v_op, v_max, v_plant = self.v_op, self.v_max, self.v_plant
+        if mapped is None:
+            v0, v1, clipped = amplifier(v_op, u, v_max)
+            volts[k:stop, 0], volts[k:stop, 1] = v0, v1
+            self.clip += clipped * (stop - k)
+            self.hold_samples(xs[k:stop], (v0 - v_plant, v1 - v_plant))
+            if held is not None and stop > k + 1:
+                held[k + 1:stop] = self.sensors.angles_many(xs[k + 1:stop])
+            return
+        at = [k, 0]  # the next sample, clipped samples so far
+
+        def feedback(x):
+            um = mapped(x)
+            v0 = v_op + um[0]
+            v1 = v_op + um[1]
+            if v0 > v_max or v0 < -v_max or v1 > v_max or v1 < -v_max:  # as amplifier() clips
+                v0, v1 = min(max(v0, -v_max), v_max), min(max(v1, -v_max), v_max)
+                at[1] += 1
+            j = at[0]
+            volts[j, 0] = v0
+            volts[j, 1] = v1
+            at[0] = j + 1
+            return v0 - v_plant, v1 - v_plant
+
+        self.hold_samples(xs[k:stop], feedback=feedback)
+        self.clip += at[1]
 
     def feed_held(self, k: int, stop: int) -> None:
         """The rate filter and the observer past the held samples k+1 .. stop-1, at once."""

@@ -217,6 +217,32 @@ class HeliPlant:
         else:
             self._advance(self._sample_n)
 
+    def hold_samples(self, states: np.ndarray, u=(0.0, 0.0), feedback=None) -> None:
+        """``len(states)`` sensor samples in one call, the closed loop's hot path: ``states[0]``
+        holds the current true state (the caller read it), and each later row gets the state
+        at its sample.  The input is V_op + ``u`` (V, finite floats) all along, or, with
+        ``feedback``, V_op + ``feedback(row)`` from each sample's own state row (a static map of
+        the measured state).  :meth:`sample_step` and :meth:`state_into` per sample give the
+        same states, bit for bit."""
+        ctrl, act_f, act_b, v_op = self._ctrl, self._act_f, self._act_b, self._v_op
+        u0, u1 = u
+        model, d, n, h = self.model, self.data, self._sample_n, self._sample_h
+        qp, qv = self._qpos, self._qvel
+        e, p, t, de, dp, dt = self._flat_index
+        step = _mj_step
+        for j in range(states.shape[0]):
+            row = states[j]
+            if j:
+                row[0], row[1], row[2], row[3], row[4], row[5] = qp[e], qp[p], qp[t], qv[de], qv[dp], qv[dt]
+            if feedback is not None:
+                u0, u1 = feedback(row)
+            ctrl[act_f] = v_op + u0
+            ctrl[act_b] = v_op + u1
+            if self._push is None and self._ads_ref is None and self._gate_until - d.time >= h:
+                step(model, d, nstep=n)
+            else:
+                self._advance(n)
+
     def state_into(self, out: np.ndarray) -> None:
         """Write the true state [eps, p, lambda, rates] into ``out`` (6 floats), allocating nothing."""
         qp, qv, (e, p, t, de, dp, dt) = self._qpos, self._qvel, self._flat_index

@@ -99,11 +99,7 @@ class Sensors:
 
     def _noisy(self, angles) -> np.ndarray:
         """The angles with this sample's noise (the next row of the seeded draws)."""
-        if self._next == len(self._draws):
-            self._draws, self._next = self._noise * self._rng.standard_normal((4096, 3)), 0
-        row = self._draws[self._next]
-        self._next += 1
-        return np.asarray(angles, dtype=float) + row
+        return np.asarray(angles, dtype=float) + self._noisy_row()
 
     def _read(self, angles) -> np.ndarray:
         if self._noise:
@@ -128,6 +124,24 @@ class Sensors:
         r0, r1, r2 = self._res
         return (math.floor(state[0] / r0 + 0.5) * r0, math.floor(state[1] / r1 + 0.5) * r1,
                 math.floor(state[2] / r2 + 0.5) * r2)
+
+    def angles_many(self, states: np.ndarray) -> np.ndarray:
+        """:meth:`angles` of consecutive samples (k x 6, oldest first) at once, as a k x 3 array:
+        the same numbers, the noise rows drawn in the same order."""
+        ang = np.array(states[:, :3], dtype=float)
+        if self.ideal or not len(ang):
+            return ang
+        if self._noise:
+            for a in range(len(ang)):  # rows of the seeded draws, refilled as _noisy does
+                ang[a] += self._noisy_row()
+        return ang if self._counts is None else quantize(ang, self._counts)
+
+    def _noisy_row(self) -> np.ndarray:
+        if self._next == len(self._draws):
+            self._draws, self._next = self._noise * self._rng.standard_normal((4096, 3)), 0
+        row = self._draws[self._next]
+        self._next += 1
+        return row
 
     def advance(self, angles: np.ndarray) -> None:
         """Bring the rate filter past the samples whose ``angles`` (k x 3) were read with

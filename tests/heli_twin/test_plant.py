@@ -93,3 +93,36 @@ def test_constraint_gating_changes_nothing(profile):
         runs.append(np.array(traj))
     assert np.degrees(runs[1][:, 0]).min() < -27.0  # the table was reached
     np.testing.assert_allclose(runs[0], runs[1], atol=1e-9)
+
+
+@pytest.mark.parametrize("profile", ["paper", "lab"])
+def test_held_samples_in_one_call_equal_sample_by_sample(profile):
+    """hold_samples (the loop's path for a held input, constant or fed back from each sample's
+    state) gives the states of sample_step and state_into called per sample, bit for bit: onto
+    the table, lifted, pushed."""
+    def fed(row):
+        return 1.0 + 3.0 * math.cos(row[0]), 2.0 - row[1]
+
+    runs = []
+    for block in (False, True):
+        p = HeliPlant(profile)
+        p.reset([-0.3, 0.2, 0, -0.2, -1.0, 0])
+        rng = np.random.default_rng(3)
+        states = np.empty((40 * 25, 6))
+        for i in range(40):  # holds of 25 samples
+            u = (-4.0, -3.0) if i < 20 else tuple(rng.uniform(-2, 8, 2))
+            feedback = fed if i % 3 == 0 and i >= 20 else None
+            if i == 30:
+                p.push([0.0, 0.0, 0.0, 0.0, -1.5, 1.0], 0.07)
+            rows = states[25 * i:25 * (i + 1)]
+            p.state_into(rows[0])
+            if block:
+                p.hold_samples(rows, u, feedback)
+            else:
+                for j in range(25):
+                    if j:
+                        p.state_into(rows[j])
+                    p.sample_step(*(u if feedback is None else feedback(rows[j])))
+        runs.append(states)
+    assert np.degrees(runs[0][:, 0]).min() < -27.0  # the table was reached
+    np.testing.assert_array_equal(runs[0], runs[1])

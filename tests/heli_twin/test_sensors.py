@@ -56,6 +56,21 @@ def test_held_sample_path_equals_measure():
         np.testing.assert_allclose(b.measure(xs[250]), a.measure(xs[250]), rtol=0, atol=1e-12)
 
 
+def test_block_of_held_angles_equals_one_at_a_time():
+    """angles_many (the loop's path when the plant steps a held input in one call) gives what
+    angles gives sample by sample, noise rows included, across a refill of the draws."""
+    rng = np.random.default_rng(4)
+    xs = np.cumsum(rng.normal(0, 0.01, size=(5000, 6)), axis=0)
+    lab = HeliParams.profile("lab")
+    for params in (lab, lab.replace(sensor_noise_rad=0.002, noise_seed=5), HeliParams.profile("paper")):
+        a, b = Sensors(params), Sensors(params)
+        a.reset(xs[0])
+        b.reset(xs[0])
+        one = np.array([a.angles(x) for x in xs], dtype=float)[:, :3]
+        block = np.vstack([b.angles_many(xs[:1]), b.angles_many(xs[1:4500]), b.angles_many(xs[4500:])])
+        np.testing.assert_array_equal(block, one)
+
+
 def test_noise_is_seeded_and_sized():
     x = np.zeros(6)
     p = HeliParams.profile("paper", sensor_noise_rad=0.01, noise_seed=7)
