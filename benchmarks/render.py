@@ -32,6 +32,22 @@ SCRIPT = textwrap.dedent("""
             r.update_scene(rr.data, camera=rr.camera)
             r.render()
         out["bare_fps"] = n / (time.perf_counter() - t0)
+    # the scene as models/heli3dof/scene.xml draws it (skybox, checkered table): what the videos
+    # cost before heli_twin.studio dressed them
+    import mujoco
+    from heli_twin.model import compile_model
+    m = compile_model(render.HeliParams.profile("paper"))
+    m.vis.quality.offsamples = 0
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    with mujoco.Renderer(m, height=480, width=640) as r:
+        r.update_scene(d, camera="fixed")
+        r.render()
+        t0 = time.perf_counter()
+        for k in range(n):
+            r.update_scene(d, camera="fixed")
+            r.render()
+        out["textured_fps"] = n / (time.perf_counter() - t0)
     if sys.argv[1] == "video":
         sc = scenarios.get("regulation")
         traj = loop.run(sc, baselines.make("empc", sc), plant="twin", duration_s=60.0)
@@ -61,7 +77,9 @@ def main() -> None:
             continue
         ratio = res["fps"] / res["bare_fps"]
         line = (f"render[{backend}] 640x480: {res['fps']:6.1f} frames/s = {ratio:4.2f}x a "
-                f"bare Renderer.render() ({res['bare_fps']:.1f}/s, same run)")
+                f"bare Renderer.render() ({res['bare_fps']:.1f}/s, same run); "
+                f"{res['fps'] / res['textured_fps']:4.2f}x a bare render of the textured scene.xml "
+                f"({res['textured_fps']:.1f}/s)")
         if "video_s" in res:
             line += (f"; 60 s regulation to MP4 (1800 frames) in {res['video_s']:.1f} s = "
                      f"{60.0 / res['video_s']:.1f}x real time")

@@ -47,12 +47,14 @@ class RigRenderer:
         check_backend(backend)
         import mujoco
 
-        from heli_twin.model import RigPose, compile_model
+        from heli_twin.model import RigPose
+        from heli_twin.studio import studio_model
 
         if width < 16 or height < 16:
             raise InvalidInputError(f"video size must be at least 16 x 16 pixels, got {width} x {height}")
         self.params = params
-        self.model = compile_model(params)  # what drawing needs: a model and its data, no simulator
+        # what drawing needs: a model (the scene dressed for a software rasterizer) and its data
+        self.model = studio_model(params)
         self.data = mujoco.MjData(self.model)
         self._pose = RigPose(self.model)
         self.model.vis.global_.offwidth = max(int(self.model.vis.global_.offwidth), width)
