@@ -178,10 +178,14 @@ class _Rounds:
     def __init__(self, expander: Expander, workers: int | None, client) -> None:
         self.expander, self.client, self._own = expander, client, None
         if client is None and workers is not None and workers > 1:
+            import dask
             from dask.distributed import Client, LocalCluster
 
-            self._own = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                     dashboard_address=None, silence_logs=logging.ERROR)
+            # without Dask's statistical profiler, which samples the task thread every 10 ms under
+            # the GIL: a cost on expansions driven from Python
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                self._own = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self._own)
         self.remote = None
         self.n_workers = 1

@@ -27,6 +27,7 @@ def connect(scheduler: str | None = None, workers: int | None = None):
     """(client, cluster): a client of the scheduler at ``scheduler``, else of a new LocalCluster
     with ``workers`` single-threaded worker processes (default one per core); cluster is None
     for an external scheduler."""
+    import dask
     from distributed import Client, LocalCluster
 
     if not log.isEnabledFor(logging.INFO):  # Dask's own INFO lines only with -v
@@ -41,8 +42,12 @@ def connect(scheduler: str | None = None, workers: int | None = None):
                                 f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc}); start one with "
                                 "`dask scheduler` or leave --scheduler out for a local cluster") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=logging.ERROR)
+    # without Dask's statistical profiler: it samples the task thread's stack every 10 ms under
+    # the GIL, and the closed loop (Python driving MuJoCo) ran 28 % slower as a task than called
+    # in the same worker process (1.74 s against 1.35 s for two interference runs)
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
