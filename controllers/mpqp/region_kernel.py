@@ -194,14 +194,18 @@ def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragm
         norms[i] = np.sqrt(np.sum(rows[i] * rows[i]))
         if i < k:
             lam_max = max(lam_max, norms[i])
-    absF = np.abs(F)
     for i in range(m):
         if i < k:
             tiny[i] = 1e-10 * max(1.0, lam_max)
-        else:
-            c = kind[i]
-            terms = np.abs(G[c]) @ absF + np.abs(E[c])
-            tiny[i] = 1e-10 * max(1.0, np.sqrt(np.sum(terms * terms)))
+            continue
+        c = kind[i]
+        size = 0.0
+        for t in range(p):
+            term = abs(E[c, t])
+            for j in range(n):
+                term += abs(G[c, j] * F[j, t])
+            size += term * term
+        tiny[i] = 1e-10 * max(1.0, np.sqrt(size))
     keep = np.zeros(m, dtype=np.bool_)
     for i in range(m):
         if norms[i] <= tiny[i]:
