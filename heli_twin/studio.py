@@ -4,8 +4,9 @@ Under OSMesa (llvmpipe) texture sampling costs more than the geometry: with the 
 skybox and the checkered table of ``models/heli3dof/scene.xml`` a bare 640 x 480 frame renders
 at 142 frames/s, without them at 184 (88 against 132 on a loaded machine).  The videos
 therefore draw the table in a flat colour with a grid of thin boxes and two flat walls behind
-it (186 frames/s), which keeps the floor's depth cues.  Only the renderer's model is dressed: the simulated model keeps
-the scene as it is (static geoms cost every physics step), and so does the interactive viewer.
+it (186 frames/s), which keeps the floor's depth cues.  Only the renderer's model is dressed:
+the simulated model keeps the scene as it is (static geoms cost every physics step), and so
+does the interactive viewer.
 """
 
 from __future__ import annotations
