@@ -45,7 +45,7 @@ $(PEERS): $(STAMP)
 	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev,peers]'
 	@touch $@
 
-# make bench                      every subject (under 15 minutes on 2 cores)
+# make bench                      every subject (about 19 minutes on 2 cores)
 # make bench BENCH="mpqp online"  only these (names: python -m benchmarks --help)
 bench: setup $(PEERS)
 	@$(PY) -m benchmarks $(BENCH)
