@@ -157,10 +157,10 @@ def guesses(GHi, HiF, GHiG, GHiF, G, W, E, active, kind, points, rows, tol):  # 
 
 
 @njit(cache=True)
-def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragma: no cover - compiled
-    """The region's unit rows (multiplier rows, then primal rows) after the tiny-row, box and
-    duplicate tests: (empty, rows, rhs, kind)."""
-    q, n = G.shape
+def _raw_rows(G, W, E, F, g, lam_F, lam_g, active):  # pragma: no cover - compiled
+    """The region's rows before any test: multiplier rows (lambda >= 0), then the primal rows
+    of the inactive constraints, as (rows, rhs, kind, m) with the first m rows filled."""
+    q = G.shape[0]
     p = F.shape[1]
     k = active.shape[0]
     in_active = np.zeros(q, dtype=np.bool_)
@@ -182,11 +182,18 @@ def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragm
         rhs[m] = W[c] - gc @ g
         kind[m] = c
         m += 1
-    # a row is constant (its normal round-off) when its norm is below 1e-10 of the size of the
-    # terms it was summed from: for a primal row |G_c| |F| + |E_c|, for multiplier rows the
-    # largest multiplier row (one solve gives them all).  Each kind on its own scale: a nearly
-    # dependent active set has multiplier rows of 1e12 beside primal rows of 1, and one scale
-    # for all would call the primal rows constant and the region empty.
+    return rows, rhs, kind, m
+
+
+@njit(cache=True)
+def _constant_tols(rows, kind, k, m, G, E, F):  # pragma: no cover - compiled
+    """(norms, tiny) of the first m rows: a row is constant (its normal round-off) when its norm
+    is at most tiny, 1e-10 of the size of the terms it was summed from: for a primal row
+    |G_c| |F| + |E_c|, for multiplier rows the largest multiplier row (one solve gives them
+    all).  Each kind on its own scale: a nearly dependent active set has multiplier rows of 1e12
+    beside primal rows of 1, and one scale for all would call the primal rows constant and the
+    region empty."""
+    n, p = F.shape
     norms = np.empty(m)
     tiny = np.empty(m)
     lam_max = 0.0
@@ -206,19 +213,14 @@ def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragm
                 term += abs(G[c, j] * F[j, t])
             size += term * term
         tiny[i] = 1e-10 * max(1.0, np.sqrt(size))
-    keep = np.zeros(m, dtype=np.bool_)
-    for i in range(m):
-        if norms[i] <= tiny[i]:
-            if rhs[i] < -row_tol * scale:
-                return True, rows[:0], rhs[:0], kind[:0]  # 0 <= negative: empty
-            continue
-        rows[i] /= norms[i]
-        rhs[i] /= norms[i]
-        box_max = 0.0  # rows that the parameter box alone satisfies are redundant
-        for j in range(p):
-            box_max += max(rows[i, j] * lb[j], rows[i, j] * ub[j])
-        keep[i] = box_max > rhs[i] + row_tol
-    # duplicates (same normal and offset within 1e-9): keep one, preferring a primal row
+    return norms, tiny
+
+
+@njit(cache=True)
+def _distinct(rows, rhs, kind, keep):  # pragma: no cover - compiled
+    """Which of the rows marked ``keep`` stay once duplicates (same normal and offset within
+    1e-9) are dropped: one of each, a primal row preferred."""
+    m, p = keep.shape[0], rows.shape[1]
     kept = np.zeros(m, dtype=np.bool_)
     for primal_pass in (True, False):
         for i in range(m):
@@ -240,7 +242,29 @@ def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragm
                     break
             if not dup:
                 kept[i] = True
-    idx = np.nonzero(kept)[0]
+    return kept
+
+
+@njit(cache=True)
+def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragma: no cover - compiled
+    """The region's unit rows (multiplier rows, then primal rows) after the constant-row, box and
+    duplicate tests: (empty, rows, rhs, kind)."""
+    p = F.shape[1]
+    rows, rhs, kind, m = _raw_rows(G, W, E, F, g, lam_F, lam_g, active)
+    norms, tiny = _constant_tols(rows, kind, active.shape[0], m, G, E, F)
+    keep = np.zeros(m, dtype=np.bool_)
+    for i in range(m):
+        if norms[i] <= tiny[i]:
+            if rhs[i] < -row_tol * scale:
+                return True, rows[:0], rhs[:0], kind[:0]  # 0 <= negative: empty
+            continue
+        rows[i] /= norms[i]
+        rhs[i] /= norms[i]
+        box_max = 0.0  # rows that the parameter box alone satisfies are redundant
+        for j in range(p):
+            box_max += max(rows[i, j] * lb[j], rows[i, j] * ub[j])
+        keep[i] = box_max > rhs[i] + row_tol
+    idx = np.nonzero(_distinct(rows, rhs, kind, keep))[0]
     return False, rows[idx].copy(), rhs[idx].copy(), kind[idx].copy()
 
 
