@@ -135,8 +135,13 @@ def _is_kkt_point(prob: MPQP, rhs: np.ndarray, work: np.ndarray, u: np.ndarray, 
     """Whether (u, lam), stationary by construction, is a KKT point: multipliers >= 0, every row
     held and the working rows tight, within ``tol`` times the largest right-hand side."""
     lim = tol * max(1.0, float(np.abs(rhs).max()))
-    gu = prob.G @ u
-    return bool((lam.size == 0 or lam.min() >= -lim) and np.max(gu - rhs, initial=-np.inf) <= lim
+    return bool((lam.size == 0 or lam.min() >= -lim) and _holds(prob.G @ u, rhs, work, lim))
+
+
+def _holds(gu: np.ndarray, rhs: np.ndarray, work: np.ndarray, lim: float) -> bool:
+    """Whether G u = ``gu`` holds every row and keeps the working rows tight, within ``lim``
+    (a nearly dependent set's round-off can leave them slack: then it is no KKT point)."""
+    return bool(np.max(gu - rhs, initial=-np.inf) <= lim
                 and (work.size == 0 or np.abs(gu[work] - rhs[work]).max() <= lim))
 
 
@@ -165,11 +170,7 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
         if np.linalg.norm(step) <= 1e-12 * max(1.0, np.linalg.norm(x)):
             if mu.size == 0 or mu.min() >= -1e-12 * max(1.0, np.abs(mu).max()):
                 u, lam = kkt(prob, theta, work)  # exact re-solve on the final set
-                gu = prob.G @ u
-                # feasible, and the set's rows tight (a nearly dependent set's round-off can
-                # leave them slack: then it is no KKT point)
-                if np.max(gu - rhs, initial=-np.inf) > 1e3 * tol or (
-                        work.size and np.abs(gu[work] - rhs[work]).max() > 1e3 * tol):
+                if not _holds(prob.G @ u, rhs, work, 1e3 * tol):
                     return STALLED
                 return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), u, lam)
             work = np.delete(work, int(np.argmin(mu)))
