@@ -3,7 +3,15 @@
 Crossing a facet of a region means solving the QP just beyond it, warm-started
 from the region's own active set; the region explorer does this thousands of
 times on problems of a few variables, where numpy's per-call overhead dominates.
-Status: 0 optimal, 1 infeasible, 2 iteration limit.
+Status: 0 optimal, 1 infeasible, 2 iteration limit or a cycle; the outer iterations taken
+come with it.
+
+On a degenerate point the method can cycle: zero-length steps add and drop the same rows
+forever.  The state after each outer iteration is the working set alone (x and the
+multipliers are re-solved on it), so a working set seen before is a cycle, and the method
+stops there (status 2) instead of running to its iteration limit: on the Ts 0.05 N 5
+regulation law about 1.7 % of the crossings cycle, each of them took 1.5 ms to reach the
+limit of 200 iterations.
 """
 
 from __future__ import annotations
@@ -49,7 +57,7 @@ def gi_solve(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # prag
     try:
         return _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter)
     except Exception:
-        return 2, start.copy(), np.zeros(Hi.shape[0]), np.zeros(0)
+        return 2, start.copy(), np.zeros(Hi.shape[0]), np.zeros(0), 0
 
 
 @njit(cache=True)
@@ -123,6 +131,22 @@ def _insert_sorted(work, k, j):  # pragma: no cover
 
 
 @njit(cache=True)
+def _seen(history, sizes, count, work, k):  # pragma: no cover
+    """Whether ``work[:k]`` (sorted) is one of the ``count`` working sets in ``history``."""
+    for h in range(count):
+        if sizes[h] != k:
+            continue
+        same = True
+        for a in range(k):
+            if history[h, a] != work[a]:
+                same = False
+                break
+        if same:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
     q, n = G.shape
     rhs = W + E @ theta
@@ -134,10 +158,12 @@ def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: n
     in_work = np.zeros(q, dtype=np.bool_)
     for a in range(k):
         in_work[work[a]] = True
-    for _ in range(max_iter):
+    history = np.empty((max_iter, n + 1), dtype=np.int64)  # the working sets after each iteration
+    sizes = np.empty(max_iter, dtype=np.int64)
+    for it in range(max_iter):
         j = _most_violated(G, x, rhs, in_work, tol)
         if j < 0:
-            return 0, work[:k].copy(), x, lam
+            return 0, work[:k].copy(), x, lam, it
         gj = G[j]
         added = False
         for _inner in range(n + q + 1):
@@ -148,7 +174,7 @@ def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: n
                 t2 = (gj @ x - rhs[j]) / -gz
             t1, drop = _dual_ratio(lam, r, k)
             if t1 == np.inf and t2 == np.inf:
-                return 1, work[:k].copy(), x, lam
+                return 1, work[:k].copy(), x, lam, it
             t = min(t1, t2)
             if t2 < np.inf:
                 x = x + t * z
@@ -166,10 +192,12 @@ def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: n
                 lam[a] = lam[a + 1]
             k -= 1
             lam = lam[:k].copy()
-        if not added:
-            return 2, work[:k].copy(), x, lam
+        if not added or _seen(history, sizes, it, work, k):
+            return 2, work[:k].copy(), x, lam, it + 1
+        history[it, :k] = work[:k]
+        sizes[it] = k
         x, lam = _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k)
         for a in range(k):
             if lam[a] < 0.0 and lam[a] > -1e-9:
                 lam[a] = 0.0
-    return 2, work[:k].copy(), x, lam
+    return 2, work[:k].copy(), x, lam, max_iter

@@ -4,10 +4,11 @@
 the neighbour's active set is guessed combinatorially (a multiplier that vanishes leaves
 the set, a constraint that becomes tight joins it: :func:`region_kernel.guesses`) and
 accepted when an exact KKT check says it is optimal just across the facet; otherwise the
-QP there is solved exactly (a compiled dual active-set method warm-started from the
-region's set, then proxsuite with an exact polish).  Its result depends on the active set
-alone (the ray directions are fixed per solve), so the walk finds the same partition in any
-order, on any number of processes.
+QP there is solved exactly: a compiled dual active-set method warm-started from the
+region's set; where it cycles, DAQP's answer made exact; where DAQP finds no optimum,
+proxsuite's with an exact polish (which also confirms infeasibility by an LP).  Its result
+depends on the active set alone (the ray directions are fixed per solve), so the walk finds
+the same partition in any order, on any number of processes.
 """
 
 from __future__ import annotations
@@ -97,8 +98,10 @@ class Expander:
         """The optimal active set at ``point`` by an exact QP solve, into ``out``."""
         out.stats["qp_solves"] += 1
         res = dual_active_set(self.prob, point, start)
-        if res.status is QPStatus.STALLED:
-            res = self.oracle.solve(point)  # proxsuite guess + exact polish
+        if res.status is QPStatus.STALLED:  # a cycle: DAQP's guess, made exact
+            res = self.oracle.solve_daqp(point)
+        if res.status is QPStatus.STALLED:  # DAQP found no optimum: proxsuite's guess + a polish
+            res = self.oracle.solve(point)
         if res.status is QPStatus.STALLED:
             out.stalled.append(point)
         elif res.status is QPStatus.INFEASIBLE:

@@ -172,7 +172,12 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
                 u, lam = kkt(prob, theta, work)  # exact re-solve on the final set
                 if not _holds(prob.G @ u, rhs, work, 1e3 * tol):
                     return STALLED
-                return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), u, lam)
+                if lam.size == 0 or lam.min() >= -1e-12 * max(1.0, np.abs(lam).max()):
+                    return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), u, lam)
+                # x was off the working rows by the guess's tolerance, and on a nearly dependent
+                # set that error moved the multipliers by far more: go on from the exact point
+                x = u
+                continue
             work = np.delete(work, int(np.argmin(mu)))
             continue
         rate = prob.G @ step
@@ -201,7 +206,7 @@ def dual_active_set(prob: MPQP, theta: np.ndarray, start: tuple[int, ...], max_i
     STALLED on the iteration limit.  (tests/controllers/reference_qp.py holds the same
     method in plain Python, the tests' reference.)
     """
-    status, work, x, lam = gi_solve(prob.H_inv, prob.G, prob.GHi, prob.GHiG, prob.GHiF, prob.HiF,
+    status, work, x, lam, _ = gi_solve(prob.H_inv, prob.G, prob.GHi, prob.GHiG, prob.GHiF, prob.HiF,
                                     prob.W, prob.E, np.ascontiguousarray(theta, dtype=float),
                                     np.asarray(start, dtype=np.int64), max_iter)
     if status == 1:

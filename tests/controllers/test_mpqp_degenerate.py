@@ -5,7 +5,8 @@ import numpy as np
 import proxsuite
 import pytest
 
-from controllers.mpqp.qp import QPOracle, polish
+from controllers.mpqp.dual_kernel import gi_solve
+from controllers.mpqp.qp import QPOracle, QPStatus, dual_active_set, polish
 from controllers.mpqp.region import RADIUS_TOL, build_region, ray_directions
 from heli_twin.problems import regulation_spec
 from tests.controllers.conftest import exact
@@ -19,6 +20,19 @@ STALL_POINTS = [
       0.23411710097659869, 0.7827481158228594],
     [-0.4475122706690711, 0.07589146976144538, 4.216762973663599, -0.3043403457865293,
       0.6789266664319388, -0.7802218973112233],
+]
+#: a crossing where the compiled dual method cycles (point, the region's active set it starts from)
+CYCLE = ([-3.4788226970918832e-12, 0.8945636170745975, 6.269439799470273, -2.3442038301376182e-12,
+          -0.3379528044645776, 0.12054461450735723], (36, 48, 69, 70, 72))
+#: points where the polish, started off the working rows by proxsuite's tolerance, used to stop on
+#: a nearly dependent set whose exact multipliers are negative (-0.10, -1.9e-4, -0.059)
+NEGATIVE_MULTIPLIER_POINTS = [
+    [-0.46099786661542214, 0.8842098575800308, 6.269465627534511, -0.3033362847647234,
+     0.05014704451172001, 0.12024520856847785],
+    [0.4486266093077917, -0.07671002077559001, -2.6390520656662186, 0.4146280302482547,
+     0.5029820407505559, 0.7828953986175269],
+    [0.43911165186700274, 0.006113012179978684, -4.586819386936823, 0.4559996254481851,
+     -0.4244162875662533, 0.7853855258042974],
 ]
 #: nearly dependent active sets (multiplier rows of 1e5 to 1e11 beside primal rows of order 1)
 NEAR_DEPENDENT = [(3, 6, 10, 25, 68, 73), (0, 5, 24, 36, 48, 62, 69, 70, 74)]
@@ -60,3 +74,33 @@ def test_daqp_settles_points_where_the_polish_stalls(core):
         assert res.optimal
         assert np.abs(res.u - exact(core, theta)).max() < 1e-7
         assert res.lam.min() >= -1e-9
+
+
+def test_the_dual_method_stops_at_a_cycle_and_daqp_settles_it(core):
+    """A working set seen before is a cycle (the state after an outer iteration is the set
+    alone): the method stops there, not at its iteration limit, and DAQP settles the point."""
+    theta, start = np.array(CYCLE[0]), np.asarray(CYCLE[1], dtype=np.int64)
+    args = (core.H_inv, core.G, core.GHi, core.GHiG, core.GHiF, core.HiF, core.W, core.E, theta, start)
+    status, _, _, _, iterations = gi_solve(*args, 200)
+    assert status == 2
+    assert iterations < 20  # the limit was 200
+    assert gi_solve(*args, 10_000)[0] == 2  # no longer limit settles it: a true cycle
+    assert dual_active_set(core, theta, CYCLE[1]).status is QPStatus.STALLED
+    res = QPOracle(core).solve_daqp(theta)
+    assert res.optimal
+    u = exact(core, theta)
+    assert np.abs(res.u - u).max() < 1e-6
+    assert res.lam.min() >= -1e-12
+
+
+def test_the_polish_ends_only_on_nonnegative_exact_multipliers(core):
+    oracle = QPOracle(core)
+    for theta in NEGATIVE_MULTIPLIER_POINTS:
+        theta = np.array(theta)
+        res = oracle.solve(theta)
+        assert res.optimal
+        assert res.lam.min() >= -1e-12 * max(1.0, np.abs(res.lam).max())
+        # the same optimum as DAQP's, made exact
+        other = oracle.solve_daqp(theta)
+        assert other.optimal
+        assert np.abs(res.u - other.u).max() < 1e-9
