@@ -17,14 +17,12 @@ still uncovered then is reported in ``info["unresolved"]``.
 from __future__ import annotations
 
 import logging
-import pickle
 import time
 from dataclasses import replace
 
 import numpy as np
 
 from controllers.errors import InfeasibleProblemError, RegionLimitError, SolveLimitError, SolverError
-from controllers.mpqp import transport
 from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
@@ -70,7 +68,6 @@ def _start_point(prob: MPQP) -> np.ndarray:
     return center[prob.n:]
 
 
-MIN_CHUNK, MAX_CHUNK = 16, 512  #: active sets per task of the pipelined walk on a cluster
 PROBES = 8  #: QPs solved around an uncovered stalled point
 INFEASIBLE_TOL = 1e-12  #: least constraint violation (unit rows) above which a point is infeasible
 
@@ -81,8 +78,11 @@ class _Walk:
 
     def __init__(self, expander: Expander, bar) -> None:
         self.expander, self.bar = expander, bar
+        #: the regions in the order found (on a cluster: once the walk is over, in any order)
         self.regions: list[CriticalRegion] = []
-        #: sorted active set -> region index; -1 no region; -2 queued or being expanded
+        self.count = 0  #: regions built
+        #: sorted active set -> its region's number (the order built); -1 no region; -2 queued or
+        #: being expanded
         self.known: dict[tuple[int, ...], int] = {}
         self.next: dict[tuple[int, ...], tuple[tuple[int, ...], list[np.ndarray]]] = {}
         #: guess points that named an active set while its expansion was under way (a pipelined
@@ -118,23 +118,32 @@ class _Walk:
 
     def merge(self, items, results: list[Expansion]) -> None:
         """Record a round's expansions (in their order), then queue their neighbours."""
-        self.merge_parts(items, [res.region for res in results], *flatten(results, self.expander.prob.p))
+        self.merge_parts(items, [res.region is not None for res in results],
+                         *flatten(results, self.expander.prob.p),
+                         regions=[res.region for res in results if res.region is not None])
 
-    def merge_parts(self, items, regions, guesses, guess_points, exact, stalled, stats) -> None:
-        """Record the regions of ``items`` (one per item, None where it built none), then queue
-        the neighbours: ``guesses`` with their ``guess_points``, ``exact`` sets from QPs."""
+    def merge_parts(self, items, built, guesses, guess_points, exact, stalled, stats,
+                    regions: list[CriticalRegion] | None = None) -> None:
+        """Record which of ``items`` built a region (``built``: one flag per item; ``regions``:
+        those regions, in order, or None where they stay on the workers), then queue the
+        neighbours: ``guesses`` with their ``guess_points``, ``exact`` sets from QPs."""
         for name, value in stats.items():
             self.stats[name] += value
-        for (active, _), region in zip(items, regions):
+        found = iter(regions) if regions is not None else None
+        for (active, _), ok in zip(items, built):
             late = self.late.pop(active, None)
-            if region is None:
+            if not ok:
                 self.known[active] = -1
                 self.stats["thin"] += 1
                 if late:  # guesses that named it meanwhile: their QPs, in a retry
                     self.next[active] = (active, late)
-            elif self.known.get(active, -2) < 0:
-                self.known[active] = len(self.regions)
-                self.regions.append(region)
+                continue
+            region = next(found) if found is not None else None
+            if self.known.get(active, -2) < 0:
+                self.known[active] = self.count
+                self.count += 1
+                if region is not None:
+                    self.regions.append(region)
                 if self.bar is not None:
                     self.bar.update(1)
         for active, point in zip(guesses, guess_points):
@@ -161,66 +170,17 @@ class _Walk:
         return out
 
 
-def _expand_chunk(expander: Expander, items) -> list[Expansion]:
-    return [expander.expand(active, points) for active, points in items]
-
-
-def _expand_packed(expander: Expander, items: bytes) -> bytes:
-    """A chunk's expansions on a worker: its active sets in as one pickle (protocol 4, arrays
-    inline: Dask moves one frame instead of one per array), its results out as flat arrays
-    (:mod:`controllers.mpqp.transport`)."""
-    return transport.pack(_expand_chunk(expander, pickle.loads(items)), expander.prob.p)
-
-
 class _Rounds:
-    """Expands the walk's active sets: in rounds on the client, or pipelined on a Dask cluster."""
+    """Expands the walk's active sets: in rounds on the client, or pipelined on a Dask cluster
+    (:mod:`controllers.mpqp.cluster`)."""
 
     def __init__(self, expander: Expander, workers: int | None, client) -> None:
-        self.expander, self.client, self._own = expander, client, None
-        if client is None and workers is not None and workers > 1:
-            import dask
-            from dask.distributed import Client, LocalCluster
-
-            # without Dask's statistical profiler, which samples the task thread every 10 ms under
-            # the GIL: a cost on expansions driven from Python
-            with dask.config.set({"distributed.worker.profile.enabled": False}):
-                self._own = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, silence_logs=logging.ERROR)
-            self.client = Client(self._own)
+        self.expander = expander
         self.remote = None
-        self.n_workers = 1
-        if self.client is not None:
-            self.n_workers = max(1, len(self.client.scheduler_info()["workers"]))
-            # a key of its own (hash=False): the same problem solved again on this client must not
-            # share the key of the last solve's copy, which Dask drops when that solve lets it go
-            self.remote = self.client.scatter(expander, broadcast=True, hash=False)
+        if client is not None or (workers is not None and workers > 1):
+            from controllers.mpqp.cluster import Cluster
 
-    def pipeline(self, walk: _Walk, check) -> None:
-        """Walk on the cluster until nothing is left to expand, without rounds: whenever a task
-        comes back its results are merged and the active sets found so far go out at once, so
-        that the workers never wait for the slowest task of a round or for the client."""
-        from dask.distributed import as_completed
-
-        done = as_completed()
-        sent: dict = {}
-
-        def submit() -> None:
-            items = walk.take_round()
-            size = int(np.clip(len(items) // (2 * self.n_workers) + 1, MIN_CHUNK, MAX_CHUNK))
-            for a in range(0, len(items), size):
-                part = items[a:a + size]
-                future = self.client.submit(_expand_packed, self.remote, pickle.dumps(part, protocol=4),
-                                            pure=False)
-                sent[future.key] = part
-                done.add(future)
-
-        submit()
-        for future in done:
-            part = sent.pop(future.key)
-            walk.merge_parts(part, *transport.unpack(future.result()))
-            check(0)
-            if walk.next and (len(sent) < 2 * self.n_workers or len(walk.next) >= MAX_CHUNK):
-                submit()
+            self.remote = Cluster(expander, workers, client)
 
     def expand(self, items, check) -> list[Expansion]:
         """A round's expansions on the client; ``check(k)`` raises when k more regions break a
@@ -234,9 +194,8 @@ class _Rounds:
         return out
 
     def close(self) -> None:
-        if self._own is not None:
-            self.client.close()
-            self._own.close()
+        if self.remote is not None:
+            self.remote.close()
 
 
 def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
@@ -288,7 +247,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
 def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,
                  time_limit_s: float | None) -> None:
     def check(new: int) -> None:
-        found = len(walk.regions) + new
+        found = walk.count + new
         if found > max_regions:
             raise RegionLimitError(f"the partition has more than max_regions={max_regions} regions; "
                                    "raise the limit (or shorten the horizon)")
@@ -297,7 +256,8 @@ def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,
                                   f"{found} regions found; raise the limit (or shorten the horizon)")
 
     if rounds.remote is not None:
-        rounds.pipeline(walk, check)
+        rounds.remote.pipeline(walk, check)
+        rounds.remote.gather(walk)
         return
     while walk.next:
         check(0)

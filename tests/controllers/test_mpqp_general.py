@@ -259,3 +259,27 @@ def test_the_same_problem_solved_twice_on_one_dask_client():
         for _ in range(3):
             again = solve(prob, progress=False, client=client)
             assert np.array_equal(again.A, first.A) and np.array_equal(again.g, first.g)
+        # the regions wait on the workers until the walk ends; nothing of these solves stays there
+        assert sum(client.run(lambda: len(__import__("controllers.mpqp.cluster").mpqp.cluster._STORE)).values()) == 0
+        _lost_regions_are_built_again(prob.core().row_scaled(), client)
+
+
+def _lost_regions_are_built_again(core, client):
+    """A region whose worker was lost before the walk ended (here: a region no worker holds) is
+    built again on the client, the same region."""
+    from controllers.mpqp.cluster import Cluster
+    from controllers.mpqp.expand import Expander
+    from controllers.mpqp.solver import _Walk
+
+    expander = Expander(core, ray_directions(core.p, np.random.default_rng(0)), 1e-7)
+    sol = solve(core, progress=False)
+    active = tuple(int(k) for k in sol.active[0, :sol.active_len[0]])
+    walk = _Walk(expander, None)
+    walk.known[active], walk.count = 0, 1
+    cluster = Cluster(expander, None, client)
+    try:
+        cluster.gather(walk)
+    finally:
+        cluster.close()
+    assert len(walk.regions) == 1 and walk.regions[0].active == active
+    assert np.array_equal(walk.regions[0].A, build_region(core, active, expander.dirs).A)
