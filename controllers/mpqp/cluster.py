@@ -14,39 +14,67 @@ from __future__ import annotations
 
 import logging
 import uuid
+from dataclasses import replace
 
 import numpy as np
 
 from controllers.mpqp import transport
-from controllers.mpqp.expand import Expander
+from controllers.mpqp.expand import Expander, Expansion
 from controllers.mpqp.region import build_region
 
 MIN_CHUNK, MAX_CHUNK = 256, 2048  #: active sets per task
 
 #: Dask settings of the solver's own LocalCluster, whose scheduler shares the client's process and
-#: whose workers share the machine: no statistical profiler (it samples the task thread every
-#: 10 ms under the GIL), no work stealing (tasks have no data to move: the scheduler places each
-#: on the least busy worker), and the event-loop tick and memory monitor at 1 s instead of
-#: 20 ms and 100 ms
+#: whose workers share the machine:
+#: - no statistical profiler (it samples the task thread every 10 ms under the GIL);
+#: - no work stealing (tasks have no data to move: the scheduler places each on the least busy
+#:   worker);
+#: - the event-loop tick and the memory monitor at 1 s instead of 20 ms and 100 ms;
+#: - the workers' environment without MALLOC_TRIM_THRESHOLD_=65536: an expansion allocates and
+#:   frees small arrays by the thousand, and a heap trimmed back at every 64 KiB cost the
+#:   workers 8-10 % of their CPU on the Ts 0.05 N 5 law (single-threaded BLAS stays).
 QUIET = {"distributed.worker.profile.enabled": False, "distributed.scheduler.work-stealing": False,
-         "distributed.admin.tick.interval": "1s", "distributed.worker.memory.monitor-interval": "1s"}
+         "distributed.admin.tick.interval": "1s", "distributed.worker.memory.monitor-interval": "1s",
+         "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                                                 "OPENBLAS_NUM_THREADS": 1}}
 
 #: on a worker: solve token -> the packed regions its tasks built (taken by :func:`_take`)
 _STORE: dict[str, list[bytes]] = {}
 
 
+#: on a worker: solve token -> (the active sets it was given to expand, those that built a region)
+_SEEN: dict[str, tuple[set, set]] = {}
+
+
 def _expand_task(expander: Expander, token: str, items: bytes) -> bytes:
     """A chunk's expansions on a worker: its regions into the store, the rest back."""
     p, dtype = expander.prob.p, transport.member_dtype(expander.prob.q)
-    results = [expander.expand(active, points) for active, points in transport.unpack_items(items)]
+    items = transport.unpack_items(items)
+    results = [expander.expand(active, points) for active, points in items]
     regions = [res.region for res in results if res.region is not None]
     if regions:
         _STORE.setdefault(token, []).append(transport.pack_regions(regions, p, dtype))
-    return transport.pack(results, p, dtype)
+    asked, built = _SEEN.setdefault(token, (set(), set()))
+    asked.update(active for active, _ in items)
+    built.update(region.active for region in regions)
+    return transport.pack([_unseen(res, asked, built) for res in results], p, dtype)
+
+
+def _unseen(res: Expansion, asked: set, built: set) -> Expansion:
+    """``res`` without what the walk would do nothing with, as far as this worker knows: a solved
+    active set that was expanded already (or is being expanded), a guess whose set built a
+    region.  (A guess of a set that built none stays: its point is a retry.)  On the Ts 0.05 N 5
+    law about 90 % of the sets a region's neighbours name are known to the walk by then."""
+    keep = [i for i, g in enumerate(res.guesses) if g not in built]
+    if len(keep) < len(res.guesses):
+        res = replace(res, guesses=[res.guesses[i] for i in keep], guess_points=res.guess_points[keep])
+    return replace(res, exact=[e for e in res.exact if e not in asked])
 
 
 def _take(token: str) -> list[bytes]:
-    """The regions this worker built for the solve ``token`` (the store lets them go)."""
+    """The regions this worker built for the solve ``token`` (the store and the worker's record
+    of the solve let them go)."""
+    _SEEN.pop(token, None)
     return _STORE.pop(token, [])
 
 
