@@ -32,6 +32,39 @@ def _sub(M, idx, k):  # pragma: no cover
 
 
 @njit(cache=True)
+def _spd_solve(S, b):  # pragma: no cover
+    """x with S x = b for a symmetric positive definite S (k x k, k of a working set: a few
+    rows), by Cholesky in place of LAPACK's LU: no pivoting, no call, no workspace.  Raises on
+    a pivot <= 0 (a numerically dependent working set), as LU does on a singular matrix."""
+    k = S.shape[0]
+    L = np.zeros((k, k))
+    for j in range(k):
+        d = S[j, j]
+        for t in range(j):
+            d -= L[j, t] * L[j, t]
+        if not d > 0.0:
+            raise ValueError("dependent working set")
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, k):
+            v = S[i, j]
+            for t in range(j):
+                v -= L[i, t] * L[j, t]
+            L[i, j] = v / L[j, j]
+    x = b.copy()
+    for i in range(k):
+        v = x[i]
+        for t in range(i):
+            v -= L[i, t] * x[t]
+        x[i] = v / L[i, i]
+    for i in range(k - 1, -1, -1):
+        v = x[i]
+        for t in range(i + 1, k):
+            v -= L[t, i] * x[t]
+        x[i] = v / L[i, i]
+    return x
+
+
+@njit(cache=True)
 def _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k):  # pragma: no cover
     n = Hi.shape[0]
     x = -(HiF @ theta)
@@ -43,7 +76,7 @@ def _kkt(Hi, G, GHiG, GHiF, HiF, W, E, theta, work, k):  # pragma: no cover
     for a in range(k):
         r = work[a]
         rhs[a] = W[r] + (E[r] + GHiF[r]) @ theta
-    lam = -np.linalg.solve(S, rhs)  # S is positive definite for independent rows
+    lam = -_spd_solve(S, rhs)  # S is positive definite for independent rows
     gt = np.zeros(n)
     for a in range(k):
         gt += G[work[a]] * lam[a]
@@ -108,7 +141,7 @@ def _direction(Hi, G, GHi, GHiG, work, k, gj):  # pragma: no cover
     b = np.empty(k)
     for a in range(k):
         b[a] = GHi[work[a]] @ gj
-    r = np.linalg.solve(S, b)
+    r = _spd_solve(S, b)
     v = gj.copy()
     for a in range(k):
         v -= G[work[a]] * r[a]

@@ -81,20 +81,20 @@ class Expander:
         prob = self.prob
         points = region.facet_points + self.step * region.A
         rows = np.nonzero(np.all((points >= prob.theta_lb) & (points <= prob.theta_ub), axis=1))[0]
+        members = np.asarray(region.active, dtype=np.int64)
         sets, ok = region_kernel.guesses(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E,
-                                         np.asarray(region.active, dtype=np.int64), region.kind, points, rows,
-                                         GUESS_TOL)
+                                         members, region.kind, points, rows, GUESS_TOL)
         for r, row in enumerate(rows):
             if ok[r]:
                 out.guesses.append(tuple(int(a) for a in sets[r] if a >= 0))
             else:
-                self._solve_at(points[row], region.active, out)
+                self._solve_at(points[row], members, out)
         out.guess_points = points[rows[ok]]
         out.stats["guess_ok"] += len(out.guesses)
         return out
 
 
-    def _solve_at(self, point: np.ndarray, start: tuple[int, ...], out: Expansion) -> None:
+    def _solve_at(self, point: np.ndarray, start, out: Expansion) -> None:
         """The optimal active set at ``point`` by an exact QP solve, into ``out``."""
         out.stats["qp_solves"] += 1
         res = dual_active_set(self.prob, point, start)
