@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import uuid
-from dataclasses import replace
 
 import numpy as np
 
@@ -61,14 +60,15 @@ def _expand_task(expander: Expander, token: str, items: bytes) -> bytes:
 
 
 def _unseen(res: Expansion, asked: set, built: set) -> Expansion:
-    """``res`` without what the walk would do nothing with, as far as this worker knows: a solved
-    active set that was expanded already (or is being expanded), a guess whose set built a
-    region.  (A guess of a set that built none stays: its point is a retry.)  On the Ts 0.05 N 5
-    law about 90 % of the sets a region's neighbours name are known to the walk by then."""
+    """``res`` (changed in place) without what the walk would do nothing with, as far as this
+    worker knows: a solved active set that was expanded already (or is being expanded), a guess
+    whose set built a region.  (A guess of a set that built none stays: its point is a retry.)
+    On the Ts 0.05 N 5 law, 2 workers: a quarter of the guesses and a third of the solved sets."""
     keep = [i for i, g in enumerate(res.guesses) if g not in built]
     if len(keep) < len(res.guesses):
-        res = replace(res, guesses=[res.guesses[i] for i in keep], guess_points=res.guess_points[keep])
-    return replace(res, exact=[e for e in res.exact if e not in asked])
+        res.guesses, res.guess_points = [res.guesses[i] for i in keep], res.guess_points[keep]
+    res.exact = [e for e in res.exact if e not in asked]
+    return res
 
 
 def _take(token: str) -> list[bytes]:

@@ -84,11 +84,10 @@ class Expander:
         members = np.asarray(region.active, dtype=np.int64)
         sets, ok = region_kernel.guesses(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E,
                                          members, region.kind, points, rows, GUESS_TOL)
-        for r, row in enumerate(rows):
-            if ok[r]:
-                out.guesses.append(tuple(int(a) for a in sets[r] if a >= 0))
-            else:
-                self._solve_at(points[row], members, out)
+        for row in rows[~ok].tolist():
+            self._solve_at(points[row], members, out)
+        good = sets[ok]  # each row sorted, padded with -1 at the end
+        out.guesses = [tuple(g[:n]) for g, n in zip(good.tolist(), (good >= 0).sum(axis=1).tolist())]
         out.guess_points = points[rows[ok]]
         out.stats["guess_ok"] += len(out.guesses)
         return out

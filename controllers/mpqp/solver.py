@@ -146,10 +146,13 @@ class _Walk:
                     self.regions.append(region)
                 if self.bar is not None:
                     self.bar.update(1)
+        known, queue = self.known, self.queue
         for active, point in zip(guesses, guess_points):
-            self.queue(active, point)
+            if known.get(active, -1) < 0:  # most name a region known already: no call for those
+                queue(active, point)
         for active in exact:
-            self.queue(active)
+            if known.get(active, -1) < 0:
+                queue(active)
         self.stalled.extend(stalled)
 
     def uncovered(self, tol: float = ROW_TOL) -> list[np.ndarray]:
