@@ -17,7 +17,7 @@ import uuid
 
 import numpy as np
 
-from controllers.mpqp import transport
+from controllers.mpqp import partition, transport
 from controllers.mpqp.expand import Expander, Expansion
 from controllers.mpqp.region import build_region
 
@@ -127,23 +127,23 @@ class Cluster:
                 submit()
 
     def gather(self, walk) -> None:
-        """Bring the regions the workers built since the last call into ``walk.regions``; build
-        again on the client any that a lost worker took with it."""
+        """Bring the regions the workers built since the last call into ``walk.batches`` (flat
+        arrays); build again on the client any that a lost worker took with it."""
+        prob = self.expander.prob
         workers = list(self.client.scheduler_info()["workers"])
         futures = [self.client.submit(_take, self.token, workers=[w], allow_other_workers=False, pure=False)
                    for w in workers]
-        have = {reg.active for reg in walk.regions}
         for blobs in self.client.gather(futures, direct=True):
-            for blob in blobs:
-                for region in transport.unpack_regions(blob):
-                    if region.active not in have:
-                        have.add(region.active)
-                        walk.regions.append(region)
-        if len(have) < walk.count:  # a worker was lost with its regions
-            prob, dirs = self.expander.prob, self.expander.dirs
+            walk.batches.extend(partition.from_packed(transport.unpack_regions(blob), prob.n, prob.p)
+                                for blob in blobs)
+        found = len(walk.regions) + sum(len(batch["radius"]) for batch in walk.batches)
+        if found < walk.count:  # a worker was lost with its regions
+            have = {reg.active for reg in walk.regions}
+            for batch in walk.batches:
+                have.update(partition.active_sets(batch))
             for active, state in walk.known.items():
                 if state >= 0 and active not in have:
-                    walk.regions.append(build_region(prob, active, dirs))
+                    walk.regions.append(build_region(prob, active, self.expander.dirs))
 
     def close(self) -> None:
         if self._own is not None:

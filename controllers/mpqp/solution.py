@@ -16,6 +16,7 @@ import numpy as np
 
 from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.mpqp import artifact
+from controllers.mpqp.partition import from_objects
 from controllers.mpqp.problem import MPQP, OPTIONAL
 from controllers.mpqp.region import CriticalRegion
 
@@ -44,24 +45,7 @@ class ExplicitSolution:
 
     @staticmethod
     def _flatten(prob: MPQP, regions: list[CriticalRegion]) -> dict[str, np.ndarray]:
-        n, p = prob.n, prob.p
-        counts = [r.A.shape[0] for r in regions]
-        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        width = max([len(r.active) for r in regions], default=0)
-        active = np.full((len(regions), max(width, 1)), -1, dtype=np.int64)
-        for i, r in enumerate(regions):
-            active[i, :len(r.active)] = r.active
-        return {
-            "A": np.vstack([r.A for r in regions]) if regions else np.zeros((0, p)),
-            "b": np.concatenate([r.b for r in regions]) if regions else np.zeros(0),
-            "offsets": offsets,
-            "F": np.array([r.F for r in regions]).reshape(len(regions), n, p),
-            "g": np.array([r.g for r in regions]).reshape(len(regions), n),
-            "active": active,
-            "active_len": np.array([len(r.active) for r in regions], dtype=np.int64),
-            "center": np.array([r.center for r in regions]).reshape(len(regions), p),
-            "radius": np.array([r.radius for r in regions], dtype=float),
-        }
+        return from_objects(regions, prob.n, prob.p)
 
     # --- queries ---------------------------------------------------------------------------
     def __len__(self) -> int:

@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import replace
 
 import numpy as np
 
 from controllers.errors import InfeasibleProblemError, RegionLimitError, SolveLimitError, SolverError
+from controllers.mpqp import partition
 from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
@@ -78,8 +78,10 @@ class _Walk:
 
     def __init__(self, expander: Expander, bar) -> None:
         self.expander, self.bar = expander, bar
-        #: the regions in the order found (on a cluster: once the walk is over, in any order)
+        #: the regions in the order found; on a cluster, ``batches`` instead (flat arrays of
+        #: :mod:`controllers.mpqp.partition`, in any order, once the walk is over)
         self.regions: list[CriticalRegion] = []
+        self.batches: list[dict[str, np.ndarray]] = []
         self.count = 0  #: regions built
         #: sorted active set -> its region's number (the order built); -1 no region; -2 queued or
         #: being expanded
@@ -155,6 +157,12 @@ class _Walk:
                 queue(active)
         self.stalled.extend(stalled)
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every region found, as the flat arrays of :mod:`controllers.mpqp.partition`."""
+        prob = self.expander.prob
+        return partition.concat([partition.from_objects(self.regions, prob.n, prob.p)] + self.batches,
+                                prob.n, prob.p)
+
     def uncovered(self, tol: float = ROW_TOL) -> list[np.ndarray]:
         """The stalled points that are feasible (an LP says so) and that no region found holds:
         the holes the partition may have.  A stalled point outside the feasible set is an edge
@@ -162,9 +170,8 @@ class _Walk:
         if not self.stalled:
             return []
         prob = self.expander.prob
-        A = np.vstack([r.A for r in self.regions])
-        b = np.concatenate([r.b for r in self.regions])
-        ends = np.cumsum([r.A.shape[0] for r in self.regions])
+        found = self.arrays()
+        A, b, ends = found["A"], found["b"], found["offsets"][1:]
         out = []
         for point in self.stalled:
             worst = np.maximum.reduceat(A @ point - b, np.concatenate([[0], ends[:-1]]))
@@ -233,18 +240,19 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
         if rounds is not None:
             rounds.close()
     elapsed = time.perf_counter() - t0
-    walk.stats["regions"] = len(walk.regions)
+    # one canonical order (by active set), so that serial and parallel walks give the same arrays
+    arrays = partition.canonical(walk.arrays())
+    walk.stats["regions"] = len(arrays["radius"])
     walk.stats["stalled"] = len(walk.stalled)
     holes = walk.uncovered()
     walk.stats["unresolved"] = len(holes)
-    log.info("mpQP: %d regions in %.2f s (%s)", len(walk.regions), elapsed, walk.stats)
-    # one canonical order (by active set), so that serial and parallel walks give the same arrays
-    regions = sorted(walk.regions, key=lambda r: r.active)
+    log.info("mpQP: %d regions in %.2f s (%s)", walk.stats["regions"], elapsed, walk.stats)
     if original.reduction is not None:  # laws in the core's variables -> laws in U
-        back = original.reduction.law
-        regions = [replace(r, F=law[0], g=law[1]) for r in regions for law in [back(r.F, r.g)]]
-    return ExplicitSolution(original, regions, info={"solve_time_s": elapsed, **walk.stats,
-                                                     "unresolved_at": [h.tolist() for h in holes]})
+        red = original.reduction
+        arrays["F"] = red.T @ arrays["F"] + red.V
+        arrays["g"] = arrays["g"] @ red.T.T + red.t0
+    return ExplicitSolution(original, arrays=arrays, info={"solve_time_s": elapsed, **walk.stats,
+                                                           "unresolved_at": [h.tolist() for h in holes]})
 
 
 def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,

@@ -103,12 +103,6 @@ def pack_regions(regions: list[CriticalRegion], p: int, dtype) -> bytes:
     return pickle.dumps(arrays, protocol=4)
 
 
-def unpack_regions(blob: bytes) -> list[CriticalRegion]:
-    """:func:`pack_regions`' regions, as views of its arrays (no multipliers)."""
-    arrays = pickle.loads(blob)
-    sets = _unsets(arrays["sets"], arrays["offsets"])
-    ends = np.cumsum(arrays["rows"]).tolist()
-    A, b, F, g, center, radius = (arrays[k] for k in ("A", "b", "F", "g", "center", "radius"))
-    return [CriticalRegion(active=sets[k], A=A[lo:hi], b=b[lo:hi], F=F[k], g=g[k], lam_F=_NONE, lam_g=_NONE,
-                           center=center[k], radius=float(radius[k]), kind=_NONE)
-            for k, (lo, hi) in enumerate(zip([0] + ends[:-1], ends))]
+def unpack_regions(blob: bytes) -> dict[str, np.ndarray]:
+    """:func:`pack_regions`' arrays (for :func:`controllers.mpqp.partition.from_packed`)."""
+    return pickle.loads(blob)

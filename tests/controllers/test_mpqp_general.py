@@ -260,8 +260,15 @@ def test_the_same_problem_solved_twice_on_one_dask_client():
             again = solve(prob, progress=False, client=client)
             assert np.array_equal(again.A, first.A) and np.array_equal(again.g, first.g)
         # the regions wait on the workers until the walk ends; nothing of these solves stays there
-        assert sum(client.run(lambda: len(__import__("controllers.mpqp.cluster").mpqp.cluster._STORE)).values()) == 0
+        assert sum(client.run(_stored).values()) == 0
         _lost_regions_are_built_again(prob.core().row_scaled(), client)
+
+
+def _stored() -> int:
+    """On a worker: how many solves have regions waiting in its store."""
+    from controllers.mpqp import cluster
+
+    return len(cluster._STORE) + len(cluster._SEEN)
 
 
 def _lost_regions_are_built_again(core, client):
@@ -281,5 +288,5 @@ def _lost_regions_are_built_again(core, client):
         cluster.gather(walk)
     finally:
         cluster.close()
-    assert len(walk.regions) == 1 and walk.regions[0].active == active
+    assert len(walk.regions) == 1 and walk.regions[0].active == active and walk.batches == []
     assert np.array_equal(walk.regions[0].A, build_region(core, active, expander.dirs).A)
