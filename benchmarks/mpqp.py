@@ -40,9 +40,12 @@ def main_large() -> None:
     solve(regulation_spec().condense(), progress=False)  # load the compiled kernels first
     base = None
     for name, prob in large_problems():
-        t0 = time.perf_counter()
-        sol = solve(prob, progress=False)
-        elapsed = time.perf_counter() - t0
+        times = []
+        for _ in range(5 if base is None else 1):  # the N=2 law takes 0.5 s: its median of 5
+            t0 = time.perf_counter()
+            sol = solve(prob, progress=False)
+            times.append(time.perf_counter() - t0)
+        elapsed = float(np.median(times))
         per = elapsed / len(sol) * 1e3
         base = base or per
         print(f"{name}: ours {len(sol)} regions in {elapsed:.1f} s = {per:.3f} ms per region "

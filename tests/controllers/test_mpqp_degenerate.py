@@ -104,3 +104,40 @@ def test_the_polish_ends_only_on_nonnegative_exact_multipliers(core):
         other = oracle.solve_daqp(theta)
         assert other.optimal
         assert np.abs(res.u - other.u).max() < 1e-9
+
+
+def test_the_bounding_box_test_keeps_every_facet(core):
+    """On this law a region has some 60 candidate rows, and the rows its facets' bounding box
+    keeps strictly satisfied are dropped before Clarkson's LPs: the facets stay those HiGHS finds,
+    row by row."""
+    from controllers.mpqp import region_kernel
+    from controllers.mpqp.lp import Polytope
+    from controllers.mpqp.region import ROW_TOL
+
+    rng = np.random.default_rng(3)
+    oracle = QPOracle(core)
+    dirs = ray_directions(core.p, np.random.default_rng(0))
+    lb, ub = core.theta_lb, core.theta_ub
+    scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
+    checked = 0
+    while checked < 8:
+        res = oracle.solve(rng.uniform(lb, ub))
+        if not res.optimal:
+            continue
+        active = np.asarray(sorted(res.active), dtype=np.int64)
+        _, F, g, lam_F, lam_g = region_kernel._law(core.GHi, core.HiF, core.GHiG, core.GHiF, core.W, core.E,
+                                                   active)
+        empty, rows, rhs, _ = region_kernel._rows(core.G, core.W, core.E, F, g, lam_F, lam_g, active, lb, ub,
+                                                  ROW_TOL, scale)
+        region = build_region(core, tuple(active), dirs)
+        if empty or region is None or rows.shape[0] <= region_kernel.BOX_PRUNE_ROWS * core.p + 12:
+            continue
+        poly = Polytope(rows, rhs, lb, ub)
+        facets = []
+        for i in range(rows.shape[0]):
+            top = poly.maximize(rows[i], relax_row=i, relax_by=1.0)
+            if top is not None and rows[i] @ top[1] > rhs[i] + 1e-7:
+                facets.append(i)
+        assert len(facets) == region.A.shape[0]
+        assert np.abs(rows[facets][:, None, :] - region.A[None]).max(axis=2).min(axis=1).max() < 1e-12
+        checked += 1
