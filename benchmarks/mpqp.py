@@ -28,12 +28,15 @@ def problems():
 
 
 def large_problems():
-    """The two large laws (``make bench BENCH=mpqp_large``, about 10 minutes here): ours only, as
+    """The two large laws (``make bench BENCH=mpqp_large``, about 6 minutes here): ours only, as
     time per region beside the N=2 law's (PPOPT found nothing within 180 s on either earlier),
     then the last one again on 2 Dask workers."""
     yield "tracking Ts=0.5 N=2", tracking_spec().condense()
     yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense()
     yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense()
+
+
+PARALLEL_PAIRS = 2  #: interleaved serial / parallel solves of the largest law (the machine drifts)
 
 
 def main_large() -> None:
@@ -51,13 +54,22 @@ def main_large() -> None:
         print(f"{name}: ours {len(sol)} regions in {elapsed:.1f} s = {per:.3f} ms per region "
               f"({per / base:.2f}x the N=2 law's, same run); stalled crossings {sol.info['stalled']}, "
               f"unresolved {sol.info['unresolved']}", flush=True)
-    t0 = time.perf_counter()
-    par = solve(prob, progress=False, workers=2)
-    wall = time.perf_counter() - t0
-    same = (len(par) == len(sol) and all(np.array_equal(getattr(par, k), getattr(sol, k))
-                                         for k in ("A", "b", "offsets", "F", "g", "active")))
-    print(f"{name} on 2 Dask workers: {wall:.1f} s (LocalCluster start included) = "
-          f"{elapsed / wall:.2f}x one process; identical partition, same order: {same}", flush=True)
+    serial, parallel = [elapsed], []
+    for repeat in range(PARALLEL_PAIRS):  # interleaved: 2 workers, then (after the first) 1 again
+        if repeat:
+            t0 = time.perf_counter()
+            solve(prob, progress=False)
+            serial.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        par = solve(prob, progress=False, workers=2)
+        parallel.append(time.perf_counter() - t0)
+        same = (len(par) == len(sol) and all(np.array_equal(getattr(par, k), getattr(sol, k))
+                                             for k in ("A", "b", "offsets", "F", "g", "active")))
+        print(f"{name} on 2 Dask workers: {parallel[-1]:.1f} s (LocalCluster start included) = "
+              f"{serial[-1] / parallel[-1]:.2f}x one process ({serial[-1]:.1f} s, just before); identical "
+              f"partition, same order: {same}", flush=True)
+    print(f"  => best of {PARALLEL_PAIRS} interleaved: {min(serial):.1f} s / {min(parallel):.1f} s = "
+          f"{min(serial) / min(parallel):.2f}x", flush=True)
 
 
 def _ppopt_worker(prob, algorithm, points, queue):
