@@ -338,18 +338,10 @@ def facets(rows, rhs, lb, ub, center, dirs, row_tol):  # pragma: no cover - comp
 
 
 @njit(cache=True)
-def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol):  # pragma: no cover - compiled
-    """Mark PRUNED the rows that the bounding box of the facets known so far (and the parameter
-    box) keeps strictly satisfied: redundant, as that box holds the region.  2p LPs, run only
-    when more than BOX_PRUNE_ROWS * p rows are left to decide: on the Ts 0.05 N 5 law (62 rows,
-    6 parameters) it settles 23 of the 51 redundant rows and the facet test takes 250 us per
-    region instead of 311; on the tracking N 2 law (24 rows) it does not run."""
+def _known(rows, rhs, all_rows, all_rhs, decided):  # pragma: no cover - compiled
+    """The polytope of the facets known so far and the parameter box (the last 2p rows of
+    ``all_rows``): (rows, rhs)."""
     m, p = rows.shape
-    left = 0
-    for i in range(m):
-        left += decided[i] != FACET
-    if left <= BOX_PRUNE_ROWS * p:
-        return
     k = 0
     for j in range(m):
         k += decided[j] == FACET
@@ -363,6 +355,23 @@ def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol):  # pragm
             r += 1
     sub[k:] = all_rows[m:]
     sub_rhs[k:] = all_rhs[m:]
+    return sub, sub_rhs
+
+
+@njit(cache=True)
+def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol):  # pragma: no cover - compiled
+    """Mark PRUNED the rows that the bounding box of the facets known so far (and the parameter
+    box) keeps strictly satisfied: redundant, as that box holds the region.  2p LPs, run only
+    when more than BOX_PRUNE_ROWS * p rows are left to decide: on the Ts 0.05 N 5 law (62 rows,
+    6 parameters) it settles 23 of the 51 redundant rows and the facet test takes 250 us per
+    region instead of 311; on the tracking N 2 law (24 rows) it does not run."""
+    m, p = rows.shape
+    left = 0
+    for i in range(m):
+        left += decided[i] != FACET
+    if left <= BOX_PRUNE_ROWS * p:
+        return
+    sub, sub_rhs = _known(rows, rhs, all_rows, all_rhs, decided)
     lo = np.empty(p)
     hi = np.empty(p)
     c = np.zeros(p)
@@ -396,19 +405,7 @@ def _clarkson(i, rows, rhs, all_rows, all_rhs, center, decided, points, row_tol)
     crossing is a tie): the caller then asks the LP over every row."""
     m, p = rows.shape
     for _ in range(m):
-        k = 0
-        for j in range(m):
-            k += decided[j] == FACET
-        sub = np.empty((k + 2 * p, p))
-        sub_rhs = np.empty(k + 2 * p)
-        r = 0
-        for j in range(m):
-            if decided[j] == FACET:
-                sub[r] = rows[j]
-                sub_rhs[r] = rhs[j]
-                r += 1
-        sub[k:] = all_rows[m:]
-        sub_rhs[k:] = all_rhs[m:]
+        sub, sub_rhs = _known(rows, rhs, all_rows, all_rhs, decided)
         status, x = lp_max(sub, sub_rhs, rows[i], center, 500, rhs[i] + 1e-6)
         if status != OPTIMAL:
             return False
