@@ -69,8 +69,9 @@ class Reduction:
         self.n_rows = prob.q  #: inequality rows of the general problem (the core's first rows)
 
     def law(self, F_core: np.ndarray, g_core: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """A region's law in U from its law in the core's variables."""
-        return self.T @ F_core + self.V, self.T @ g_core + self.t0
+        """Laws in U from laws in the core's variables: one region's (F n_core x p, g n_core) or
+        a stack of them (F regions x n_core x p, g regions x n_core)."""
+        return self.T @ F_core + self.V, g_core @ self.T.T + self.t0
 
 
 def _eliminate(G_eq: np.ndarray, W_eq: np.ndarray, E_eq: np.ndarray):

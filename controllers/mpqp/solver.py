@@ -248,9 +248,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     walk.stats["unresolved"] = len(holes)
     log.info("mpQP: %d regions in %.2f s (%s)", walk.stats["regions"], elapsed, walk.stats)
     if original.reduction is not None:  # laws in the core's variables -> laws in U
-        red = original.reduction
-        arrays["F"] = red.T @ arrays["F"] + red.V
-        arrays["g"] = arrays["g"] @ red.T.T + red.t0
+        arrays["F"], arrays["g"] = original.reduction.law(arrays["F"], arrays["g"])
     return ExplicitSolution(original, arrays=arrays, info={"solve_time_s": elapsed, **walk.stats,
                                                            "unresolved_at": [h.tolist() for h in holes]})
 
