@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from controllers.mpqp.dense_lp import min_ratio
+from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
 
 
 @njit(cache=True)
@@ -33,35 +34,13 @@ def _sub(M, idx, k):  # pragma: no cover
 
 @njit(cache=True)
 def _spd_solve(S, b):  # pragma: no cover
-    """x with S x = b for a symmetric positive definite S (k x k, k of a working set: a few
-    rows), by Cholesky in place of LAPACK's LU: no pivoting, no call, no workspace.  Raises on
-    a pivot <= 0 (a numerically dependent working set), as LU does on a singular matrix."""
-    k = S.shape[0]
-    L = np.zeros((k, k))
-    for j in range(k):
-        d = S[j, j]
-        for t in range(j):
-            d -= L[j, t] * L[j, t]
-        if not d > 0.0:
-            raise ValueError("dependent working set")
-        L[j, j] = np.sqrt(d)
-        for i in range(j + 1, k):
-            v = S[i, j]
-            for t in range(j):
-                v -= L[i, t] * L[j, t]
-            L[i, j] = v / L[j, j]
-    x = b.copy()
-    for i in range(k):
-        v = x[i]
-        for t in range(i):
-            v -= L[i, t] * x[t]
-        x[i] = v / L[i, i]
-    for i in range(k - 1, -1, -1):
-        v = x[i]
-        for t in range(i + 1, k):
-            v -= L[t, i] * x[t]
-        x[i] = v / L[i, i]
-    return x
+    """x with S x = b for the working set's S (positive definite): Cholesky in place of LAPACK's
+    LU.  Raises on a pivot <= 0 (a numerically dependent working set), as LU does on a singular
+    matrix."""
+    L, ok = cholesky(S, False)
+    if not ok:
+        raise ValueError("dependent working set")
+    return solve_cholesky(L, b.reshape(b.shape[0], 1))[:, 0]
 
 
 @njit(cache=True)

@@ -14,53 +14,12 @@ import numpy as np
 from numba import njit
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, lp_max, min_ratio
+from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
 
 BUILT, NOT_REGION, NEED_HIGHS = 0, 1, 2  #: ``build`` status: a region, none, ask HiGHS for the ball
 FACET, REDUNDANT, UNDECIDED = 1, 0, -1  #: per row of ``build``'s rows
 PRUNED = 2  #: inside ``facets`` only: redundant by the bounding-box test
 BOX_PRUNE_ROWS = 4  #: the bounding-box test runs when more than this many rows per parameter are left
-
-
-@njit(cache=True)
-def _cholesky(S):  # pragma: no cover - compiled
-    """Lower factor of S and whether LICQ holds by :func:`controllers.mpqp.kkt.independent`'s test."""
-    k = S.shape[0]
-    L = np.zeros((k, k))
-    dmax = 0.0
-    for j in range(k):
-        dmax = max(dmax, S[j, j])
-    for j in range(k):
-        s = S[j, j]
-        for t in range(j):
-            s -= L[j, t] * L[j, t]
-        if s <= 1e-14 * dmax or s / max(S[j, j], 1e-300) <= 1e-12:
-            return L, False
-        L[j, j] = np.sqrt(s)
-        for i in range(j + 1, k):
-            v = S[i, j]
-            for t in range(j):
-                v -= L[i, t] * L[j, t]
-            L[i, j] = v / L[j, j]
-    return L, True
-
-
-@njit(cache=True)
-def _solve_chol(L, B):  # pragma: no cover - compiled
-    """X with L L' X = B (B: k x c), by two triangular sweeps."""
-    k, c = B.shape
-    X = B.copy()
-    for col in range(c):
-        for i in range(k):
-            v = X[i, col]
-            for t in range(i):
-                v -= L[i, t] * X[t, col]
-            X[i, col] = v / L[i, i]
-        for i in range(k - 1, -1, -1):
-            v = X[i, col]
-            for t in range(i + 1, k):
-                v -= L[t, i] * X[t, col]
-            X[i, col] = v / L[i, i]
-    return X
 
 
 @njit(cache=True)
@@ -80,7 +39,7 @@ def _law(GHi, HiF, GHiG, GHiF, W, E, active):  # pragma: no cover - compiled
     for i in range(k):
         for j in range(k):
             S[i, j] = GHiG[active[i], active[j]]
-    L, ok = _cholesky(S)
+    L, ok = cholesky(S, True)
     if not ok:
         return False, F, g, lam_F, lam_g
     rhs = np.empty((k, p + 1))
@@ -89,7 +48,7 @@ def _law(GHi, HiF, GHiG, GHiF, W, E, active):  # pragma: no cover - compiled
         for j in range(p):
             rhs[i, j] = -(E[a, j] + GHiF[a, j])
         rhs[i, p] = -W[a]
-    sol = _solve_chol(L, rhs)
+    sol = solve_cholesky(L, rhs)
     for i in range(k):
         for j in range(p):
             lam_F[i, j] = sol[i, j]

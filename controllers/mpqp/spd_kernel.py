@@ -1,0 +1,59 @@
+"""Cholesky factors of the small symmetric positive definite matrices of an active set
+(G_A H^-1 G_A', a few rows), compiled with numba: no LAPACK call, no pivoting, no workspace.
+
+One factorization serves both compiled users: the region kernel, which asks LICQ of an active
+set (the factor fails on :func:`controllers.mpqp.kkt.independent`'s relative test), and the
+dual active-set kernel, whose working sets are independent by construction (the factor fails
+only on a pivot <= 0, where LU would call the matrix singular).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def cholesky(S, licq):  # pragma: no cover - compiled
+    """(L, ok): the lower factor of S, and False where a pivot fails the test (``licq``: the
+    LICQ test of :func:`controllers.mpqp.kkt.independent`; else a pivot <= 0)."""
+    k = S.shape[0]
+    L = np.zeros((k, k))
+    dmax = 0.0
+    for j in range(k):
+        dmax = max(dmax, S[j, j])
+    for j in range(k):
+        s = S[j, j]
+        for t in range(j):
+            s -= L[j, t] * L[j, t]
+        if licq:
+            if s <= 1e-14 * dmax or s / max(S[j, j], 1e-300) <= 1e-12:
+                return L, False
+        elif not s > 0.0:
+            return L, False
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, k):
+            v = S[i, j]
+            for t in range(j):
+                v -= L[i, t] * L[j, t]
+            L[i, j] = v / L[j, j]
+    return L, True
+
+
+@njit(cache=True)
+def solve_cholesky(L, B):  # pragma: no cover - compiled
+    """X with L L' X = B (B: k x c), by two triangular sweeps."""
+    k, c = B.shape
+    X = B.copy()
+    for col in range(c):
+        for i in range(k):
+            v = X[i, col]
+            for t in range(i):
+                v -= L[i, t] * X[t, col]
+            X[i, col] = v / L[i, i]
+        for i in range(k - 1, -1, -1):
+            v = X[i, col]
+            for t in range(i + 1, k):
+                v -= L[t, i] * X[t, col]
+            X[i, col] = v / L[i, i]
+    return X
