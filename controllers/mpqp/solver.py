@@ -163,14 +163,14 @@ class _Walk:
         return partition.concat([partition.from_objects(self.regions, prob.n, prob.p)] + self.batches,
                                 prob.n, prob.p)
 
-    def uncovered(self, tol: float = ROW_TOL) -> list[np.ndarray]:
+    def uncovered(self, tol: float = ROW_TOL, found: dict[str, np.ndarray] | None = None) -> list[np.ndarray]:
         """The stalled points that are feasible (an LP says so) and that no region found holds:
         the holes the partition may have.  A stalled point outside the feasible set is an edge
-        of it, as an infeasible QP is."""
+        of it, as an infeasible QP is.  ``found``: :meth:`arrays`, when the caller has them."""
         if not self.stalled:
             return []
         prob = self.expander.prob
-        found = self.arrays()
+        found = self.arrays() if found is None else found
         A, b, ends = found["A"], found["b"], found["offsets"][1:]
         out = []
         for point in self.stalled:
@@ -244,7 +244,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     arrays = partition.canonical(walk.arrays())
     walk.stats["regions"] = len(arrays["radius"])
     walk.stats["stalled"] = len(walk.stalled)
-    holes = walk.uncovered()
+    holes = walk.uncovered(found=arrays)
     walk.stats["unresolved"] = len(holes)
     log.info("mpQP: %d regions in %.2f s (%s)", walk.stats["regions"], elapsed, walk.stats)
     if original.reduction is not None:  # laws in the core's variables -> laws in U
