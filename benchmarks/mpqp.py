@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from controllers.mpqp import solve
+from controllers.mpqp.cluster import local_client
 from heli_twin.problems import regulation_spec, tracking_spec
 
 N_POINTS = 10_000
@@ -30,7 +31,8 @@ def problems():
 def large_problems():
     """The two large laws (``make bench BENCH=mpqp_large``, about 6 minutes here): ours only, as
     time per region beside the N=2 law's (PPOPT found nothing within 180 s on either earlier),
-    then the last one again on 2 Dask workers."""
+    then the last one again on 2 Dask workers: on a LocalCluster started before (best of
+    interleaved pairs), and once with ``workers=2``, the cluster's start and close included."""
     yield "tracking Ts=0.5 N=2", tracking_spec().condense()
     yield "tracking Ts=0.5 N=3", tracking_spec(horizon=3).condense()
     yield "regulation Ts=0.05 N=5", regulation_spec(ts=0.05, horizon=5).condense()
@@ -54,22 +56,38 @@ def main_large() -> None:
         print(f"{name}: ours {len(sol)} regions in {elapsed:.1f} s = {per:.3f} ms per region "
               f"({per / base:.2f}x the N=2 law's, same run); stalled crossings {sol.info['stalled']}, "
               f"unresolved {sol.info['unresolved']}", flush=True)
-    serial, parallel = [elapsed], []
-    for repeat in range(PARALLEL_PAIRS):  # interleaved: 2 workers, then (after the first) 1 again
-        if repeat:
+    serial, warm = [elapsed], []
+    own, client = local_client(2)
+    try:
+        solve(regulation_spec().condense(), progress=False, client=client)  # load the workers' kernels
+        for repeat in range(PARALLEL_PAIRS):  # interleaved: 2 workers, then (after the first) 1 again
+            if repeat:
+                t0 = time.perf_counter()
+                solve(prob, progress=False)
+                serial.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            solve(prob, progress=False)
-            serial.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        par = solve(prob, progress=False, workers=2)
-        parallel.append(time.perf_counter() - t0)
-        same = (len(par) == len(sol) and all(np.array_equal(getattr(par, k), getattr(sol, k))
-                                             for k in ("A", "b", "offsets", "F", "g", "active")))
-        print(f"{name} on 2 Dask workers: {parallel[-1]:.1f} s (LocalCluster start included) = "
-              f"{serial[-1] / parallel[-1]:.2f}x one process ({serial[-1]:.1f} s, just before); identical "
-              f"partition, same order: {same}", flush=True)
-    print(f"  => best of {PARALLEL_PAIRS} interleaved: {min(serial):.1f} s / {min(parallel):.1f} s = "
-          f"{min(serial) / min(parallel):.2f}x", flush=True)
+            par = solve(prob, progress=False, client=client)
+            warm.append(time.perf_counter() - t0)
+            print(f"{name} on 2 Dask workers (a LocalCluster started before): {warm[-1]:.1f} s = "
+                  f"{serial[-1] / warm[-1]:.2f}x one process ({serial[-1]:.1f} s, just before); "
+                  f"identical partition, same order: {_same(par, sol)}", flush=True)
+    finally:
+        client.close()
+        own.close()
+    t0 = time.perf_counter()
+    par = solve(prob, progress=False, workers=2)
+    cold = time.perf_counter() - t0
+    print(f"{name} with workers=2 (its own LocalCluster, started and closed inside the solve): "
+          f"{cold:.1f} s = {serial[-1] / cold:.2f}x the last serial solve; identical partition: "
+          f"{_same(par, sol)}", flush=True)
+    print(f"  => best of {PARALLEL_PAIRS} interleaved: {min(serial):.1f} s / {min(warm):.1f} s = "
+          f"{min(serial) / min(warm):.2f}x", flush=True)
+
+
+def _same(a, b) -> bool:
+    """The same partition, region for region and in the same order."""
+    return len(a) == len(b) and all(np.array_equal(getattr(a, k), getattr(b, k))
+                                    for k in ("A", "b", "offsets", "F", "g", "active"))
 
 
 def _ppopt_worker(prob, algorithm, points, queue):

@@ -76,7 +76,7 @@ class Expander:
         out = Expansion(region, stats={"guess_ok": 0, "qp_solves": 0, "boundary": 0})
         if region is None:
             for point in retry_at:
-                self._solve_at(point, active, out)
+                self.solve_at(point, active, out)
             return out
         prob = self.prob
         points = region.facet_points + self.step * region.A
@@ -85,7 +85,7 @@ class Expander:
         sets, ok = region_kernel.guesses(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E,
                                          members, region.kind, points, rows, GUESS_TOL)
         for row in rows[~ok].tolist():
-            self._solve_at(points[row], members, out)
+            self.solve_at(points[row], members, out)
         good = sets[ok]  # each row sorted, padded with -1 at the end
         out.guesses = [tuple(g[:n]) for g, n in zip(good.tolist(), (good >= 0).sum(axis=1).tolist())]
         out.guess_points = points[rows[ok]]
@@ -93,7 +93,7 @@ class Expander:
         return out
 
 
-    def _solve_at(self, point: np.ndarray, start, out: Expansion) -> None:
+    def solve_at(self, point: np.ndarray, start, out: Expansion) -> None:
         """The optimal active set at ``point`` by an exact QP solve, into ``out``."""
         out.stats["qp_solves"] += 1
         res = dual_active_set(self.prob, point, start)

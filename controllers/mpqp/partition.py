@@ -1,8 +1,8 @@
 """The regions a walk found as the flat arrays of :class:`ExplicitSolution`, in one canonical order.
 
 A serial walk holds its regions as objects; a walk on a cluster gets them back from the
-workers as packed batches (:func:`controllers.mpqp.transport.pack_regions`).  Both end here as
-one set of arrays (all half-spaces stacked with offsets, laws, padded active sets), sorted by
+workers as batches of flat arrays (:func:`controllers.mpqp.transport.region_arrays`).  Both end
+here as one set of arrays (all half-spaces stacked with offsets, laws, padded active sets), sorted by
 active set (lexicographic, as Python orders tuples), so that serial and parallel walks give
 the same arrays without building 10^5 region objects on the client.
 """
@@ -38,7 +38,7 @@ def from_objects(regions: list[CriticalRegion], n: int, p: int) -> dict[str, np.
 
 
 def from_packed(arrays: dict[str, np.ndarray], n: int, p: int) -> dict[str, np.ndarray]:
-    """The solution arrays of one packed batch of regions."""
+    """The solution arrays of one batch of regions from a worker."""
     rows = arrays["rows"].astype(np.int64)
     count = rows.shape[0]
     lens = np.diff(arrays["offsets"]).astype(np.int64)

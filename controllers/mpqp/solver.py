@@ -87,9 +87,6 @@ class _Walk:
         #: being expanded
         self.known: dict[tuple[int, ...], int] = {}
         self.next: dict[tuple[int, ...], tuple[tuple[int, ...], list[np.ndarray]]] = {}
-        #: guess points that named an active set while its expansion was under way (a pipelined
-        #: walk); solved as a retry should that set build no region
-        self.late: dict[tuple[int, ...], list[np.ndarray]] = {}
         self.stalled: list[np.ndarray] = []
         self.stats = {"regions": 0, "guess_ok": 0, "qp_solves": 1, "thin": 0, "boundary": 0,
                       "unresolved": 0, "stalled": 0, "rounds": 0}
@@ -105,9 +102,7 @@ class _Walk:
             if point is not None:
                 self.next[key][1].append(point)
             return
-        if state == -2:  # being expanded now
-            if point is not None:
-                self.late.setdefault(key, []).append(point)
+        if state == -2:  # being expanded now (a pipelined walk, whose workers keep the points)
             return
         if state is None or point is not None:  # new, or a known non-region named by a guess again
             self.known.setdefault(key, -2)
@@ -133,12 +128,9 @@ class _Walk:
             self.stats[name] += value
         found = iter(regions) if regions is not None else None
         for (active, _), ok in zip(items, built):
-            late = self.late.pop(active, None)
             if not ok:
                 self.known[active] = -1
                 self.stats["thin"] += 1
-                if late:  # guesses that named it meanwhile: their QPs, in a retry
-                    self.next[active] = (active, late)
                 continue
             region = next(found) if found is not None else None
             if self.known.get(active, -2) < 0:

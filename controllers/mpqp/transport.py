@@ -3,18 +3,18 @@
 Pickling expansions as objects costs the client about 10 us per small array and the
 Dask comm thread a copy of every byte, on the client that the workers wait for.  So:
 
-- :func:`pack_items` / :func:`unpack_items`: the active sets a task expands, with the guess
-  points that ride along, client to worker;
-- :func:`pack` / :func:`unpack`: what the walk needs back of a task's expansions (whether
-  each built a region, the guessed and solved active sets, the guess points, the stalled
-  points, the summed counts), worker to client;
-- :func:`pack_regions` / :func:`unpack_regions`: the regions themselves (rows, law, centre,
+- :func:`pack_task` / :func:`unpack_task`: the active sets a task expands and the news of the
+  walk that its worker has not had yet, client to worker;
+- :func:`pack` / :func:`unpack`: what the walk needs back of a task (whether each set built a
+  region, the active sets found that the worker did not know of, the stalled points, the summed
+  counts), worker to client;
+- :func:`region_arrays`: the regions themselves (rows, law, centre,
   radius), which stay on the worker that built them until the walk ends and then travel
   once (about 60 % of the bytes of a walk; the walk itself never looks at them).
 
 Active sets travel as the smallest unsigned type that holds every constraint index (one
-byte per member below 256 constraints).  Multipliers, row kinds and facet points stay on
-the worker: only the expansion itself needed them.
+byte per member below 256 constraints).  Multipliers, row kinds and the points across
+facets stay on the worker: only the expansion itself, or a retry there, needs them.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ import pickle
 
 import numpy as np
 
-from controllers.mpqp.expand import Expansion, flatten
 from controllers.mpqp.region import CriticalRegion
 
 _NONE = np.zeros(0)
@@ -47,49 +46,42 @@ def _unsets(flat: np.ndarray, offsets: np.ndarray) -> list[tuple[int, ...]]:
     return [tuple(members[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def pack_items(items, p: int, dtype) -> bytes:
-    """A task's (active set, retry points) items as one pickle of flat arrays."""
-    counts = np.fromiter((len(points) for _, points in items), dtype=np.int32, count=len(items))
-    points = [pt for _, pts in items for pt in pts]
-    arrays = {"counts": counts, "points": np.array(points, dtype=float).reshape(len(points), p)}
-    arrays["sets"], arrays["offsets"] = _sets([active for active, _ in items], dtype)
+def pack_task(items: list[tuple[int, ...]], news: list[tuple[tuple[int, ...], int]], dtype) -> bytes:
+    """A task's active sets to expand and the walk's news for its worker (active sets with their
+    state: asked, built a region, built none), as one pickle of flat arrays."""
+    arrays = {"news_states": np.fromiter((state for _, state in news), dtype=np.int8, count=len(news))}
+    arrays["sets"], arrays["offsets"] = _sets(items, dtype)
+    arrays["news_sets"], arrays["news_offsets"] = _sets([active for active, _ in news], dtype)
     return pickle.dumps(arrays, protocol=4)
 
 
-def unpack_items(blob: bytes) -> list[tuple[tuple[int, ...], list[np.ndarray]]]:
+def unpack_task(blob: bytes) -> tuple[list[tuple[int, ...]], list[tuple[tuple[int, ...], int]]]:
+    """(items, news) of :func:`pack_task`."""
     arrays = pickle.loads(blob)
-    ends = np.cumsum(arrays["counts"]).tolist()
-    points = arrays["points"]
-    starts = [0] + ends[:-1]
-    return [(active, [points[i] for i in range(a, b)])
-            for active, a, b in zip(_unsets(arrays["sets"], arrays["offsets"]), starts, ends)]
+    news = list(zip(_unsets(arrays["news_sets"], arrays["news_offsets"]), arrays["news_states"].tolist()))
+    return _unsets(arrays["sets"], arrays["offsets"]), news
 
 
-def pack(results: list[Expansion], p: int, dtype) -> bytes:
-    """What the walk merges of ``results``, as one pickle of flat arrays (no regions)."""
-    guesses, guess_points, exact, stalled, stats = flatten(results, p)
-    arrays = {
-        "built": np.array([r.region is not None for r in results], dtype=bool),
-        "guess_points": guess_points,
-        "stalled": np.array(stalled).reshape(len(stalled), p),
-    }
-    arrays["guess_sets"], arrays["guess_offsets"] = _sets(guesses, dtype)
-    arrays["exact_sets"], arrays["exact_offsets"] = _sets(exact, dtype)
-    return pickle.dumps((arrays, stats), protocol=4)
+def pack(built: list[bool], found: list[tuple[int, ...]], stalled: list[np.ndarray], stats: dict,
+         process: str, p: int, dtype) -> bytes:
+    """What the walk merges of a task: whether each active set built a region, the active sets
+    found that its worker did not know of, the stalled points, the summed counts and the worker
+    process's name, as one pickle of flat arrays (no regions)."""
+    arrays = {"built": np.array(built, dtype=bool), "stalled": np.array(stalled).reshape(len(stalled), p)}
+    arrays["found_sets"], arrays["found_offsets"] = _sets(found, dtype)
+    return pickle.dumps((arrays, stats, process), protocol=4)
 
 
 def unpack(blob: bytes):
-    """(built, guesses, guess_points, exact, stalled, stats) of :func:`pack`'s expansions, as
-    :meth:`controllers.mpqp.solver._Walk.merge_parts` takes them: whether each built a region,
-    every guess with its point, every QP's active set, the stalled points, the summed counts."""
-    arrays, stats = pickle.loads(blob)
-    return (arrays["built"].tolist(), _unsets(arrays["guess_sets"], arrays["guess_offsets"]),
-            arrays["guess_points"], _unsets(arrays["exact_sets"], arrays["exact_offsets"]),
-            list(arrays["stalled"]), stats)
+    """(built, found, stalled, stats, process) of :func:`pack`."""
+    arrays, stats, process = pickle.loads(blob)
+    return (arrays["built"].tolist(), _unsets(arrays["found_sets"], arrays["found_offsets"]),
+            list(arrays["stalled"]), stats, process)
 
 
-def pack_regions(regions: list[CriticalRegion], p: int, dtype) -> bytes:
-    """``regions`` (rows, law, centre, radius, active set) as one pickle of flat arrays."""
+def region_arrays(regions: list[CriticalRegion], p: int, dtype) -> dict[str, np.ndarray]:
+    """``regions`` (rows, law, centre, radius, active set) as flat arrays (which Dask moves
+    without a copy into a pickle)."""
     arrays = {
         "rows": np.fromiter((reg.A.shape[0] for reg in regions), dtype=np.int32, count=len(regions)),
         "A": np.vstack([reg.A for reg in regions]) if regions else np.zeros((0, p)),
@@ -100,9 +92,4 @@ def pack_regions(regions: list[CriticalRegion], p: int, dtype) -> bytes:
         "radius": np.array([reg.radius for reg in regions], dtype=float),
     }
     arrays["sets"], arrays["offsets"] = _sets([reg.active for reg in regions], dtype)
-    return pickle.dumps(arrays, protocol=4)
-
-
-def unpack_regions(blob: bytes) -> dict[str, np.ndarray]:
-    """:func:`pack_regions`' arrays (for :func:`controllers.mpqp.partition.from_packed`)."""
-    return pickle.loads(blob)
+    return arrays

@@ -262,13 +262,15 @@ def test_the_same_problem_solved_twice_on_one_dask_client():
         # the regions wait on the workers until the walk ends; nothing of these solves stays there
         assert sum(client.run(_stored).values()) == 0
         _lost_regions_are_built_again(prob.core().row_scaled(), client)
+        _a_lost_worker_makes_the_walk_cross_again(prob, first, client)
+        assert sum(client.run(_stored).values()) == 0
 
 
 def _stored() -> int:
     """On a worker: how many solves have regions waiting in its store."""
     from controllers.mpqp import cluster
 
-    return len(cluster._STORE) + len(cluster._SEEN)
+    return len(cluster._WALKS)
 
 
 def _lost_regions_are_built_again(core, client):
@@ -290,3 +292,65 @@ def _lost_regions_are_built_again(core, client):
         cluster.close()
     assert len(walk.regions) == 1 and walk.regions[0].active == active and walk.batches == []
     assert np.array_equal(walk.regions[0].A, build_region(core, active, expander.dirs).A)
+
+
+def _a_lost_worker_makes_the_walk_cross_again(prob, expected, client):
+    """The guess points a worker keeps are lost with it: when a process that ran tasks does not
+    answer at the end, every region is crossed again on a new token, and the partition is the
+    serial one."""
+    from controllers.mpqp import partition, solver
+    from controllers.mpqp.cluster import Cluster
+    from controllers.mpqp.expand import Expander
+
+    core = prob.core().row_scaled()
+    rng = np.random.default_rng(0)  # as solve(seed=0) draws them
+    expander = Expander(core, ray_directions(core.p, rng),
+                        solver.STEP_REL * float(np.linalg.norm(core.theta_ub - core.theta_lb)))
+    walk = solver._Walk(expander, None)
+    solver._seed(walk, solver._start_point(core), rng)
+    cluster = Cluster(expander, None, client)
+    try:
+        cluster.pipeline(walk, lambda _: None)
+        cluster.processes.add("a worker process that is gone")
+        cluster.gather(walk)
+    finally:
+        cluster.close()
+    assert len(cluster.tokens) == 2 and walk.count == len(expected)
+    got = partition.canonical(walk.arrays())
+    for name in ("A", "b", "offsets", "active", "active_len", "center"):
+        assert np.array_equal(got[name], getattr(expected, name)), name
+
+
+class _Recorder:
+    """An expander that records the QPs it is asked to solve, and finds nothing there."""
+
+    def __init__(self) -> None:
+        self.solved: list[tuple[float, tuple[int, ...]]] = []
+
+    def solve_at(self, point, start, out) -> None:
+        self.solved.append((float(point[0]), start))
+
+
+def test_a_worker_keeps_each_guess_point_until_the_fate_of_its_set():
+    """A guess of a set whose fate is unknown is reported once and its point kept; the point is
+    dropped when the set built a region and solved (from that set) when it built none, whether
+    the fate comes as news or the guess comes after it."""
+    from controllers.mpqp.cluster import ASKED, BUILT, THIN, _Local
+
+    rec = _Recorder()
+    local = _Local(rec)
+    a, b, c, d = (0, 1), (2,), (3, 4), (5,)
+    local.learn(d, ASKED)  # sent to another worker
+    for set_, x in ((a, 1.0), (b, 2.0), (a, 3.0), (d, 4.0)):
+        local.guess(set_, np.array([x]))
+    local.note(c), local.note(a), local.note(d)
+    assert local.found == [a, b, c] and local.kept() == 4 and rec.solved == []
+    local.learn(a, THIN)  # built no region: both points of a are solved, from a
+    local.learn(b, BUILT)
+    local.learn(d, ASKED)  # an older news does not forget the kept point
+    assert rec.solved == [(1.0, a), (3.0, a)] and local.kept() == 1
+    local.guess(a, np.array([5.0]))  # after the fate: at once
+    local.guess(b, np.array([6.0]))
+    local.learn(d, BUILT)
+    assert rec.solved[-1] == (5.0, a) and len(rec.solved) == 3 and local.kept() == 0
+    assert local.found == [a, b, c]

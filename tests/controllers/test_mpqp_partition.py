@@ -26,8 +26,7 @@ def test_batches_and_objects_give_the_canonical_arrays():
     expected = partition.from_objects(sorted(regions, key=lambda r: r.active), n, p)
     half = len(shuffled) // 2
     dtype = transport.member_dtype(core.q)
-    packed = transport.pack_regions(shuffled[half:], p, dtype)
-    batch = partition.from_packed(transport.unpack_regions(packed), n, p)
+    batch = partition.from_packed(transport.region_arrays(shuffled[half:], p, dtype), n, p)
     mixed = partition.concat([partition.from_objects(shuffled[:half], n, p), batch], n, p)
     got = partition.canonical(mixed)
     assert partition.active_sets(got) == sorted(r.active for r in regions)
