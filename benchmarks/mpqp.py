@@ -29,7 +29,7 @@ def problems():
 
 
 def large_problems():
-    """The two large laws (``make bench BENCH=mpqp_large``, about 6 minutes here): ours only, as
+    """The two large laws (``make bench BENCH=mpqp_large``, about 9 minutes here): ours only, as
     time per region beside the N=2 law's (PPOPT found nothing within 180 s on either earlier),
     then the last one again on 2 Dask workers: on a LocalCluster started before (best of
     interleaved pairs), and once with ``workers=2``, the cluster's start and close included."""
