@@ -247,6 +247,25 @@ def test_parallel_walk_on_dask_gives_the_serial_partition():
         assert np.array_equal(getattr(serial, name), getattr(parallel, name)), name
 
 
+def test_three_workers_share_the_news_and_give_the_serial_partition():
+    """With three workers each one hears of two others' sets (news from two origins); the
+    partition is still the serial one, and nothing of the walk stays on the workers."""
+    from controllers.mpqp.cluster import local_client
+
+    prob = _random_general(seed=5)
+    serial = solve(prob, progress=False)
+    cluster, client = local_client(3)
+    try:
+        parallel = solve(prob, progress=False, client=client)
+        assert len(client.scheduler_info()["workers"]) == 3
+        assert sum(client.run(_stored).values()) == 0
+    finally:
+        client.close()
+        cluster.close()
+    for name in ("A", "b", "offsets", "F", "g", "active", "active_len", "center"):
+        assert np.array_equal(getattr(serial, name), getattr(parallel, name)), name
+
+
 def test_the_same_problem_solved_twice_on_one_dask_client():
     """Each solve ships its own copy of the problem to the workers: the second solve must not
     lose it when the first one's copy (same content) is released."""
