@@ -143,7 +143,7 @@ def _expand_task(expander: Expander, token: str, blob: bytes) -> bytes:
     for active_ in local.out.exact:  # the retries' sets
         local.note(active_)
     if regions:
-        local.regions.append(transport.region_arrays(regions, p, dtype))
+        local.regions.append(partition.from_objects(regions, expander.prob.n, p))
     out, found = local.out, local.found
     local.found, local.out = [], _blank()
     return transport.pack(built, found, out.stalled, out.stats, _PROCESS, p, dtype)
@@ -272,6 +272,7 @@ class Cluster:
         for attempt in range(RECROSSINGS + 1):
             names, pending = self._collect(walk)
             if self.processes <= names and pending == 0:
+                self._build_missing(walk)
                 return
             if attempt == RECROSSINGS:
                 raise SolverError(f"Dask workers were lost in each of {RECROSSINGS + 1} walks; the "
@@ -288,9 +289,8 @@ class Cluster:
             self.pipeline(walk, lambda _: None)
 
     def _collect(self, walk) -> tuple[set[str], int]:
-        """The regions of the current token into ``walk``; (the names of the worker processes that
-        answered, the guess points they still keep)."""
-        prob = self.expander.prob
+        """The regions of the current token into ``walk.batches``; (the names of the worker
+        processes that answered, the guess points they still keep)."""
         workers = list(self.client.scheduler_info()["workers"])
         futures = [self.client.submit(_take, self.token, workers=[w], allow_other_workers=False, pure=False)
                    for w in workers]
@@ -298,16 +298,20 @@ class Cluster:
         for name, left, batches in self.client.gather(futures, direct=True):
             names.add(name)
             pending += left
-            walk.batches.extend(partition.from_packed(batch, prob.n, prob.p) for batch in batches)
-        found = len(walk.regions) + sum(len(batch["radius"]) for batch in walk.batches)
-        if found < walk.count:  # a worker was lost with its regions
-            have = {reg.active for reg in walk.regions}
-            for batch in walk.batches:
-                have.update(partition.active_sets(batch))
-            for active, state in walk.known.items():
-                if state >= 0 and active not in have:
-                    walk.regions.append(build_region(prob, active, self.expander.dirs))
+            walk.batches.extend(batches)
         return names, pending
+
+    def _build_missing(self, walk) -> None:
+        """Build on the client any region of the walk that no worker handed back."""
+        found = len(walk.regions) + sum(len(batch["radius"]) for batch in walk.batches)
+        if found >= walk.count:
+            return
+        have = {reg.active for reg in walk.regions}
+        for batch in walk.batches:
+            have.update(partition.active_sets(batch))
+        for active, state in walk.known.items():
+            if state >= 0 and active not in have:
+                walk.regions.append(build_region(self.expander.prob, active, self.expander.dirs))
 
     def close(self) -> None:
         if self._own is not None:

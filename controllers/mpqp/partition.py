@@ -1,7 +1,7 @@
 """The regions a walk found as the flat arrays of :class:`ExplicitSolution`, in one canonical order.
 
 A serial walk holds its regions as objects; a walk on a cluster gets them back from the
-workers as batches of flat arrays (:func:`controllers.mpqp.transport.region_arrays`).  Both end
+workers as batches of these arrays (:func:`from_objects` on each worker).  Both end
 here as one set of arrays (all half-spaces stacked with offsets, laws, padded active sets), sorted by
 active set (lexicographic, as Python orders tuples), so that serial and parallel walks give
 the same arrays without building 10^5 region objects on the client.
@@ -35,21 +35,6 @@ def from_objects(regions: list[CriticalRegion], n: int, p: int) -> dict[str, np.
         "center": np.array([r.center for r in regions]).reshape(len(regions), p),
         "radius": np.array([r.radius for r in regions], dtype=float),
     }
-
-
-def from_packed(arrays: dict[str, np.ndarray], n: int, p: int) -> dict[str, np.ndarray]:
-    """The solution arrays of one batch of regions from a worker."""
-    rows = arrays["rows"].astype(np.int64)
-    count = rows.shape[0]
-    lens = np.diff(arrays["offsets"]).astype(np.int64)
-    active = np.full((count, max(int(lens.max(initial=0)), 1)), -1, dtype=np.int64)
-    which = np.repeat(np.arange(count), lens)
-    active[which, np.arange(lens.sum()) - np.repeat(arrays["offsets"][:-1].astype(np.int64), lens)] = \
-        arrays["sets"]
-    return {"A": arrays["A"].reshape(-1, p), "b": arrays["b"],
-            "offsets": np.concatenate([[0], np.cumsum(rows)]).astype(np.int64),
-            "F": arrays["F"].reshape(count, n, p), "g": arrays["g"].reshape(count, n), "active": active,
-            "active_len": lens, "center": arrays["center"], "radius": arrays["radius"]}
 
 
 def concat(parts: list[dict[str, np.ndarray]], n: int, p: int) -> dict[str, np.ndarray]:

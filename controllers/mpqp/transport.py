@@ -8,9 +8,9 @@ Dask comm thread a copy of every byte, on the client that the workers wait for. 
 - :func:`pack` / :func:`unpack`: what the walk needs back of a task (whether each set built a
   region, the active sets found that the worker did not know of, the stalled points, the summed
   counts), worker to client;
-- :func:`region_arrays`: the regions themselves (rows, law, centre,
-  radius), which stay on the worker that built them until the walk ends and then travel
-  once (about 60 % of the bytes of a walk; the walk itself never looks at them).
+- the regions themselves are not packed here: they stay on the worker that built them, as the
+  flat arrays of :mod:`controllers.mpqp.partition`, until the walk ends, and then travel once
+  (most of the bytes of a walk; the walk itself never looks at them).
 
 Active sets travel as the smallest unsigned type that holds every constraint index (one
 byte per member below 256 constraints).  Multipliers, row kinds and the points across
@@ -22,10 +22,6 @@ from __future__ import annotations
 import pickle
 
 import numpy as np
-
-from controllers.mpqp.region import CriticalRegion
-
-_NONE = np.zeros(0)
 
 
 def member_dtype(q: int) -> type:
@@ -77,19 +73,3 @@ def unpack(blob: bytes):
     arrays, stats, process = pickle.loads(blob)
     return (arrays["built"].tolist(), _unsets(arrays["found_sets"], arrays["found_offsets"]),
             list(arrays["stalled"]), stats, process)
-
-
-def region_arrays(regions: list[CriticalRegion], p: int, dtype) -> dict[str, np.ndarray]:
-    """``regions`` (rows, law, centre, radius, active set) as flat arrays (which Dask moves
-    without a copy into a pickle)."""
-    arrays = {
-        "rows": np.fromiter((reg.A.shape[0] for reg in regions), dtype=np.int32, count=len(regions)),
-        "A": np.vstack([reg.A for reg in regions]) if regions else np.zeros((0, p)),
-        "b": np.concatenate([reg.b for reg in regions]) if regions else _NONE,
-        "F": np.array([reg.F for reg in regions]) if regions else _NONE,
-        "g": np.array([reg.g for reg in regions]) if regions else _NONE,
-        "center": np.array([reg.center for reg in regions]).reshape(len(regions), p),
-        "radius": np.array([reg.radius for reg in regions], dtype=float),
-    }
-    arrays["sets"], arrays["offsets"] = _sets([reg.active for reg in regions], dtype)
-    return arrays

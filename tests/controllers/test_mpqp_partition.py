@@ -1,9 +1,9 @@
-"""The regions of a walk as flat arrays: objects and packed batches give the same arrays, in the
+"""The regions of a walk as flat arrays: objects and workers' batches give the same arrays, in the
 canonical order (by active set, as Python sorts tuples), each region once."""
 
 import numpy as np
 
-from controllers.mpqp import partition, solve, transport
+from controllers.mpqp import partition, solve
 from controllers.mpqp.region import build_region, ray_directions
 from tests.controllers.test_mpqp_general import _condensed_di
 
@@ -25,8 +25,7 @@ def test_batches_and_objects_give_the_canonical_arrays():
     shuffled = [regions[i] for i in rng.permutation(len(regions))]
     expected = partition.from_objects(sorted(regions, key=lambda r: r.active), n, p)
     half = len(shuffled) // 2
-    dtype = transport.member_dtype(core.q)
-    batch = partition.from_packed(transport.region_arrays(shuffled[half:], p, dtype), n, p)
+    batch = partition.from_objects(shuffled[half:], n, p)  # as a worker hands its regions back
     mixed = partition.concat([partition.from_objects(shuffled[:half], n, p), batch], n, p)
     got = partition.canonical(mixed)
     assert partition.active_sets(got) == sorted(r.active for r in regions)
