@@ -108,13 +108,13 @@ def _ppopt_worker(prob, algorithm, points, queue):
     queue.put((elapsed, len(sol.critical_regions), laws))
 
 
-def run_ppopt(prob, algorithm, points, limit):
+def run_ppopt(prob, algorithm, points, limit, grace: float = 20.0):
     ctx = mp.get_context("fork")
     queue = ctx.Queue()
     proc = ctx.Process(target=_ppopt_worker, args=(prob, algorithm, points, queue))
     proc.start()
     try:
-        return queue.get(timeout=limit + 20)  # + the law evaluation at the points
+        return queue.get(timeout=limit + grace)  # + the law evaluation at the points
     except Exception:
         return None
     finally:

@@ -48,6 +48,16 @@ class SolveLimitError(RegionLimitError):
     """An mpQP solve ran past the caller's time limit (``time_limit_s``)."""
 
 
+class IncompleteSolutionError(SolverError):
+    """An mpQP solve ended with facets its coverage certificate could not settle (``strict=True``):
+    the partition may miss regions there."""
+
+
+class IncompleteSolutionWarning(UserWarning):
+    """An mpQP solve ended with facets its coverage certificate could not settle; the solution's
+    ``info`` lists how many and where (``strict=True`` raises IncompleteSolutionError instead)."""
+
+
 class CampaignError(HeliTwinError, RuntimeError):
     """A campaign cannot start or go on: no scheduler at the address, an unusable output folder."""
 

@@ -100,12 +100,12 @@ def _dual_feasible_start(Hi, G, GHiG, GHiF, HiF, W, E, theta, start):  # pragma:
 
 @njit(cache=True)
 def _most_violated(G, x, rhs, in_work, tol):  # pragma: no cover
-    """The constraint outside the working set violated most (beyond tol), or -1."""
+    """The constraint outside the working set violated most (beyond its own tol), or -1."""
     viol = G @ x - rhs
     j = -1
-    best = tol
+    best = 0.0
     for i in range(G.shape[0]):
-        if not in_work[i] and viol[i] > best:
+        if not in_work[i] and viol[i] > tol[i] and viol[i] > best:
             best = viol[i]
             j = i
     return j
@@ -162,10 +162,9 @@ def _seen(history, sizes, count, work, k):  # pragma: no cover
 def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: no cover
     q, n = G.shape
     rhs = W + E @ theta
-    scale = 1.0
+    tol = np.empty(q)  # per row: one far-off row (|W_i| of 1e7) must not loosen the others
     for i in range(q):
-        scale = max(scale, abs(rhs[i]))
-    tol = 1e-10 * scale
+        tol[i] = 1e-10 * max(1.0, abs(rhs[i]))
     work, k, x, lam = _dual_feasible_start(Hi, G, GHiG, GHiF, HiF, W, E, theta, start)
     in_work = np.zeros(q, dtype=np.bool_)
     for a in range(k):

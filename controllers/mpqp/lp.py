@@ -92,9 +92,15 @@ def chebyshev(a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray,
 class Polytope:
     """{x : A x <= b, lb <= x <= ub} kept in one HiGHS model for repeated LPs."""
 
-    def __init__(self, a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
-        self.a, self.b = a, b
+    def __init__(self, a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+                 tight: bool = False) -> None:
+        """``tight``: feasibility and optimality tolerances of 1e-10 instead of HiGHS' 1e-7, for
+        LPs whose optimum is a certificate (a maximum compared with a bound)."""
+        self.a, self.b, self.lb, self.ub = a, b, lb, ub
         self._h = _highs()
+        if tight:
+            for name in ("primal_feasibility_tolerance", "dual_feasibility_tolerance"):
+                self._h.setOptionValue(name, 1e-10)
         self._h.passModel(_lp(np.zeros(a.shape[1]), lb, ub, a, b))
 
     def maximize(self, c: np.ndarray, relax_row: int | None = None,

@@ -13,8 +13,10 @@ import numpy as np
 
 from controllers.mpqp.region import CriticalRegion
 
-#: the arrays with one entry (row) per region; A and b have one row per half-space
+#: the arrays with one entry (row) per region; A, b and kind have one row per half-space
 PER_REGION = ("F", "g", "active", "active_len", "center", "radius")
+#: per half-space: >= 0 the primal constraint behind it, -1 - k the multiplier of member k
+PER_ROW = ("A", "b", "kind")
 
 
 def from_objects(regions: list[CriticalRegion], n: int, p: int) -> dict[str, np.ndarray]:
@@ -27,6 +29,8 @@ def from_objects(regions: list[CriticalRegion], n: int, p: int) -> dict[str, np.
     return {
         "A": np.vstack([r.A for r in regions]) if regions else np.zeros((0, p)),
         "b": np.concatenate([r.b for r in regions]) if regions else np.zeros(0),
+        "kind": (np.concatenate([r.kind for r in regions]).astype(np.int64) if regions
+                 else np.zeros(0, dtype=np.int64)),
         "offsets": np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         "F": np.array([r.F for r in regions]).reshape(len(regions), n, p),
         "g": np.array([r.g for r in regions]).reshape(len(regions), n),
@@ -43,7 +47,8 @@ def concat(parts: list[dict[str, np.ndarray]], n: int, p: int) -> dict[str, np.n
     if not parts:
         return from_objects([], n, p)
     width = max(part["active"].shape[1] for part in parts)
-    out = {"A": np.vstack([part["A"] for part in parts]), "b": np.concatenate([part["b"] for part in parts])}
+    out = {"A": np.vstack([part["A"] for part in parts]), "b": np.concatenate([part["b"] for part in parts]),
+           "kind": np.concatenate([part["kind"] for part in parts])}
     ends = np.cumsum([part["offsets"][-1] for part in parts])
     starts = np.concatenate([[0], ends[:-1]])
     out["offsets"] = np.concatenate([[0]] + [part["offsets"][1:] + at for part, at in zip(parts, starts)]
@@ -63,7 +68,8 @@ def take(arrays: dict[str, np.ndarray], order: np.ndarray) -> dict[str, np.ndarr
     starts = offsets[:-1][order]
     new_offsets = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
     rows = np.repeat(starts - new_offsets[:-1], lens) + np.arange(new_offsets[-1])
-    out = {"A": arrays["A"][rows], "b": arrays["b"][rows], "offsets": new_offsets}
+    out = {name: arrays[name][rows] for name in PER_ROW}
+    out["offsets"] = new_offsets
     for name in PER_REGION:
         out[name] = arrays[name][order]
     return out

@@ -103,7 +103,7 @@ class QPOracle:
 
     def _tight(self, rhs: np.ndarray, x: np.ndarray) -> np.ndarray:
         slack = (rhs - self.prob.G @ x) / self._row_norm
-        return np.nonzero(slack <= ACTIVE_TOL * max(1.0, np.abs(rhs).max()))[0]
+        return np.nonzero(slack <= ACTIVE_TOL * np.maximum(1.0, np.abs(rhs)))[0]
 
     def solve_daqp(self, theta: np.ndarray) -> QPResult:
         """DAQP's answer at ``theta`` as the guess, made exact: its tight rows' independent
@@ -132,17 +132,21 @@ class QPOracle:
 
 def _is_kkt_point(prob: MPQP, rhs: np.ndarray, work: np.ndarray, u: np.ndarray, lam: np.ndarray,
                   tol: float) -> bool:
-    """Whether (u, lam), stationary by construction, is a KKT point: multipliers >= 0, every row
-    held and the working rows tight, within ``tol`` times the largest right-hand side."""
-    lim = tol * max(1.0, float(np.abs(rhs).max()))
-    return bool((lam.size == 0 or lam.min() >= -lim) and _holds(prob.G @ u, rhs, work, lim))
+    """Whether (u, lam), stationary by construction, is a KKT point: multipliers >= 0 (within
+    ``tol`` times the largest, at least 1), every row held and the working rows tight (within
+    ``tol`` times each row's own right-hand side, at least 1)."""
+    lam_lim = tol * max(1.0, float(np.abs(lam).max(initial=0.0)))
+    return bool((lam.size == 0 or lam.min() >= -lam_lim) and _holds(prob.G @ u, rhs, work, tol))
 
 
-def _holds(gu: np.ndarray, rhs: np.ndarray, work: np.ndarray, lim: float) -> bool:
-    """Whether G u = ``gu`` holds every row and keeps the working rows tight, within ``lim``
-    (a nearly dependent set's round-off can leave them slack: then it is no KKT point)."""
-    return bool(np.max(gu - rhs, initial=-np.inf) <= lim
-                and (work.size == 0 or np.abs(gu[work] - rhs[work]).max() <= lim))
+def _holds(gu: np.ndarray, rhs: np.ndarray, work: np.ndarray, tol: float) -> bool:
+    """Whether G u = ``gu`` holds every row and keeps the working rows tight, each within ``tol``
+    times its own right-hand side (at least 1; a nearly dependent set's round-off can leave them
+    slack: then it is no KKT point).  Per row: one far-off row (|W_i| of 1e7, as a linear term
+    shifted out of a nearly singular H gives) must not loosen the test of the others."""
+    lim = tol * np.maximum(1.0, np.abs(rhs))
+    tight = work.size == 0 or np.all(np.abs(gu[work] - rhs[work]) <= lim[work])
+    return bool(np.all(gu - rhs <= lim) and tight)
 
 
 def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> QPResult:
@@ -154,8 +158,7 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
     """
     rhs = prob.W + prob.E @ theta
     c = prob.F.T @ theta
-    scale = max(1.0, np.abs(rhs).max())
-    tol = 1e-10 * scale
+    tol = 1e-10
     x = np.array(x0, dtype=float)
     work = independent_support(prob, theta, x, np.asarray(sorted(set(int(i) for i in guess)), dtype=int))
     for _ in range(POLISH_ITERS):

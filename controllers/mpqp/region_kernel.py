@@ -64,28 +64,32 @@ def _law(GHi, HiF, GHiG, GHiF, W, E, active):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def optimal_at(GHi, HiF, GHiG, GHiF, G, W, E, theta, active, tol):  # pragma: no cover - compiled
-    """Whether ``active`` is independent and optimal at ``theta``: multipliers >= 0, the
-    primal rows hold and the active ones are tight, each within ``tol`` times the largest
-    right-hand side (at least 1)."""
+    """Whether ``active`` is independent and optimal at ``theta``: multipliers >= 0 (within
+    ``tol`` times the largest of them, at least 1), the primal rows hold and the active ones are
+    tight (each within ``tol`` times its own right-hand side, at least 1: a far-off row with
+    |W_i| of 1e7 must not loosen the test of the others)."""
     ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, active)
     if not ok:
         return False
     q, n = G.shape
     rhs = W + E @ theta
-    scale = 1.0
-    for i in range(q):
-        scale = max(scale, abs(rhs[i]))
     lam = lam_F @ theta + lam_g
+    lam_scale = 1.0
     for i in range(lam.shape[0]):
-        if lam[i] < -tol * scale:
+        lam_scale = max(lam_scale, abs(lam[i]))
+    for i in range(lam.shape[0]):
+        if lam[i] < -tol * lam_scale:
             return False
     u = F @ theta + g
     gu = G @ u
     for i in range(active.shape[0]):  # the active rows tight: on a nearly dependent set the
         a = active[i]                 # law's round-off can leave them slack (not a KKT point)
-        if abs(gu[a] - rhs[a]) > tol * scale:
+        if abs(gu[a] - rhs[a]) > tol * max(1.0, abs(rhs[a])):
             return False
-    return bool(np.all(gu <= rhs + tol * scale))
+    for i in range(q):
+        if gu[i] > rhs[i] + tol * max(1.0, abs(rhs[i])):
+            return False
+    return True
 
 
 @njit(cache=True)

@@ -20,7 +20,7 @@ from controllers.mpqp.partition import from_objects
 from controllers.mpqp.problem import MPQP, OPTIONAL
 from controllers.mpqp.region import CriticalRegion
 
-SCHEMA = "heli-twin.mpqp-solution/3"
+SCHEMA = "heli-twin.mpqp-solution/4"  # 4: per-row kind (the facets' certificate)
 PROBLEM_ARRAYS = ("H", "F", "G", "W", "E", "theta_lb", "theta_ub")
 LOCATE_TOL = 1e-9  #: slack allowed on unit-norm region rows when locating a point
 NEAREST_TIE = 1e-9  #: violations this close count as a tie in ``nearest`` (lowest index wins)
@@ -30,7 +30,7 @@ GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that re
 class ExplicitSolution:
     """The explicit solution U*(theta) = F_i theta + g_i on CR_i = {A_i theta <= b_i}."""
 
-    ARRAYS = ("A", "b", "offsets", "F", "g", "active", "active_len", "center", "radius")
+    ARRAYS = ("A", "b", "kind", "offsets", "F", "g", "active", "active_len", "center", "radius")
 
     def __init__(self, prob: MPQP, regions: list[CriticalRegion] | None = None, *,
                  arrays: dict[str, np.ndarray] | None = None, info: dict | None = None) -> None:
@@ -54,7 +54,8 @@ class ExplicitSolution:
     def region(self, i: int) -> dict:
         """Region ``i`` as a dict of its half-spaces, law, active set and interior point."""
         lo, hi = self.offsets[i], self.offsets[i + 1]
-        return {"A": self.A[lo:hi], "b": self.b[lo:hi], "F": self.F[i], "g": self.g[i],
+        return {"A": self.A[lo:hi], "b": self.b[lo:hi], "kind": self.kind[lo:hi], "F": self.F[i],
+                "g": self.g[i],
                 "active": tuple(int(k) for k in self.active[i, :self.active_len[i]]),
                 "center": self.center[i], "radius": float(self.radius[i])}
 

@@ -18,11 +18,20 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 
 import numpy as np
 
-from controllers.errors import InfeasibleProblemError, RegionLimitError, SolveLimitError, SolverError
+from controllers.errors import (
+    IncompleteSolutionError,
+    IncompleteSolutionWarning,
+    InfeasibleProblemError,
+    RegionLimitError,
+    SolveLimitError,
+    SolverError,
+)
 from controllers.mpqp import partition
+from controllers.mpqp.certificate import certify
 from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
@@ -202,12 +211,19 @@ class _Rounds:
 
 def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
           progress: bool | None = None, time_limit_s: float | None = None,
-          workers: int | None = None, client=None) -> ExplicitSolution:
+          workers: int | None = None, client=None, strict: bool = False) -> ExplicitSolution:
     """Partition the feasible parameter set of ``prob`` into critical regions.
 
     ``workers=N`` explores on a Dask ``LocalCluster`` of N single-threaded processes; ``client``
     (a ``dask.distributed.Client``) on an existing cluster.  Either gives the partition of the
     serial walk, region for region and in the same order.
+
+    Every solve ends with a coverage certificate (:mod:`controllers.mpqp.certificate`): each
+    facet of each region matched by the regions beyond it or proven to lie on the boundary of
+    the feasible parameter set.  Where facets are left unsettled, the walk goes on from points
+    beyond them; what is still unsettled then is in ``info`` (``complete`` False, the count and
+    points in ``unsettled`` and ``unsettled_at``) with an IncompleteSolutionWarning, or an
+    IncompleteSolutionError with ``strict=True``.
 
     RegionLimitError when the partition has more than ``max_regions`` regions; SolveLimitError
     (a RegionLimitError) when it takes longer than ``time_limit_s`` seconds.
@@ -223,26 +239,89 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     try:
         _seed(walk, _start_point(prob), rng)
         rounds = _Rounds(expander, workers, client)
-        while walk.next:
-            _walk_rounds(walk, rounds, t0, max_regions, time_limit_s)
-            _probe_uncovered(walk, rng)
+        found = -1
+        for _ in range(REPAIR_ROUNDS + 1):
+            while walk.next:
+                _walk_rounds(walk, rounds, t0, max_regions, time_limit_s)
+                _probe_uncovered(walk, rng)
+            # one canonical order (by active set): serial and parallel walks give the same arrays
+            arrays = partition.canonical(walk.arrays())
+            cert = certify(prob, arrays, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count))
+            if cert.complete or len(arrays["radius"]) == found or not _repair(walk, arrays, cert):
+                break  # certified, or the last repair found no region: what is left is reported
+            found = len(arrays["radius"])
     finally:
         if bar is not None:
             bar.close()
         if rounds is not None:
             rounds.close()
     elapsed = time.perf_counter() - t0
-    # one canonical order (by active set), so that serial and parallel walks give the same arrays
-    arrays = partition.canonical(walk.arrays())
     walk.stats["regions"] = len(arrays["radius"])
     walk.stats["stalled"] = len(walk.stalled)
     holes = walk.uncovered(found=arrays)
     walk.stats["unresolved"] = len(holes)
-    log.info("mpQP: %d regions in %.2f s (%s)", walk.stats["regions"], elapsed, walk.stats)
+    log.info("mpQP: %d regions in %.2f s (%s; certificate %s)", walk.stats["regions"], elapsed, walk.stats,
+             cert.summary())
+    _report(cert, strict)
     if original.reduction is not None:  # laws in the core's variables -> laws in U
         arrays["F"], arrays["g"] = original.reduction.law(arrays["F"], arrays["g"])
-    return ExplicitSolution(original, arrays=arrays, info={"solve_time_s": elapsed, **walk.stats,
-                                                           "unresolved_at": [h.tolist() for h in holes]})
+    info = {"solve_time_s": elapsed, **walk.stats, "unresolved_at": [h.tolist() for h in holes],
+            "complete": cert.complete, "certificate": cert.summary(),
+            "unsettled": len(cert.unsettled), "unsettled_at": cert.unsettled_at.tolist()}
+    return ExplicitSolution(original, arrays=arrays, info=info)
+
+
+REPAIR_ROUNDS = 4  #: times the walk goes on from the points beyond unsettled facets
+REPAIR_STEPS = 8  #: steps beyond an unsettled facet, each 10x the last, from the walk's own step
+
+
+def _sliver_tol(prob: MPQP) -> float:
+    """The Chebyshev radius below which the solver builds no region (build_region's test)."""
+    from controllers.mpqp.region import RADIUS_TOL
+
+    return RADIUS_TOL * max(1.0, float(np.abs(prob.theta_ub).max()), float(np.abs(prob.theta_lb).max()))
+
+
+def _repair(walk: _Walk, arrays: dict[str, np.ndarray], cert) -> bool:
+    """Queue the optimal active sets just beyond each unsettled facet (steps growing tenfold
+    until the QP there names another set); whether anything new was queued."""
+    exp = walk.expander
+    prob = exp.prob
+    own = partition.active_sets(arrays)
+    rng = np.random.default_rng(len(cert.unsettled))
+    for (region, row), point in zip(cert.unsettled.tolist(), cert.unsettled_at):
+        normal = arrays["A"][row]
+        for k in range(REPAIR_STEPS):
+            length = exp.step * 10.0 ** k
+            found = None
+            for jitter in range(PROBES // 2):  # where the QP stalls (a degenerate point), nudge it
+                probe = point + length * normal
+                if jitter:
+                    probe = probe + 0.5 * length * rng.standard_normal(prob.p)
+                probe = np.clip(probe, prob.theta_lb, prob.theta_ub)
+                walk.stats["qp_solves"] += 1
+                res = exp.oracle.solve(probe)
+                if res.status is not QPStatus.STALLED:
+                    found = res
+                    break
+            if found is not None and found.optimal and tuple(sorted(found.active)) != own[region]:
+                walk.queue(tuple(sorted(found.active)), probe)
+                break
+    return bool(walk.next)
+
+
+def _report(cert, strict: bool) -> None:
+    """Warn (or raise, ``strict``) when facets are left unsettled."""
+    if cert.complete:
+        return
+    where = "; ".join(np.array2string(p, precision=4) for p in cert.unsettled_at[:5])
+    more = f" (first 5 of {len(cert.unsettled)})" if len(cert.unsettled) > 5 else ""
+    msg = (f"the mpQP partition is not certified complete: {len(cert.unsettled)} facets are neither "
+           f"matched by regions beyond them nor on the feasible set's boundary, near theta = {where}"
+           f"{more}; regions may be missing there (solution.info['unsettled_at'] lists them all)")
+    if strict:
+        raise IncompleteSolutionError(msg)
+    warnings.warn(msg, IncompleteSolutionWarning, stacklevel=3)
 
 
 def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,
@@ -252,9 +331,7 @@ def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,
         if found > max_regions:
             raise RegionLimitError(f"the partition has more than max_regions={max_regions} regions; "
                                    "raise the limit (or shorten the horizon)")
-        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
-            raise SolveLimitError(f"the solve ran past time_limit_s={time_limit_s:g} s with "
-                                  f"{found} regions found; raise the limit (or shorten the horizon)")
+        _check_time(t0, time_limit_s, found)
 
     if rounds.remote is not None:
         rounds.remote.pipeline(walk, check)
@@ -264,6 +341,12 @@ def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,
         check(0)
         items = walk.take_round()
         walk.merge(items, rounds.expand(items, check))
+
+
+def _check_time(t0: float, time_limit_s: float | None, found: int) -> None:
+    if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+        raise SolveLimitError(f"the solve ran past time_limit_s={time_limit_s:g} s with "
+                              f"{found} regions found; raise the limit (or shorten the horizon)")
 
 
 def _seed(walk: _Walk, theta0: np.ndarray, rng: np.random.Generator) -> None:

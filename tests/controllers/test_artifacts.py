@@ -91,6 +91,7 @@ def test_tampered_tree_is_refused_and_rebuilt(tmp_path, caplog):
     order = np.arange(len(sol))[::-1]
     regions = [sol.region(int(i)) for i in order]
     arrays = {"A": np.vstack([r["A"] for r in regions]), "b": np.concatenate([r["b"] for r in regions]),
+              "kind": np.concatenate([r["kind"] for r in regions]),
               "offsets": np.concatenate([[0], np.cumsum([len(r["b"]) for r in regions])]).astype(np.int64),
               "F": sol.F[order], "g": sol.g[order], "active": sol.active[order],
               "active_len": sol.active_len[order], "center": sol.center[order], "radius": sol.radius[order]}

@@ -1,0 +1,242 @@
+"""The coverage certificate of a partition: every facet of every region settled.
+
+A facet is settled in one of three ways, tried in this order:
+
+1. **matched**: the region of its combinatorial neighbour (the active set with the facet's
+   constraint joined, or its multiplier's member gone) is in the partition with a facet on the
+   same hyperplane, normal reversed.  On that hyperplane the two sets' KKT solutions coincide,
+   so that neighbour's facet *is* this facet (:mod:`controllers.mpqp.certificate_kernel`);
+2. **boundary**: the facet's hyperplane supports the feasible parameter set K = {theta in the
+   box : G U <= W + E theta for some U} (an LP in (U, theta): max a'theta over K is b), so nothing
+   lies beyond it; facets on the box are not rows of a region and need no test;
+3. **covered**: the regions with a facet on the same hyperplane, normal reversed, cover it: the
+   facet minus each of them in turn (polytope differences, each piece tested for a relative
+   interior by a Chebyshev LP within the hyperplane) leaves nothing.
+
+What is left over is **unsettled**, with a point of its uncovered part.  Pieces thinner than the
+thinnest region the solver builds (``sliver_tol``: the Chebyshev radius below which an active
+set counts as lower-dimensional) are not holes a region could fill: they are counted as
+``slivers`` (pieces within a facet, or the feasible set extending that little beyond it) and
+reported, not hidden; so are facets beyond which the feasible set reaches less than twice that
+(within the region's other rows: an LP), where no region the solver builds fits.
+When every facet is settled the regions cover K up to those slivers: a
+point of K outside every region would lie beyond some facet whose other side is not covered.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.mpqp import certificate_kernel
+from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
+from controllers.mpqp.lp import INF, Polytope, chebyshev
+
+MATCH_TOL = 1e-7  #: unit normals and offsets this close are the same hyperplane (matched facets)
+SUPPORT_TOL = 1e-8  #: max a'theta over K within this of b (relative, at least 1): on the boundary
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """How each facet of a partition was settled; ``complete`` when none is left unsettled."""
+
+    facets: int  #: rows of all regions (box facets are not rows and need no test)
+    matched: int  #: covered by the combinatorial neighbour (no LP)
+    exchanged: int  #: covered by the exchange neighbours (an LP only for parts without a region)
+    boundary: int  #: on the boundary of the feasible parameter set (support LP)
+    covered: int  #: covered by the regions on the same hyperplane (polytope differences)
+    slivers: int  #: facets whose only uncovered parts are thinner than ``sliver_tol``
+    sliver_tol: float
+    #: (region, row) of each unsettled facet (row: index into the partition's stacked rows)
+    unsettled: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    #: a point of each unsettled facet's uncovered part, on the facet's hyperplane
+    unsettled_at: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+
+    @property
+    def complete(self) -> bool:
+        return len(self.unsettled) == 0
+
+    def summary(self) -> dict:
+        """The counts (JSON-ready)."""
+        return {"facets": self.facets, "matched": self.matched, "exchanged": self.exchanged,
+                "boundary": self.boundary,
+                "covered": self.covered, "slivers": self.slivers, "unsettled": len(self.unsettled),
+                "sliver_tol": self.sliver_tol}
+
+
+def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None) -> Certificate:
+    """The certificate of the partition ``arrays`` (flat arrays with per-row ``kind``, see
+    :mod:`controllers.mpqp.partition`) of the core problem ``prob``; ``check()``, when given, is
+    called between the LP tests (the solver's time limit raises there)."""
+    A, b, offsets = arrays["A"], arrays["b"], arrays["offsets"]
+    region_of_row = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    how = certificate_kernel.match(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E, prob.theta_lb,
+                                   prob.theta_ub, A, b, offsets, arrays["kind"], arrays["active"],
+                                   arrays["active_len"], MATCH_TOL, sliver_tol)
+    left = np.nonzero(how == 0)[0]
+    support = _Support(prob)
+    index = _HyperplaneIndex(A, b, sliver_tol)
+    counts = {"boundary": 0, "covered": 0, "slivers": 0}
+    unsettled, points = [], []
+    for row in left.tolist():
+        if check is not None:
+            check()
+        excess = support.excess(A[row], b[row])
+        if excess <= SUPPORT_TOL * max(1.0, abs(b[row])):
+            counts["boundary"] += 1
+            continue
+        region = int(region_of_row[row])
+        pieces = _uncovered(prob, A, b, offsets, region, row, index.opposite(row, region_of_row), sliver_tol)
+        if not pieces:
+            counts["covered"] += 1
+            continue
+        if max(r for _, r in pieces) <= 2.0 * sliver_tol:
+            counts["slivers"] += 1  # what is left of the facet is thinner than any region built
+            continue
+        height = support.height(A, b, offsets, region, row)
+        if height <= SUPPORT_TOL * max(1.0, abs(b[row])):
+            counts["boundary"] += 1  # nothing feasible beyond the facet, within the region's other rows
+        elif height <= 2.0 * sliver_tol:
+            counts["slivers"] += 1  # K goes on beyond it, but thinner than any region built
+        else:
+            unsettled.append((region, row))
+            points.append(max(pieces, key=lambda pr: pr[1])[0])
+    return Certificate(facets=len(A), matched=int(np.sum(how == certificate_kernel.MATCHED)),
+                       exchanged=int(np.sum(how == certificate_kernel.EXCHANGED)), sliver_tol=sliver_tol,
+                       unsettled=np.array(unsettled, dtype=np.int64).reshape(-1, 2),
+                       unsettled_at=np.array(points).reshape(len(points), prob.p), **counts)
+
+
+class _Support:
+    """max a'theta over the feasible parameter set K, one HiGHS model reused; cached per
+    hyperplane (many regions share a facet of K)."""
+
+    def __init__(self, prob) -> None:
+        self.n = prob.n
+        lb = np.concatenate([np.full(prob.n, -INF), prob.theta_lb])
+        ub = np.concatenate([np.full(prob.n, INF), prob.theta_ub])
+        self._poly = Polytope(np.hstack([prob.G, -prob.E]), prob.W, lb, ub, tight=True)
+        self._seen: dict[tuple, float] = {}
+
+    def excess(self, a: np.ndarray, b: float) -> float:
+        """max a'theta over K minus b (<= 0: K lies on this side of the hyperplane)."""
+        key = tuple(np.round(np.append(a, b), 9).tolist())
+        if key not in self._seen:
+            res = self._poly.maximize(np.concatenate([np.zeros(self.n), a]))
+            self._seen[key] = np.inf if res is None else res[0]
+        return self._seen[key] - b
+
+
+    def height(self, A, b, offsets, region: int, row: int) -> float:
+        """How far K reaches beyond facet ``row`` of ``region``: max a'theta - b over the points of
+        K that satisfy the region's other rows (the prism beyond the facet)."""
+        lo, hi = offsets[region], offsets[region + 1]
+        others = np.delete(np.arange(lo, hi), row - lo)
+        base = self._poly
+        rows = np.vstack([base.a, np.hstack([np.zeros((len(others), self.n)), A[others]])])
+        rhs = np.concatenate([base.b, b[others]])
+        poly = Polytope(rows, rhs, base.lb, base.ub, tight=True)
+        res = poly.maximize(np.concatenate([np.zeros(self.n), A[row]]))
+        return np.inf if res is None else res[0] - b[row]
+
+
+class _HyperplaneIndex:
+    """The partition's rows sorted by offset, to find the rows on a given hyperplane."""
+
+    def __init__(self, A: np.ndarray, b: np.ndarray, tol: float) -> None:
+        self.A, self.b, self.tol = A, b, tol
+        self.order = np.argsort(b, kind="stable")
+        self.sorted_b = b[self.order]
+
+    def opposite(self, row: int, region_of_row: np.ndarray) -> list[int]:
+        """The regions (other than the row's own) with a row on the row's hyperplane, normal
+        reversed: what may cover its facet from the other side."""
+        target = -self.b[row]
+        lo = np.searchsorted(self.sorted_b, target - self.tol * max(1.0, abs(target)), side="left")
+        hi = np.searchsorted(self.sorted_b, target + self.tol * max(1.0, abs(target)), side="right")
+        cand = self.order[lo:hi]
+        cand = cand[np.abs(self.A[cand] + self.A[row]).max(axis=1, initial=0.0) <= self.tol]
+        own = region_of_row[row]
+        return sorted({int(region_of_row[c]) for c in cand.tolist()} - {int(own)})
+
+
+def _in_plane(rows: np.ndarray, rhs: np.ndarray, basis: np.ndarray, origin: np.ndarray):
+    """``rows theta <= rhs`` restricted to theta = origin + basis z, as unit rows in z:
+    (rows_z, rhs_z), or None when a constant row is violated (the set is empty)."""
+    rz = rows @ basis
+    sz = rhs - rows @ origin
+    norms = np.linalg.norm(rz, axis=1)
+    const = norms <= 1e-12
+    if np.any(sz[const] < -1e-12):
+        return None
+    keep = ~const
+    return rz[keep] / norms[keep, None], sz[keep] / norms[keep]
+
+
+def _radius(rows: np.ndarray, rhs: np.ndarray, dim: int, reach: float) -> tuple[np.ndarray, float] | None:
+    """(centre, radius) of the largest ball in {rows z <= rhs} (dimension ``dim``, within
+    ``reach`` of the origin in every coordinate), by the compiled dense LP, HiGHS where it fails;
+    a point set (dim 0) has radius inf when it is not empty."""
+    if dim == 0:
+        return (np.zeros(0), np.inf) if np.all(rhs >= -1e-12) else None
+    lb, ub = np.full(dim, -reach), np.full(dim, reach)
+    rows, rhs = np.ascontiguousarray(rows), np.ascontiguousarray(rhs)
+    status, centre, radius = chebyshev_ball(rows, rhs, lb, ub, 1e3)
+    if status == OPTIMAL:
+        return (centre, float(radius)) if radius > 0 else None
+    return chebyshev(rows, rhs, lb, ub, r_max=1e3)
+
+
+def _uncovered(prob, A, b, offsets, region: int, row: int, others: list[int],
+               tol: float) -> list[tuple[np.ndarray, float]]:
+    """The parts of facet ``row`` of ``region`` that the regions ``others`` leave uncovered, as
+    (a point on the hyperplane, radius within it) for each piece of relative radius > tol."""
+    p = prob.p
+    a, off = A[row], b[row]
+    origin = a * off  # unit normal: the point of the hyperplane nearest the origin
+    basis = np.linalg.svd(a.reshape(1, -1))[2][1:].T  # p x (p-1), orthonormal, normal to a
+    eye = np.eye(p)
+    lo, hi = offsets[region], offsets[region + 1]
+    own = np.vstack([np.delete(A[lo:hi], row - lo, axis=0), eye, -eye])
+    own_rhs = np.concatenate([np.delete(b[lo:hi], row - lo), prob.theta_ub, -prob.theta_lb])
+    first = _in_plane(own, own_rhs, basis, origin)
+    if first is None:
+        return []
+    pieces = [first]
+    dim = p - 1
+    reach = float(np.linalg.norm(np.maximum(np.abs(prob.theta_lb), np.abs(prob.theta_ub)))) + abs(off)
+    for j in others:
+        rows_j, rhs_j = A[offsets[j]:offsets[j + 1]], b[offsets[j]:offsets[j + 1]]
+        on_plane = (np.abs(rows_j + a).max(axis=1) <= tol) & (np.abs(rhs_j + off) <= tol * max(1.0, abs(off)))
+        cut = _in_plane(rows_j[~on_plane], rhs_j[~on_plane], basis, origin)
+        if cut is None:
+            continue
+        pieces = [rest for piece in pieces for rest in _difference(piece, cut, dim, tol, reach)]
+        if not pieces:
+            return []
+    out = []
+    for rows_z, rhs_z in pieces:
+        ball = _radius(rows_z, rhs_z, dim, reach)
+        if ball is not None and ball[1] > tol:
+            out.append((origin + basis @ ball[0], float(ball[1])))
+    return out
+
+
+def _difference(piece, cut, dim: int, tol: float, reach: float):
+    """``piece`` minus ``cut`` (both (rows, rhs) in the plane's coordinates) as pieces of radius
+    > tol: the parts beyond the cut's first row, then within it and beyond the second, ..."""
+    rows_p, rhs_p = piece
+    rows_c, rhs_c = cut
+    both = _radius(np.vstack([rows_p, rows_c]), np.concatenate([rhs_p, rhs_c]), dim, reach)
+    if both is None or both[1] <= tol:
+        return [piece]  # they do not overlap in a ball of radius tol: nothing is taken away
+    out = []
+    acc_rows, acc_rhs = rows_p, rhs_p
+    for r, s in zip(rows_c, rhs_c):
+        cand_rows, cand_rhs = np.vstack([acc_rows, -r]), np.append(acc_rhs, -s)
+        ball = _radius(cand_rows, cand_rhs, dim, reach)
+        if ball is not None and ball[1] > tol:
+            out.append((cand_rows, cand_rhs))
+        acc_rows, acc_rhs = np.vstack([acc_rows, r]), np.append(acc_rhs, s)
+    return out

@@ -1,0 +1,275 @@
+"""The compiled half of the coverage certificate: facets matched by their combinatorial neighbour.
+
+A facet of the region of active set A lies on the hyperplane where its row's constraint c turns
+tight (row of kind c >= 0) or where the multiplier of member k vanishes (kind -1 - k).  On that
+hyperplane the KKT solution of A equals that of A + {c} (resp. A - {A_k}), so the two regions cut
+the hyperplane in the *same* set: when the neighbour's set is a region of the partition with a row
+on the same hyperplane, normal reversed, the neighbour covers the whole facet from the other side.
+No LP is needed, which is what keeps the certificate cheap on partitions of 10^5 regions.
+
+A facet where a constraint c joins a set whose rows span G_c (a set of n rows, most often) is an
+*exchange*: c joins and a member j leaves, G_c = sum_i alpha_i G_i.  On the facet's hyperplane the
+KKT solutions of A and of A + {c} - {j} coincide, and the second set's multipliers are
+lambda_i - lambda_j alpha_i / alpha_j and lambda_j / alpha_j: its region holds the part of the facet
+where j attains min over alpha_i > 0 of lambda_i / alpha_i (the ratio test).  Those parts cover the
+facet; it is settled when each part is either a region of the partition (with a facet on the same
+hyperplane, normal reversed) or has no relative interior (one dense Chebyshev LP on the
+hyperplane).
+
+Active sets are found by a commutative hash (a sum of mixed members, so a neighbour's hash is one
+addition away) and confirmed member by member.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
+from controllers.mpqp.region_kernel import _law
+from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
+
+MATCHED, EXCHANGED = 1, 2  #: how :func:`match` settled a row (0: not settled)
+
+
+@njit(cache=True)
+def _mix(m):  # pragma: no cover - compiled
+    """splitmix64 of member ``m`` (uint64 arithmetic wraps)."""
+    z = np.uint64(m + 1) * np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def set_hashes(active, active_len):  # pragma: no cover - compiled
+    """One order-free hash per region's active set."""
+    out = np.zeros(active.shape[0], dtype=np.uint64)
+    for i in range(active.shape[0]):
+        h = np.uint64(0)
+        for t in range(active_len[i]):
+            h += _mix(active[i, t])
+        out[i] = h
+    return out
+
+
+@njit(cache=True)
+def _is_set(active, active_len, i, j, join, leave):  # pragma: no cover - compiled
+    """Whether region j's set is region i's set with ``join`` added (when >= 0) and ``leave``
+    taken out (when >= 0)."""
+    n_j = active_len[j]
+    if n_j != active_len[i] + (join >= 0) - (leave >= 0):
+        return False
+    has_join = join < 0
+    for t in range(n_j):  # every member of j is join, or a member of i other than leave
+        m = active[j, t]
+        if m == leave:
+            return False
+        if m == join:
+            has_join = True
+            continue
+        found = False
+        for s in range(active_len[i]):
+            if active[i, s] == m:
+                found = True
+                break
+        if not found:
+            return False
+    return has_join
+
+
+@njit(cache=True)
+def _opposite_row(A, b, offsets, j, a_row, b_row, tol):  # pragma: no cover - compiled
+    """Whether region j has a row on the hyperplane of (a_row, b_row) with the normal reversed."""
+    p = A.shape[1]
+    for r in range(offsets[j], offsets[j + 1]):
+        if abs(b[r] + b_row) > tol * max(1.0, abs(b_row)):
+            continue
+        same = True
+        for t in range(p):
+            if abs(A[r, t] + a_row[t]) > tol:
+                same = False
+                break
+        if same:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _find(hashes_sorted, order, active, active_len, A, b, offsets, i, row, join, leave, h,
+          tol):  # pragma: no cover - compiled
+    """The region whose set is region i's with ``join`` in and ``leave`` out (hash ``h``), when it
+    has a row on ``row``'s hyperplane with the normal reversed; else -1."""
+    pos = np.searchsorted(hashes_sorted, h)
+    while pos < hashes_sorted.shape[0] and hashes_sorted[pos] == h:
+        j = order[pos]
+        if _is_set(active, active_len, i, j, join, leave) and \
+                _opposite_row(A, b, offsets, j, A[row], b[row], tol):
+            return j
+        pos += 1
+    return -1
+
+
+@njit(cache=True)
+def _plane_basis(a):  # pragma: no cover - compiled
+    """An orthonormal basis (p x (p-1)) of the hyperplane normal to the unit vector ``a``
+    (the Householder reflection mapping a to +-e_0, less its first column)."""
+    p = a.shape[0]
+    v = a.copy()
+    v[0] += 1.0 if a[0] >= 0 else -1.0
+    vv = v @ v
+    Q = np.eye(p)
+    for r in range(p):
+        for c in range(p):
+            Q[r, c] -= 2.0 * v[r] * v[c] / vv
+    return Q[:, 1:].copy()
+
+
+@njit(cache=True)
+def piece_radius(rows, rhs, a, off, lb, ub):  # pragma: no cover - compiled
+    """The Chebyshev radius, within the hyperplane a'theta = off (a of unit norm), of
+    {rows theta <= rhs} n box; -1 when empty (a constant row violated), -2 when the LP failed."""
+    p = a.shape[0]
+    m = rows.shape[0]
+    if p == 1:  # the hyperplane is a point
+        theta = a * off
+        for r in range(m):
+            if rows[r] @ theta > rhs[r] + 1e-12:
+                return -1.0
+        if theta[0] < lb[0] - 1e-12 or theta[0] > ub[0] + 1e-12:
+            return -1.0
+        return np.inf
+    basis = _plane_basis(a)
+    origin = a * off
+    big = np.zeros((m + 2 * p, p - 1))
+    big_rhs = np.zeros(m + 2 * p)
+    k = 0
+    reach = 0.0
+    for t in range(p):
+        reach += max(abs(lb[t]), abs(ub[t])) ** 2
+    reach = np.sqrt(reach) + abs(off)
+    for r in range(m + 2 * p):
+        if r < m:
+            row = rows[r]
+            s = rhs[r]
+        else:
+            t = (r - m) % p
+            sign = 1.0 if r - m < p else -1.0
+            row = np.zeros(p)
+            row[t] = sign
+            s = ub[t] if sign > 0 else -lb[t]
+        rz = row @ basis
+        sz = s - row @ origin
+        nz = np.sqrt(rz @ rz)
+        if nz <= 1e-12:
+            if sz < -1e-12:
+                return -1.0
+            continue
+        big[k] = rz / nz
+        big_rhs[k] = sz / nz
+        k += 1
+    box = np.full(p - 1, reach)
+    status, centre, radius = chebyshev_ball(big[:k], big_rhs[:k], -box, box, 1e3)
+    if status != OPTIMAL:
+        return -2.0
+    return radius
+
+
+@njit(cache=True)
+def _exchange(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, active, active_len, hashes, sorted_h,
+              order, i, row, c, tol, sliver):  # pragma: no cover - compiled
+    """Whether the facet ``row`` (constraint c joins region i's set) is settled as an exchange."""
+    k = active_len[i]
+    if k == 0:
+        return False
+    act = active[i, :k].copy()
+    S = np.empty((k, k))
+    rhs = np.empty((k, 1))
+    for s in range(k):
+        for t in range(k):
+            S[s, t] = GHiG[act[s], act[t]]
+        rhs[s, 0] = GHiG[act[s], c]
+    L, ok = cholesky(S, False)
+    if not ok:
+        return False
+    alpha = solve_cholesky(L, rhs)[:, 0]
+    resid = GHiG[c, c]
+    for s in range(k):
+        resid -= GHiG[c, act[s]] * alpha[s]
+    if resid > 1e-9 * GHiG[c, c]:
+        return False  # G_c is not in the span of the set's rows: no exchange
+    amax = 0.0
+    for s in range(k):
+        amax = max(amax, abs(alpha[s]))
+    ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, act)
+    if not ok:
+        return False
+    lo, hi = offsets[i], offsets[i + 1]
+    m_own = hi - lo - 1
+    n_pos = 0
+    for s in range(k):
+        n_pos += alpha[s] > 1e-12 * amax
+    if n_pos == 0:
+        return False  # nothing can leave: beyond lies the feasible set's boundary (the LP's test)
+    rows = np.empty((m_own + n_pos, A.shape[1]))
+    rrhs = np.empty(m_own + n_pos)
+    for t in range(k):
+        if not alpha[t] > 1e-12 * amax:
+            continue
+        j = act[t]
+        if _find(sorted_h, order, active, active_len, A, b, offsets, i, row, c, j,
+                 hashes[i] + _mix(c) - _mix(j), tol) >= 0:
+            continue
+        # no region for this part: it must have no relative interior
+        m = 0
+        for r in range(lo, hi):
+            if r != row:
+                rows[m] = A[r]
+                rrhs[m] = b[r]
+                m += 1
+        for s in range(k):  # lambda_t / alpha_t <= lambda_s / alpha_s for every other s with alpha_s > 0
+            if s == t or not alpha[s] > 1e-12 * amax:
+                continue
+            rows[m] = lam_F[t] / alpha[t] - lam_F[s] / alpha[s]
+            rrhs[m] = lam_g[s] / alpha[s] - lam_g[t] / alpha[t]
+            norm = np.sqrt(rows[m] @ rows[m])
+            if norm <= 1e-12:
+                if rrhs[m] < -1e-12:
+                    return False
+                continue
+            rows[m] /= norm
+            rrhs[m] /= norm
+            m += 1
+        radius = piece_radius(rows[:m], rrhs[:m], A[row], b[row], lb, ub)
+        if radius == -2.0 or radius > sliver:
+            return False
+    return True
+
+
+@njit(cache=True)
+def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, active_len, tol,
+          sliver):  # pragma: no cover - compiled
+    """Per row of the partition: MATCHED (the combinatorial neighbour's region covers its facet),
+    EXCHANGED (the exchange neighbours' regions cover it, the parts without one being thinner
+    than ``sliver``), or 0."""
+    n_regions = active.shape[0]
+    hashes = set_hashes(active, active_len)
+    order = np.argsort(hashes)
+    sorted_h = hashes[order]
+    out = np.zeros(A.shape[0], dtype=np.int64)
+    for i in range(n_regions):
+        for r in range(offsets[i], offsets[i + 1]):
+            k = kind[r]
+            if k >= 0:
+                if _find(sorted_h, order, active, active_len, A, b, offsets, i, r, k, -1,
+                         hashes[i] + _mix(k), tol) >= 0:
+                    out[r] = MATCHED
+                elif _exchange(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, active, active_len, hashes,
+                               sorted_h, order, i, r, k, tol, sliver):
+                    out[r] = EXCHANGED
+            else:
+                leave = active[i, -1 - k]
+                if _find(sorted_h, order, active, active_len, A, b, offsets, i, r, -1, leave,
+                         hashes[i] - _mix(leave), tol) >= 0:
+                    out[r] = MATCHED
+    return out

@@ -1,0 +1,166 @@
+"""The solver on mpQPs it was not tuned on: random problems of the field's benchmark class, the
+two shared cases where it used to drop whole regions, and the coverage certificate itself."""
+
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers.errors import IncompleteSolutionError, IncompleteSolutionWarning
+from controllers.mpqp import MPQP, partition, solve
+from controllers.mpqp import solver as solver_module
+from controllers.mpqp.certificate import certify
+from controllers.mpqp.random_problems import random_mpqp
+from controllers.mpqp.region import build_region, ray_directions
+from tests.controllers.conftest import exact
+
+DATA = Path(__file__).with_name("data")
+#: PPOPT 1.6.12's region counts (combinatorial algorithm; its partition covers every feasible
+#: parameter sampled); the solver found 6 and 1 before the per-row tolerances
+SHARED = {"hole_p1": 9, "hole_p2": 5}
+
+
+def load_case(name: str) -> MPQP:
+    d = np.load(DATA / f"{name}.npz")
+    return MPQP(d["H"], d["F"], d["G"], d["W"], d["E"], d["theta_lb"], d["theta_ub"], c=d["c"])
+
+
+def small_problem(seed: int) -> MPQP:
+    """A small problem of the class: n <= 4, p <= 4, q <= 12 + the sparse style's 2n bounds."""
+    rng = np.random.default_rng(10_000 + seed)
+    n, p = int(rng.integers(1, 5)), int(rng.integers(1, 5))
+    style = ("dense", "sparse")[seed % 2]
+    base = 2 * n if style == "sparse" else 0
+    q = int(rng.integers(n + 1, 13)) + base
+    return random_mpqp(seed, n=n, p=p, q=q, style=style)
+
+
+def sample_points(prob: MPQP, sol, rng, m: int) -> np.ndarray:
+    """Half uniform in the box, half around the regions found (where the feasible set is small,
+    the box alone would sample few feasible points)."""
+    pts = rng.uniform(prob.theta_lb, prob.theta_ub, (m, prob.p))
+    if len(sol):
+        centres = sol.center[rng.integers(len(sol), size=m // 2)]
+        spread = np.ptp(sol.center, axis=0) + sol.radius.max()
+        pts[m // 2:] = np.clip(centres + 0.2 * spread * rng.standard_normal(centres.shape), prob.theta_lb,
+                               prob.theta_ub)
+    return pts
+
+
+def check_against_daqp(prob: MPQP, sol, rng, m: int = 2000) -> int:
+    """Every sampled theta where daqp finds the QP feasible lies in a region whose law is daqp's
+    optimum within 1e-8 (relative to the optimum's size); returns how many were feasible."""
+    feasible = 0
+    c = np.zeros(prob.n) if prob.c is None else prob.c
+    for theta in sample_points(prob, sol, rng, m):
+        shifted = MPQP(prob.H, prob.F, prob.G, prob.W, prob.E, prob.theta_lb, prob.theta_ub)
+        u = exact(shifted, theta) if prob.c is None else _exact_with_c(prob, theta, c)
+        if u is None:
+            continue
+        feasible += 1
+        i = sol.locate(theta)
+        assert i >= 0, f"feasible theta {theta.tolist()} lies in no region"
+        law = sol.F[i] @ theta + sol.g[i]
+        assert np.abs(law - u).max() <= 1e-8 * max(1.0, np.abs(u).max()), theta.tolist()
+    return feasible
+
+
+def _exact_with_c(prob: MPQP, theta: np.ndarray, c: np.ndarray):
+    from qpsolvers import solve_qp
+
+    return solve_qp(prob.H, prob.F.T @ theta + c, prob.G, prob.W + prob.E @ theta, solver="daqp",
+                    primal_tol=1e-12, dual_tol=1e-12)
+
+
+def enumerated_regions(prob: MPQP) -> int:
+    """The distinct full-dimensional critical regions of every active set of at most n rows (a
+    constraint written twice gives two sets with one region: counted once)."""
+    core = prob.core().row_scaled()
+    dirs = ray_directions(core.p, np.random.default_rng(0))
+    found = set()
+    for k in range(min(core.n, core.q) + 1):
+        for active in combinations(range(core.q), k):
+            region = build_region(core, active, dirs)
+            if region is not None:
+                rows = sorted(map(tuple, np.round(np.hstack([region.A, region.b[:, None]]), 7).tolist()))
+                found.add((tuple(np.round(region.F, 7).ravel()), tuple(np.round(region.g, 7)), tuple(rows)))
+    return len(found)
+
+
+@pytest.mark.parametrize("name", sorted(SHARED))
+def test_the_shared_cases_give_ppopt_regions_and_a_complete_certificate(name):
+    prob = load_case(name)
+    sol = solve(prob, strict=True)
+    assert len(sol) == SHARED[name]
+    assert sol.info["complete"] is True
+    assert sol.info["unsettled"] == 0
+    assert check_against_daqp(prob, sol, np.random.default_rng(0)) > 200
+
+
+def test_random_problems_of_the_class_are_complete_and_exact():
+    """60 small problems (half dense, half sparse integer with big-M bounds): each certified,
+    each sampled against daqp, the tiny ones against an exhaustive enumeration of active sets."""
+    enumerated = 0
+    for seed in range(60):
+        prob = small_problem(seed)
+        sol = solve(prob, strict=True, time_limit_s=60)
+        assert sol.info["complete"], (seed, sol.info["certificate"])
+        check_against_daqp(prob, sol, np.random.default_rng(seed), m=2000)
+        if prob.n <= 3 and prob.q <= 12:
+            assert len(sol) == enumerated_regions(prob), seed
+            enumerated += 1
+    assert enumerated >= 10  # the enumeration check really ran
+
+
+def test_the_certificate_finds_a_dropped_region():
+    """Take a region out of a complete partition: the facets around the hole are unsettled, and
+    each point reported lies on the dropped region's boundary."""
+    prob = random_mpqp(2)  # n 3, p 1: regions are intervals
+    sol = solve(prob)
+    core = prob.core().row_scaled()
+    arrays = {k: getattr(sol, k) for k in sol.ARRAYS}
+    assert certify(core, arrays, 1e-6).complete
+    for drop in range(len(sol)):
+        keep = np.array([i for i in range(len(sol)) if i != drop])
+        cert = certify(core, partition.take(arrays, keep), 1e-6)
+        assert not cert.complete
+        lo, hi = sol.offsets[drop], sol.offsets[drop + 1]
+        for point in cert.unsettled_at:  # on the dropped region's boundary
+            slack = sol.A[lo:hi] @ point - sol.b[lo:hi]
+            assert slack.max() <= 1e-9 and slack.max() >= -1e-9
+
+
+def test_a_walk_that_misses_crossings_is_repaired_or_reported(monkeypatch):
+    """Make the walk cross no facet (every crossing 'finds nothing'): the certificate sees the
+    unsettled facets and the solve goes on from beyond them to the full partition; with the
+    repair switched off too, it warns, and ``strict`` raises."""
+    prob = load_case("hole_p2")
+    full = solve(prob)
+
+    def no_crossings(self, active, retry_at=()):
+        out = original(self, active, retry_at)
+        out.guesses, out.exact = [], []
+        out.guess_points = np.zeros((0, self.prob.p))
+        return out
+
+    original = solver_module.Expander.expand
+    monkeypatch.setattr(solver_module.Expander, "expand", no_crossings)
+    repaired = solve(prob)
+    assert repaired.info["complete"] and len(repaired) == len(full)
+    monkeypatch.setattr(solver_module, "_repair", lambda walk, arrays, cert: False)
+    with pytest.warns(IncompleteSolutionWarning, match="not certified complete"):
+        broken = solve(prob)
+    assert not broken.info["complete"] and broken.info["unsettled"] > 0
+    assert len(broken.info["unsettled_at"]) == broken.info["unsettled"]
+    with pytest.raises(IncompleteSolutionError, match="unsettled_at"):
+        solve(prob, strict=True)
+
+
+def test_the_generator_is_a_pure_function_of_its_seed():
+    a, b = random_mpqp(7), random_mpqp(7)
+    assert a.digest == b.digest
+    assert random_mpqp(8).digest != a.digest
+    prob = random_mpqp(3, n=2, p=2, q=9, style="sparse")
+    assert (prob.n, prob.p, prob.q) == (2, 2, 9)
+    assert np.all(prob.theta_lb == -10) and np.all(prob.theta_ub == 10)
