@@ -165,7 +165,10 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
         grad = prob.H @ x + c
         if work.size:
             s = prob.GHiG[np.ix_(work, work)]
-            mu = -np.linalg.solve(s, prob.GHi[work] @ grad)
+            try:
+                mu = -np.linalg.solve(s, prob.GHi[work] @ grad)
+            except np.linalg.LinAlgError:  # a blocking row joined a (numerically) dependent set
+                return STALLED
             step = -prob.H_inv @ (grad + prob.G[work].T @ mu)
         else:
             mu = np.zeros(0)

@@ -164,3 +164,12 @@ def test_the_generator_is_a_pure_function_of_its_seed():
     prob = random_mpqp(3, n=2, p=2, q=9, style="sparse")
     assert (prob.n, prob.p, prob.q) == (2, 2, 9)
     assert np.all(prob.theta_lb == -10) and np.all(prob.theta_ub == 10)
+
+
+def test_a_dependent_working_set_in_the_polish_falls_back_instead_of_raising():
+    """On seed 16 (n 5, p 7) a probe beyond an unsettled facet sends the polish onto a singular
+    working set: it reports a stall (DAQP settles the point), never numpy's LinAlgError."""
+    prob = random_mpqp(16)
+    sol = solve(prob, time_limit_s=120)
+    assert len(sol) > 1000
+    assert check_against_daqp(prob, sol, np.random.default_rng(16), m=400) > 0
