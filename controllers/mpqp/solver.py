@@ -36,7 +36,7 @@ from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPStatus
-from controllers.mpqp.region import ROW_TOL, CriticalRegion, build_region, ray_directions
+from controllers.mpqp.region import RADIUS_TOL, ROW_TOL, CriticalRegion, build_region, ray_directions
 from controllers.mpqp.solution import ExplicitSolution
 
 log = logging.getLogger(__name__)
@@ -277,8 +277,6 @@ REPAIR_STEPS = 8  #: steps beyond an unsettled facet, each 10x the last, from th
 
 def _sliver_tol(prob: MPQP) -> float:
     """The Chebyshev radius below which the solver builds no region (build_region's test)."""
-    from controllers.mpqp.region import RADIUS_TOL
-
     return RADIUS_TOL * max(1.0, float(np.abs(prob.theta_ub).max()), float(np.abs(prob.theta_lb).max()))
 
 

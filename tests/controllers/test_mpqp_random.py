@@ -13,7 +13,6 @@ from controllers.mpqp import solver as solver_module
 from controllers.mpqp.certificate import certify
 from controllers.mpqp.random_problems import random_mpqp
 from controllers.mpqp.region import build_region, ray_directions
-from tests.controllers.conftest import exact
 
 DATA = Path(__file__).with_name("data")
 #: PPOPT 1.6.12's region counts (combinatorial algorithm; its partition covers every feasible
@@ -54,8 +53,7 @@ def check_against_daqp(prob: MPQP, sol, rng, m: int = 2000) -> int:
     feasible = 0
     c = np.zeros(prob.n) if prob.c is None else prob.c
     for theta in sample_points(prob, sol, rng, m):
-        shifted = MPQP(prob.H, prob.F, prob.G, prob.W, prob.E, prob.theta_lb, prob.theta_ub)
-        u = exact(shifted, theta) if prob.c is None else _exact_with_c(prob, theta, c)
+        u = _exact_with_c(prob, theta, c)
         if u is None:
             continue
         feasible += 1
