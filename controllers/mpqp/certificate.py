@@ -25,13 +25,16 @@ point of K outside every region would lie beyond some facet whose other side is 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.mpqp import certificate_kernel
+from controllers.mpqp import certificate_kernel, partition
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
 from controllers.mpqp.lp import INF, Polytope, chebyshev
+
+log = logging.getLogger(__name__)
 
 MATCH_TOL = 1e-7  #: unit normals and offsets this close are the same hyperplane (matched facets)
 SUPPORT_TOL = 1e-8  #: max a'theta over K within this of b (relative, at least 1): on the boundary
@@ -48,6 +51,8 @@ class Certificate:
     covered: int  #: covered by the regions on the same hyperplane (polytope differences)
     slivers: int  #: facets whose only uncovered parts are thinner than ``sliver_tol``
     sliver_tol: float
+    thin: int = 0  #: thin pieces (regions thinner than ``sliver_tol``) the certificate took in
+    thin_rows: int = 0  #: of ``facets``, the rows of those pieces
     #: (region, row) of each unsettled facet (row: index into the partition's stacked rows)
     unsettled: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     #: a point of each unsettled facet's uncovered part, on the facet's hyperplane
@@ -61,51 +66,160 @@ class Certificate:
         """The counts (JSON-ready)."""
         return {"facets": self.facets, "matched": self.matched, "exchanged": self.exchanged,
                 "boundary": self.boundary,
-                "covered": self.covered, "slivers": self.slivers, "unsettled": len(self.unsettled),
-                "sliver_tol": self.sliver_tol}
+                "covered": self.covered, "slivers": self.slivers, "thin": self.thin,
+                "unsettled": len(self.unsettled), "sliver_tol": self.sliver_tol}
 
 
-def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None) -> Certificate:
-    """The certificate of the partition ``arrays`` (flat arrays with per-row ``kind``, see
-    :mod:`controllers.mpqp.partition`) of the core problem ``prob``; ``check()``, when given, is
-    called between the LP tests (the solver's time limit raises there)."""
-    A, b, offsets = arrays["A"], arrays["b"], arrays["offsets"]
-    region_of_row = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
-    how = certificate_kernel.match(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E, prob.theta_lb,
-                                   prob.theta_ub, A, b, offsets, arrays["kind"], arrays["active"],
-                                   arrays["active_len"], MATCH_TOL, sliver_tol)
-    left = np.nonzero(how == 0)[0]
-    support = _Support(prob)
-    index = _HyperplaneIndex(A, b, sliver_tol)
-    counts = {"boundary": 0, "covered": 0, "slivers": 0}
-    unsettled, points = [], []
-    for row in left.tolist():
-        if check is not None:
-            check()
-        excess = support.excess(A[row], b[row])
-        if excess <= SUPPORT_TOL * max(1.0, abs(b[row])):
-            counts["boundary"] += 1
-            continue
-        region = int(region_of_row[row])
-        pieces = _uncovered(prob, A, b, offsets, region, row, index.opposite(row, region_of_row), sliver_tol)
+THIN_ROUNDS = 6  #: rounds of thin pieces added beyond the facets still unsettled
+
+#: how a row was settled, kept across passes (regions are only ever added, so a settled row stays
+#: settled): by :func:`certificate_kernel.match`, or by the LP stages
+UNSETTLED, MATCHED, EXCHANGED = 0, certificate_kernel.MATCHED, certificate_kernel.EXCHANGED
+BOUNDARY, COVERED, SLIVER = 3, 4, 5
+STAGES = {"matched": MATCHED, "exchanged": EXCHANGED, "boundary": BOUNDARY, "covered": COVERED,
+          "slivers": SLIVER}
+
+
+class Certifier:
+    """Certifies the partitions of one solve, pass after pass: what an LP settled once is not
+    tested again (regions are only added, so a settled facet stays settled).
+
+    ``thin(facets, known)``, when given, builds *thin pieces*: the regions, thinner than the
+    solver builds, of the optimal active sets just beyond the facets left unsettled (``facets``:
+    (active set, row kind, a point of the uncovered part, the unit normal) each; ``known``: the
+    sets tried already), as a dict from each set tried to its region or None.  Pieces take part in the matching like
+    regions, and their own facets are settled like any other, so a certificate with pieces says:
+    the regions and the pieces (each of Chebyshev radius below ``sliver_tol``) cover K."""
+
+    def __init__(self, prob, sliver_tol: float, check=None, thin=None) -> None:
+        self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
+        self.support = _Support(prob)
+        self._status: dict[tuple[int, ...], np.ndarray] = {}  #: active set -> its rows' stages
+        self._pieces: list = []
+        self._tried: set[tuple[int, ...]] = set()
+
+    def pieces(self) -> dict[str, np.ndarray]:
+        """The thin pieces of the last certificate, as partition arrays."""
+        return partition.from_objects(self._pieces, self.prob.n, self.prob.p)
+
+    def certify(self, arrays: dict[str, np.ndarray]) -> Certificate:
+        """The certificate of the partition ``arrays`` (flat arrays with per-row ``kind``, see
+        :mod:`controllers.mpqp.partition`) with the thin pieces it needs."""
+        prob = self.prob
+        n_regions = len(arrays["offsets"]) - 1
+        own = set(partition.active_sets(arrays))
+        self._pieces = [r for r in self._pieces if r.active not in own]  # built by the walk since
+        deep = False  # the polytope differences wait until thin pieces no longer settle anything
+        for _ in range(THIN_ROUNDS + 2):
+            full = partition.concat([arrays, self.pieces()], prob.n, prob.p) if self._pieces else arrays
+            status, unsettled, points = self._settle(full, deep)
+            log.debug("certificate: %d rows, %d unsettled, %d thin pieces", len(full["A"]), len(unsettled),
+                      len(self._pieces))
+            if not unsettled:
+                break
+            if self.thin is not None and self._grow(full, unsettled, points):
+                continue
+            if deep:
+                break
+            deep = True
+        if not deep:
+            status, unsettled, points = self._settle(full, True)
+        self.last = full  #: the partition and its pieces: what the unsettled (region, row) index
+        regions_rows = full["offsets"][n_regions]
+        return Certificate(facets=len(full["A"]), sliver_tol=self.sliver_tol, thin=len(self._pieces),
+                           thin_rows=int(len(full["A"]) - regions_rows),
+                           unsettled=np.array(unsettled, dtype=np.int64).reshape(-1, 2),
+                           unsettled_at=np.array(points).reshape(len(points), prob.p),
+                           **{name: int(np.sum(status == code)) for name, code in STAGES.items()})
+
+    def _grow(self, full, unsettled, points) -> bool:
+        """Add the thin pieces beyond the ``unsettled`` facets (at ``points``, None before the LP
+        stages have found them); whether any was new."""
+        sets = partition.active_sets(full)
+        known = set(sets) | self._tried
+        points = points if points is not None else [None] * len(unsettled)
+        facets = [(sets[region], int(full["kind"][row]), point, full["A"][row])
+                  for (region, row), point in zip(unsettled, points)]
+        built = {s: r for s, r in self.thin(facets, known).items() if s not in known}
+        self._tried |= set(built)
+        new = [r for r in built.values() if r is not None]
+        self._pieces.extend(new)
+        return bool(new)
+
+    def _settle(self, full, deep: bool):
+        """(how each row is settled, the unsettled (region, row), a point of each): by the
+        matching and the support LP, then (``deep``) the polytope differences and the height LP,
+        which alone give the points (None otherwise).  Only the rows no earlier pass settled are
+        tested."""
+        prob, sliver_tol = self.prob, self.sliver_tol
+        A, b, offsets = full["A"], full["b"], full["offsets"]
+        sets = partition.active_sets(full)
+        lens = np.diff(offsets)
+        status = np.concatenate([self._known(s, k) for s, k in zip(sets, lens)] + [np.zeros(0, dtype=np.int64)])
+        region_of_row = np.repeat(np.arange(len(offsets) - 1), lens)
+        todo = status == UNSETTLED
+        how = certificate_kernel.match(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E,
+                                       prob.theta_lb, prob.theta_ub, A, b, offsets, full["kind"],
+                                       full["active"], full["active_len"], MATCH_TOL, sliver_tol, todo)
+        status[todo] = how[todo]
+        index = None
+        unsettled, points = [], []
+        for row in np.nonzero(status == UNSETTLED)[0].tolist():
+            if self.check is not None:
+                self.check()
+            if index is None:
+                index = _HyperplaneIndex(A, b, sliver_tol)
+            region = int(region_of_row[row])
+            if self.support.excess(A[row], b[row]) <= SUPPORT_TOL * max(1.0, abs(b[row])):
+                status[row] = BOUNDARY
+                continue
+            if not deep:
+                unsettled.append((region, row))
+                continue
+            stage, point = self._lp_stages(A, b, offsets, region, row, index.opposite(row, region_of_row))
+            if stage == UNSETTLED:
+                unsettled.append((region, row))
+                points.append(point)
+            status[row] = stage
+        self._status = {s: status[lo:hi] for s, lo, hi in zip(sets, offsets[:-1], offsets[1:])}
+        return status, unsettled, points if deep else None
+
+    def _known(self, active: tuple[int, ...], rows: int) -> np.ndarray:
+        """The stages of a region's rows from an earlier pass (all unsettled if it is new)."""
+        known = self._status.get(active)
+        return known.copy() if known is not None and len(known) == rows else np.zeros(rows, dtype=np.int64)
+
+    def _lp_stages(self, A, b, offsets, region: int, row: int, others: list[int]):
+        """(the stage that settles facet ``row``, None) or (UNSETTLED, a point of its uncovered part)."""
+        tol = SUPPORT_TOL * max(1.0, abs(b[row]))
+        pieces = _uncovered(self.prob, A, b, offsets, region, row, others, self.sliver_tol)
         if not pieces:
-            counts["covered"] += 1
-            continue
-        if max(r for _, r in pieces) <= 2.0 * sliver_tol:
-            counts["slivers"] += 1  # what is left of the facet is thinner than any region built
-            continue
-        height = support.height(A, b, offsets, region, row)
-        if height <= SUPPORT_TOL * max(1.0, abs(b[row])):
-            counts["boundary"] += 1  # nothing feasible beyond the facet, within the region's other rows
-        elif height <= 2.0 * sliver_tol:
-            counts["slivers"] += 1  # K goes on beyond it, but thinner than any region built
-        else:
-            unsettled.append((region, row))
-            points.append(max(pieces, key=lambda pr: pr[1])[0])
-    return Certificate(facets=len(A), matched=int(np.sum(how == certificate_kernel.MATCHED)),
-                       exchanged=int(np.sum(how == certificate_kernel.EXCHANGED)), sliver_tol=sliver_tol,
-                       unsettled=np.array(unsettled, dtype=np.int64).reshape(-1, 2),
-                       unsettled_at=np.array(points).reshape(len(points), prob.p), **counts)
+            return COVERED, None
+        if max(r for _, r in pieces) <= 2.0 * self.sliver_tol:
+            return SLIVER, None  # what is left of the facet is thinner than any region built
+        height = self.support.height(A, b, offsets, region, row)
+        if height <= tol:
+            return BOUNDARY, None  # nothing feasible beyond the facet, within the region's other rows
+        if height <= 2.0 * self.sliver_tol:
+            return SLIVER, None  # K goes on beyond it, but thinner than any region built
+        return UNSETTLED, max(pieces, key=lambda pr: pr[1])[0]
+
+
+def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None, thin=None) -> Certificate:
+    """The certificate of the partition ``arrays`` of the core problem ``prob`` (one pass of a
+    :class:`Certifier`); ``check()``, when given, is called between the LP tests (the solver's time
+    limit raises there)."""
+    return Certifier(prob, sliver_tol, check, thin).certify(arrays)
+
+
+def neighbour_sets(active: tuple[int, ...], kind: int) -> list[tuple[int, ...]]:
+    """The active sets that may lie just beyond a facet of row ``kind`` of the region of
+    ``active``: the combinatorial neighbour, and (a constraint joining) each exchange of it with
+    a member; sorted sets."""
+    if kind < 0:
+        return [tuple(sorted(set(active) - {active[-1 - kind]}))]
+    joined = tuple(sorted(active + (kind,)))
+    return [joined] + [tuple(sorted(set(joined) - {m})) for m in active]
 
 
 class _Support:

@@ -176,22 +176,31 @@ def piece_radius(rows, rhs, a, off, lb, ub):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _exchange(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, active, active_len, hashes, sorted_h,
-              order, i, row, c, tol, sliver):  # pragma: no cover - compiled
-    """Whether the facet ``row`` (constraint c joins region i's set) is settled as an exchange."""
+def _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i):  # pragma: no cover - compiled
+    """(ok, the Cholesky factor of region i's G_A H^-1 G_A', its multipliers' law lam_F, lam_g)."""
     k = active_len[i]
-    if k == 0:
-        return False
     act = active[i, :k].copy()
     S = np.empty((k, k))
-    rhs = np.empty((k, 1))
     for s in range(k):
         for t in range(k):
             S[s, t] = GHiG[act[s], act[t]]
-        rhs[s, 0] = GHiG[act[s], c]
     L, ok = cholesky(S, False)
     if not ok:
-        return False
+        return False, L, np.zeros((k, E.shape[1])), np.zeros(k)
+    ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, act)
+    return ok, L, lam_F, lam_g
+
+
+@njit(cache=True)
+def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, hashes, sorted_h,
+              order, i, row, c, tol, sliver):  # pragma: no cover - compiled
+    """Whether the facet ``row`` (constraint c joins region i's set) is settled as an exchange
+    (``L``, ``lam_F``, ``lam_g``: :func:`_region_factors` of region i)."""
+    k = active_len[i]
+    act = active[i, :k].copy()
+    rhs = np.empty((k, 1))
+    for s in range(k):
+        rhs[s, 0] = GHiG[act[s], c]
     alpha = solve_cholesky(L, rhs)[:, 0]
     resid = GHiG[c, c]
     for s in range(k):
@@ -201,9 +210,6 @@ def _exchange(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, active, active_
     amax = 0.0
     for s in range(k):
         amax = max(amax, abs(alpha[s]))
-    ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, act)
-    if not ok:
-        return False
     lo, hi = offsets[i], offsets[i + 1]
     m_own = hi - lo - 1
     n_pos = 0
@@ -248,24 +254,34 @@ def _exchange(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, active, active_
 
 @njit(cache=True)
 def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, active_len, tol,
-          sliver):  # pragma: no cover - compiled
+          sliver, todo):  # pragma: no cover - compiled
     """Per row of the partition: MATCHED (the combinatorial neighbour's region covers its facet),
     EXCHANGED (the exchange neighbours' regions cover it, the parts without one being thinner
-    than ``sliver``), or 0."""
+    than ``sliver``), or 0; rows where ``todo`` is False are skipped (0)."""
     n_regions = active.shape[0]
     hashes = set_hashes(active, active_len)
     order = np.argsort(hashes)
     sorted_h = hashes[order]
     out = np.zeros(A.shape[0], dtype=np.int64)
     for i in range(n_regions):
+        factored = False  # the region's factors, once a row needs them
+        ok, L, lam_F, lam_g = False, np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0)
         for r in range(offsets[i], offsets[i + 1]):
+            if not todo[r]:
+                continue
             k = kind[r]
             if k >= 0:
                 if _find(sorted_h, order, active, active_len, A, b, offsets, i, r, k, -1,
                          hashes[i] + _mix(k), tol) >= 0:
                     out[r] = MATCHED
-                elif _exchange(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, active, active_len, hashes,
-                               sorted_h, order, i, r, k, tol, sliver):
+                    continue
+                if active_len[i] == 0:
+                    continue
+                if not factored:
+                    ok, L, lam_F, lam_g = _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i)
+                    factored = True
+                if ok and _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, hashes,
+                                    sorted_h, order, i, r, k, tol, sliver):
                     out[r] = EXCHANGED
             else:
                 leave = active[i, -1 - k]

@@ -31,7 +31,7 @@ from controllers.errors import (
     SolverError,
 )
 from controllers.mpqp import partition
-from controllers.mpqp.certificate import certify
+from controllers.mpqp.certificate import Certifier, neighbour_sets
 from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
@@ -240,14 +240,18 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
         _seed(walk, _start_point(prob), rng)
         rounds = _Rounds(expander, workers, client)
         found = -1
+        certifier = Certifier(prob, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count),
+                              _thin_pieces(expander, walk))
         for _ in range(REPAIR_ROUNDS + 1):
             while walk.next:
                 _walk_rounds(walk, rounds, t0, max_regions, time_limit_s)
                 _probe_uncovered(walk, rng)
             # one canonical order (by active set): serial and parallel walks give the same arrays
             arrays = partition.canonical(walk.arrays())
-            cert = certify(prob, arrays, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count))
-            if cert.complete or len(arrays["radius"]) == found or not _repair(walk, arrays, cert):
+            cert = certifier.certify(arrays)  # later passes test only what no earlier one settled
+            if walk.next:  # a "thin piece" that is a full region: the walk builds it
+                continue
+            if cert.complete or len(arrays["radius"]) == found or not _repair(walk, certifier.last, cert):
                 break  # certified, or the last repair found no region: what is left is reported
             found = len(arrays["radius"])
     finally:
@@ -266,7 +270,8 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     if original.reduction is not None:  # laws in the core's variables -> laws in U
         arrays["F"], arrays["g"] = original.reduction.law(arrays["F"], arrays["g"])
     info = {"solve_time_s": elapsed, **walk.stats, "unresolved_at": [h.tolist() for h in holes],
-            "complete": cert.complete, "certificate": cert.summary(),
+            "complete": cert.complete, "certificate": cert.summary(), "thin": cert.thin,
+            "thin_at": certifier.pieces()["center"].tolist(),
             "unsettled": len(cert.unsettled), "unsettled_at": cert.unsettled_at.tolist()}
     return ExplicitSolution(original, arrays=arrays, info=info)
 
@@ -306,6 +311,49 @@ def _repair(walk: _Walk, arrays: dict[str, np.ndarray], cert) -> bool:
                 walk.queue(tuple(sorted(found.active)), probe)
                 break
     return bool(walk.next)
+
+
+THIN_STEPS = (-1, 0, 1, 2)  #: QPs beyond an unsettled facet at these powers of ten of the step
+THIN_RADIUS_REL = 1e-12  #: thin pieces as thin as this (relative to the box scale) are built
+
+
+def _thin_pieces(exp: Expander, walk: _Walk):
+    """The certificate's builder of thin pieces (:class:`Certifier`): the regions, of any radius,
+    of the neighbour sets of each unsettled facet, and where none of those is new, of the QP's
+    optimal sets just beyond it.  One as wide as the regions the solver builds is queued for the
+    walk instead."""
+    prob = exp.prob
+    scale = _sliver_tol(prob) / RADIUS_TOL
+
+    def thin(facets, known) -> dict:
+        out: dict[tuple[int, ...], CriticalRegion | None] = {}
+
+        def build(sets) -> bool:
+            new = False
+            for s in sets:
+                if s in known or s in out:
+                    continue
+                new = True
+                region = build_region(prob, s, exp.dirs, radius_tol=THIN_RADIUS_REL * scale)
+                if region is not None and region.radius >= RADIUS_TOL * scale:
+                    walk.queue(s)  # not thin: a region the walk missed (unless it built none)
+                    if s in walk.next:
+                        region = None
+                out[s] = region
+            return new
+
+        for active, kind, point, normal in facets:
+            if build(neighbour_sets(active, kind)) or point is None:
+                continue  # the QPs beyond, only once the neighbours are known and a point found
+            for k in THIN_STEPS:
+                probe = np.clip(point + exp.step * 10.0 ** k * normal, prob.theta_lb, prob.theta_ub)
+                found = Expansion(None, stats={"qp_solves": 0, "boundary": 0})
+                exp.solve_at(probe, active, found)
+                walk.stats["qp_solves"] += found.stats["qp_solves"]
+                build(found.exact)
+        return out
+
+    return thin
 
 
 def _report(cert, strict: bool) -> None:
