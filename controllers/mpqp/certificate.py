@@ -87,9 +87,10 @@ class Certifier:
     ``thin(facets, known)``, when given, builds *thin pieces*: the regions, thinner than the
     solver builds, of the optimal active sets just beyond the facets left unsettled (``facets``:
     (active set, row kind, a point of the uncovered part, the unit normal) each; ``known``: the
-    sets tried already), as a dict from each set tried to its region or None.  Pieces take part in the matching like
-    regions, and their own facets are settled like any other, so a certificate with pieces says:
-    the regions and the pieces (each of Chebyshev radius below ``sliver_tol``) cover K."""
+    sets tried already), as a dict from each set tried to its region or None.  Pieces take part
+    in the matching like regions, and their own facets are settled like any other, so a
+    certificate with pieces says: the regions and the pieces (each of Chebyshev radius below
+    ``sliver_tol``) cover K."""
 
     def __init__(self, prob, sliver_tol: float, check=None, thin=None) -> None:
         self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
@@ -155,7 +156,8 @@ class Certifier:
         A, b, offsets = full["A"], full["b"], full["offsets"]
         sets = partition.active_sets(full)
         lens = np.diff(offsets)
-        status = np.concatenate([self._known(s, k) for s, k in zip(sets, lens)] + [np.zeros(0, dtype=np.int64)])
+        status = np.concatenate([self._known(s, k) for s, k in zip(sets, lens)]
+                                + [np.zeros(0, dtype=np.int64)])
         region_of_row = np.repeat(np.arange(len(offsets) - 1), lens)
         todo = status == UNSETTLED
         how = certificate_kernel.match(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E,
