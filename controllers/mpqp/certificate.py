@@ -1,26 +1,31 @@
 """The coverage certificate of a partition: every facet of every region settled.
 
-A facet is settled in one of three ways, tried in this order:
+A facet is settled in one of these ways, tried in this order (the cheap ones on every row, the
+LPs only on what they leave):
 
 1. **matched**: the region of its combinatorial neighbour (the active set with the facet's
    constraint joined, or its multiplier's member gone) is in the partition with a facet on the
    same hyperplane, normal reversed.  On that hyperplane the two sets' KKT solutions coincide,
    so that neighbour's facet *is* this facet (:mod:`controllers.mpqp.certificate_kernel`);
+   **exchanged** is the same where a constraint joins a set whose rows span it (one member
+   leaves as it joins: the ratio test splits the facet among those exchanges);
 2. **boundary**: the facet's hyperplane supports the feasible parameter set K = {theta in the
    box : G U <= W + E theta for some U} (an LP in (U, theta): max a'theta over K is b), so nothing
    lies beyond it; facets on the box are not rows of a region and need no test;
-3. **covered**: the regions with a facet on the same hyperplane, normal reversed, cover it: the
+3. **thin pieces**: where the other side is reached only through a region thinner than the
+   solver builds (Chebyshev radius below ``sliver_tol``), that region is built anyway, with a
+   tiny radius floor, and joins the matching as a *piece*; its own facets are settled like any
+   other.  The pieces are the partition's lower-dimensional parts, counted and reported;
+4. **covered**: the regions with a facet on the same hyperplane, normal reversed, cover it: the
    facet minus each of them in turn (polytope differences, each piece tested for a relative
    interior by a Chebyshev LP within the hyperplane) leaves nothing.
 
-What is left over is **unsettled**, with a point of its uncovered part.  Pieces thinner than the
-thinnest region the solver builds (``sliver_tol``: the Chebyshev radius below which an active
-set counts as lower-dimensional) are not holes a region could fill: they are counted as
-``slivers`` (pieces within a facet, or the feasible set extending that little beyond it) and
-reported, not hidden; so are facets beyond which the feasible set reaches less than twice that
-(within the region's other rows: an LP), where no region the solver builds fits.
-When every facet is settled the regions cover K up to those slivers: a
-point of K outside every region would lie beyond some facet whose other side is not covered.
+What is left over is **unsettled**, with a point of its uncovered part.  Parts of a facet
+thinner than ``sliver_tol`` are not holes a region could fill: they are counted as ``slivers``
+(parts within a facet, or the feasible set extending that little beyond it: an LP within the
+region's other rows) and reported, not hidden.  When every facet is settled the regions and the
+pieces cover K up to those slivers: a point of K outside all of them would lie beyond some facet
+whose other side is not covered.
 """
 
 from __future__ import annotations
