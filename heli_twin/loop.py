@@ -138,7 +138,8 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             "ctrl_period_s": ctrl_every * ts, "v_op": v_op, "v_op_source": v_op_source,
             "every_sample": ctrl_every == 1, "clip_count": hold.clip,
             "sim_time_s": duration, "wall_time_s": wall, "events": events,
-            "outside_count": int(getattr(controller, "outside_count", 0))}
+            "outside_count": int(getattr(controller, "outside_count", 0)),
+            "mujoco_warnings": sim.mujoco_warnings() if hasattr(sim, "mujoco_warnings") else {}}
     log.info("%s/%s on %s: %.1f s simulated in %.2f s", scenario.name, meta["controller"], meta["plant"],
              duration, wall)
     t_arr = np.arange(n) * ts

@@ -9,6 +9,7 @@ keyframes) from the parameters, and adds the lead-screw ADS when it is installed
 from __future__ import annotations
 
 import copy
+import logging
 from pathlib import Path
 
 import mujoco
@@ -16,6 +17,19 @@ import numpy as np
 
 from controllers.errors import ArtifactError
 from heli_twin.params import HeliParams
+
+mujoco_log = logging.getLogger("heli_twin.mujoco")
+
+
+def _to_logging(message: str) -> None:
+    """MuJoCo's warnings (e.g. "Nan, Inf or huge value in QACC") go to ``logging``, not into a
+    ``MUJOCO_LOG.TXT`` in the user's working folder; each run counts its own in the trajectory's
+    ``meta["mujoco_warnings"]`` (:meth:`HeliPlant.mujoco_warnings`)."""
+    mujoco_log.warning("MuJoCo: %s", message.strip())
+
+
+if mujoco.get_mju_user_warning() is None:  # a handler the user installed stays
+    mujoco.set_mju_user_warning(_to_logging)
 
 
 def _model_dir() -> Path:

@@ -186,6 +186,15 @@ class HeliPlant:
         self._gate_until = -1.0
         self.data.xfrc_applied[bid] = wrench
 
+    def mujoco_warnings(self) -> dict[str, int]:
+        """MuJoCo's warnings since the last reset: name (``mjtWarning``, e.g. ``mjWARN_BADQACC``)
+        -> how many times it was raised (only those raised)."""
+        out = {}
+        for name, warning in mujoco.mjtWarning.__members__.items():
+            if name != "mjNWARNING" and self.data.warning[int(warning)].number:
+                out[name] = int(self.data.warning[int(warning)].number)
+        return out
+
     # --- stepping ------------------------------------------------------------------------
     def step(self, u, duration: float) -> None:
         """Apply V_op + u (V) held for ``duration`` seconds (a whole number of physics steps)."""

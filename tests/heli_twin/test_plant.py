@@ -1,3 +1,4 @@
+import logging
 import math
 
 import numpy as np
@@ -126,3 +127,19 @@ def test_held_samples_in_one_call_equal_sample_by_sample(profile):
         runs.append(states)
     assert np.degrees(runs[0][:, 0]).min() < -27.0  # the table was reached
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_mujoco_warnings_go_to_logging_and_the_run_record_not_a_log_file(tmp_path, monkeypatch, caplog):
+    """A diverged state makes MuJoCo warn: the warning reaches ``logging`` and the plant's count,
+    and no MUJOCO_LOG.TXT appears in the working folder."""
+    monkeypatch.chdir(tmp_path)
+    plant = HeliPlant("paper")
+    assert plant.mujoco_warnings() == {}
+    plant.data.qvel[0] = 1e20  # beyond MuJoCo's largest valid value: it warns and resets
+    with caplog.at_level(logging.WARNING, logger="heli_twin.mujoco"):
+        plant.step((0.0, 0.0), plant.dt)
+    assert plant.mujoco_warnings().get("mjWARN_BADQVEL", 0) >= 1
+    assert any("MuJoCo:" in r.getMessage() for r in caplog.records)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    plant.reset()
+    assert plant.mujoco_warnings() == {}
