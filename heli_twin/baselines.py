@@ -28,8 +28,8 @@ from heli_twin.registry import Registry
 from heli_twin.scenarios import Scenario
 
 #: Cascade gains [Kp, Ki, Kd] (collective and differential in V per rad and V s per rad, the
-#: travel loop in rad of pitch per rad).  SPEC 2.4 quotes elevation [10, 0, 5], travel->pitch
-#: [2, 0, 2], pitch [20, 0, 2]: on this model those give an elevation loop with damping ratio
+#: travel loop in rad of pitch per rad).  The lab's reference design quotes elevation [10, 0, 5],
+#: travel->pitch [2, 0, 2], pitch [20, 0, 2]: on this model those give an elevation loop with damping ratio
 #: 0.2 and a pitch loop (0.15) too slow for its travel loop, which oscillates and grows.  Tuned
 #: on the linear model: elevation [20, 2, 15] (zeta 0.6, integral for the ADS), travel [1, 0, 2]
 #: with the rig's negative sign (positive pitch turns travel negatively), pitch [20, 0, 6]

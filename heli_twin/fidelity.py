@@ -1,4 +1,4 @@
-"""Physics-fidelity checks: the twin against the analytic model (SPEC section 1.3).
+"""Physics-fidelity checks: the twin against the analytic model (its equations of motion).
 
 Each check returns :class:`Check` rows (quantity, analytic value, twin value,
 error, tolerance); ``python -m heli_twin.run fidelity`` prints them and the tests

@@ -1,4 +1,4 @@
-"""Numbers from a Trajectory, per axis (SPEC section 3).
+"""Numbers from a Trajectory, per axis (the figures the paper reports for its experiments).
 
 * overshoot_deg: largest excursion beyond the reference, against the direction of each
   reference step (segments between reference changes; the first segment starts at x0),

@@ -9,7 +9,7 @@ model and the controllers all read it from here.  Two profiles:
   viscous damping, a first-order thrust lag, mechanical stops, encoders and a
   derivative filter.
 
-Sign convention (see SPEC "sign fix"): the helicopter side is the heavier one,
+Sign convention (corrected from the paper): the helicopter side is the heavier one,
 so the net gravity moment ``T_g = g (m_t L_a - m_w L_w)`` is positive and the
 quiescent voltage ``V_op = T_g / (2 K_f L_a)`` is positive.
 """

@@ -1,4 +1,4 @@
-"""The paper's four experiments as data (SPEC section 3).
+"""The paper's four experiments as data (its section on experiments).
 
 Angles are radians inside; the paper's degrees are converted here.
 """
@@ -124,7 +124,7 @@ class Scenario:
 
 REST = (-27.5 * DEG, 0.0, -13.0 * DEG, 0.0, 0.0, 0.0)  #: the paper's x0: on the table, travel -13 deg
 
-#: The paper's four experiments (SPEC section 3); ``all`` runs them in this order.
+#: The paper's four experiments; ``all`` runs them in this order.
 SCENARIOS: Registry[Scenario] = Registry("scenario")
 for _sc in (
     Scenario("regulation", 30.0, REST, poster_time_s=1.5,

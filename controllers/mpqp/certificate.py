@@ -171,13 +171,15 @@ class Certifier:
         status[todo] = how[todo]
         index = None
         unsettled, points = [], []
+        kind = full["kind"]
         for row in np.nonzero(status == UNSETTLED)[0].tolist():
             if self.check is not None:
                 self.check()
             if index is None:
                 index = _HyperplaneIndex(A, b, sliver_tol)
             region = int(region_of_row[row])
-            if self.support.excess(A[row], b[row]) <= SUPPORT_TOL * max(1.0, abs(b[row])):
+            # beyond a multiplier's facet the region's own point stays feasible: K goes on there
+            if kind[row] >= 0 and self.support.excess(A[row], b[row]) <= SUPPORT_TOL * max(1.0, abs(b[row])):
                 status[row] = BOUNDARY
                 continue
             if not deep:

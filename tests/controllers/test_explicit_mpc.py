@@ -105,6 +105,6 @@ def test_terminal_options_change_the_partition():
     from controllers.mpqp import solve
 
     n_q = len(solve(regulation_spec(terminal_cost="q").condense()))
-    assert n_q == 45  # PPOPT 1.6.12 finds 45 (SPEC 4)
+    assert n_q == 45  # PPOPT 1.6.12 finds 45
     with pytest.raises(InvalidInputError):
         regulation_spec(terminal_cost="zero")

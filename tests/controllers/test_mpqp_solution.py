@@ -66,13 +66,13 @@ def test_points_next_to_region_boundaries(random_solutions):
 
 def test_paper_regulation_partition(reg_empc):
     sol = reg_empc.solution
-    assert len(sol) == 25  # PPOPT 1.6.12 finds the same 25 (SPEC 4)
+    assert len(sol) == 25  # PPOPT 1.6.12 finds the same 25
     check_against_exact(sol, N_POINTS)
 
 
 def test_paper_tracking_partition(track_empc):
     sol = track_empc.solution
-    assert len(sol) == 1471  # PPOPT 1.6.12: 1471 (SPEC 4)
+    assert len(sol) == 1471  # PPOPT 1.6.12: 1471
     check_against_exact(sol, N_POINTS)
 
 

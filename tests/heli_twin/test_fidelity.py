@@ -1,4 +1,4 @@
-"""SPEC 1.3: every physics-fidelity check, each a test that fails when the physics is wrong."""
+"""Every physics-fidelity check, each a test that fails when the physics is wrong."""
 
 import math
 

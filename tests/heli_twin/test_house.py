@@ -1,4 +1,4 @@
-"""The house rules of issue 8: registries drive the CLI, the README and the sweeps; no import side
+"""The house rules: registries drive the CLI, the README and the sweeps; no import side
 effects; plants behind one protocol; the rig and the scenario travel with a trajectory."""
 
 import os

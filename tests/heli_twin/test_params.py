@@ -8,9 +8,9 @@ from heli_twin.params import HeliParams
 
 def test_paper_derived_quantities_match_spec():
     p = HeliParams.profile("paper")
-    assert p.j_elevation == pytest.approx(1.0343, abs=1e-4)  # SPEC rounds 1.03425
+    assert p.j_elevation == pytest.approx(1.0343, abs=1e-4)  # 1.03425, rounded
     assert p.j_pitch == pytest.approx(0.04518, abs=5e-6)
-    assert p.j_travel == pytest.approx(1.0795, abs=1e-4)  # 1.07943; SPEC rounds up
+    assert p.j_travel == pytest.approx(1.0795, abs=1e-4)  # 1.07943, rounded up
     assert p.t_g == pytest.approx(0.6108, abs=5e-5)  # the sign fix: helicopter side heavier
     assert p.v_op == pytest.approx(3.895, abs=5e-4)
     assert p.k_f * p.l_a / p.j_elevation == pytest.approx(0.07581, abs=5e-6)
