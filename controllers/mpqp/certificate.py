@@ -56,6 +56,7 @@ class Certificate:
     covered: int  #: covered by the regions on the same hyperplane (polytope differences)
     slivers: int  #: facets whose only uncovered parts are thinner than ``sliver_tol``
     sliver_tol: float
+    ray: int = 0  #: on the boundary of the feasible parameter set by a dual ray (no LP)
     thin: int = 0  #: thin pieces (regions thinner than ``sliver_tol``) the certificate took in
     thin_rows: int = 0  #: of ``facets``, the rows of those pieces
     #: (region, row) of each unsettled facet (row: index into the partition's stacked rows)
@@ -70,7 +71,7 @@ class Certificate:
     def summary(self) -> dict:
         """The counts (JSON-ready)."""
         return {"facets": self.facets, "matched": self.matched, "exchanged": self.exchanged,
-                "boundary": self.boundary,
+                "ray": self.ray, "boundary": self.boundary,
                 "covered": self.covered, "slivers": self.slivers, "thin": self.thin,
                 "unsettled": len(self.unsettled), "sliver_tol": self.sliver_tol}
 
@@ -79,9 +80,10 @@ THIN_ROUNDS = 6  #: rounds of thin pieces added beyond the facets still unsettle
 
 #: how a row was settled, kept across passes (regions are only ever added, so a settled row stays
 #: settled): by :func:`certificate_kernel.match`, or by the LP stages
-UNSETTLED, MATCHED, EXCHANGED = 0, certificate_kernel.MATCHED, certificate_kernel.EXCHANGED
-BOUNDARY, COVERED, SLIVER = 3, 4, 5
-STAGES = {"matched": MATCHED, "exchanged": EXCHANGED, "boundary": BOUNDARY, "covered": COVERED,
+UNSETTLED, MATCHED, EXCHANGED, RAY = 0, certificate_kernel.MATCHED, certificate_kernel.EXCHANGED, \
+    certificate_kernel.RAY
+BOUNDARY, COVERED, SLIVER = 4, 5, 6
+STAGES = {"matched": MATCHED, "exchanged": EXCHANGED, "ray": RAY, "boundary": BOUNDARY, "covered": COVERED,
           "slivers": SLIVER}
 
 
@@ -101,6 +103,9 @@ class Certifier:
         self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
         self.support = _Support(prob)
         self._status: dict[tuple[int, ...], np.ndarray] = {}  #: active set -> its rows' stages
+        #: (active set, row within region) -> (the sets on its hyperplane, a point) of the rows
+        #: the LP stages left unsettled
+        self._open: dict[tuple[tuple[int, ...], int], tuple[tuple, np.ndarray]] = {}
         self._pieces: list = []
         self._tried: set[tuple[int, ...]] = set()
 
@@ -131,6 +136,7 @@ class Certifier:
         if not deep:
             status, unsettled, points = self._settle(full, True)
         self.last = full  #: the partition and its pieces: what the unsettled (region, row) index
+        self.last_status = status  #: how each of their rows was settled (UNSETTLED, MATCHED, ...)
         regions_rows = full["offsets"][n_regions]
         return Certificate(facets=len(full["A"]), sliver_tol=self.sliver_tol, thin=len(self._pieces),
                            thin_rows=int(len(full["A"]) - regions_rows),
@@ -154,9 +160,9 @@ class Certifier:
 
     def _settle(self, full, deep: bool):
         """(how each row is settled, the unsettled (region, row), a point of each): by the
-        matching and the support LP, then (``deep``) the polytope differences and the height LP,
-        which alone give the points (None otherwise).  Only the rows no earlier pass settled are
-        tested."""
+        matching (and dual rays), then (``deep``) the support LP, the polytope differences and the
+        height LP, which alone give the points (None otherwise).  Only the rows no earlier pass
+        settled are tested."""
         prob, sliver_tol = self.prob, self.sliver_tol
         A, b, offsets = full["A"], full["b"], full["offsets"]
         sets = partition.active_sets(full)
@@ -178,14 +184,24 @@ class Certifier:
             if index is None:
                 index = _HyperplaneIndex(A, b, sliver_tol)
             region = int(region_of_row[row])
+            if not deep:
+                unsettled.append((region, row))
+                continue
             # beyond a multiplier's facet the region's own point stays feasible: K goes on there
             if kind[row] >= 0 and self.support.excess(A[row], b[row]) <= SUPPORT_TOL * max(1.0, abs(b[row])):
                 status[row] = BOUNDARY
                 continue
-            if not deep:
-                unsettled.append((region, row))
-                continue
-            stage, point = self._lp_stages(A, b, offsets, region, row, index.opposite(row, region_of_row))
+            others = index.opposite(row, region_of_row)
+            # an unsettled row is tested again only once the regions on its hyperplane change
+            key = (sets[region], row - int(offsets[region]))
+            beyond = tuple(sets[j] for j in others)
+            cached = self._open.get(key)
+            if cached is not None and cached[0] == beyond:
+                stage, point = UNSETTLED, cached[1]
+            else:
+                stage, point = self._lp_stages(A, b, offsets, region, row, others)
+                if stage == UNSETTLED:
+                    self._open[key] = (beyond, point)
             if stage == UNSETTLED:
                 unsettled.append((region, row))
                 points.append(point)

@@ -29,7 +29,8 @@ from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
 from controllers.mpqp.region_kernel import _law
 from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
 
-MATCHED, EXCHANGED = 1, 2  #: how :func:`match` settled a row (0: not settled)
+#: how :func:`match` settled a row (0: not settled); RAY: on the feasible set's boundary
+MATCHED, EXCHANGED, RAY = 1, 2, 3
 
 
 @njit(cache=True)
@@ -194,8 +195,15 @@ def _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i):  # pragm
 @njit(cache=True)
 def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, hashes, sorted_h,
               order, i, row, c, tol, sliver):  # pragma: no cover - compiled
-    """Whether the facet ``row`` (constraint c joins region i's set) is settled as an exchange
-    (``L``, ``lam_F``, ``lam_g``: :func:`_region_factors` of region i)."""
+    """EXCHANGED when the facet ``row`` (constraint c joins region i's set) is settled as an
+    exchange, RAY when it lies on the feasible set's boundary, else 0 (``L``, ``lam_F``, ``lam_g``:
+    :func:`_region_factors` of region i).
+
+    RAY: G_c = sum alpha_i G_i over the set with every alpha_i <= 0.  Any feasible U then has
+    G_c U >= sum alpha_i (W_i + E_i theta), so feasibility needs
+    sum alpha_i (W_i + E_i theta) <= W_c + E_c theta: a valid inequality of K whose hyperplane is
+    the facet's (on the region both sides agree, the set's rows being tight).  Beyond the facet
+    it is violated: the QP is infeasible there (the multipliers (-alpha, 1) are its dual ray)."""
     k = active_len[i]
     act = active[i, :k].copy()
     rhs = np.empty((k, 1))
@@ -206,7 +214,7 @@ def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, 
     for s in range(k):
         resid -= GHiG[c, act[s]] * alpha[s]
     if resid > 1e-9 * GHiG[c, c]:
-        return False  # G_c is not in the span of the set's rows: no exchange
+        return 0  # G_c is not in the span of the set's rows: no exchange
     amax = 0.0
     for s in range(k):
         amax = max(amax, abs(alpha[s]))
@@ -216,7 +224,7 @@ def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, 
     for s in range(k):
         n_pos += alpha[s] > 1e-12 * amax
     if n_pos == 0:
-        return False  # nothing can leave: beyond lies the feasible set's boundary (the LP's test)
+        return RAY  # nothing can leave: beyond lies the feasible set's boundary
     rows = np.empty((m_own + n_pos, A.shape[1]))
     rrhs = np.empty(m_own + n_pos)
     for t in range(k):
@@ -241,15 +249,15 @@ def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, 
             norm = np.sqrt(rows[m] @ rows[m])
             if norm <= 1e-12:
                 if rrhs[m] < -1e-12:
-                    return False
+                    return 0
                 continue
             rows[m] /= norm
             rrhs[m] /= norm
             m += 1
         radius = piece_radius(rows[:m], rrhs[:m], A[row], b[row], lb, ub)
         if radius == -2.0 or radius > sliver:
-            return False
-    return True
+            return 0
+    return EXCHANGED
 
 
 @njit(cache=True)
@@ -257,7 +265,8 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
           sliver, todo):  # pragma: no cover - compiled
     """Per row of the partition: MATCHED (the combinatorial neighbour's region covers its facet),
     EXCHANGED (the exchange neighbours' regions cover it, the parts without one being thinner
-    than ``sliver``), or 0; rows where ``todo`` is False are skipped (0)."""
+    than ``sliver``), RAY (on the feasible set's boundary, by a dual ray), or 0; rows where
+    ``todo`` is False are skipped (0)."""
     n_regions = active.shape[0]
     hashes = set_hashes(active, active_len)
     order = np.argsort(hashes)
@@ -280,9 +289,9 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                 if not factored:
                     ok, L, lam_F, lam_g = _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i)
                     factored = True
-                if ok and _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, hashes,
-                                    sorted_h, order, i, r, k, tol, sliver):
-                    out[r] = EXCHANGED
+                if ok:
+                    out[r] = _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len,
+                                       hashes, sorted_h, order, i, r, k, tol, sliver)
             else:
                 leave = active[i, -1 - k]
                 if _find(sorted_h, order, active, active_len, A, b, offsets, i, r, -1, leave,

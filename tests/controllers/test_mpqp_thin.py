@@ -69,3 +69,24 @@ def test_later_passes_test_only_what_is_new():
     certifier.check = lambda: calls.append(1)
     again = certifier.certify(arrays)
     assert again.summary() == first.summary() and calls == []
+
+
+def test_a_dual_ray_puts_a_facet_on_the_feasible_sets_boundary_as_the_support_lp_does():
+    """The facets the matching settles by a dual ray (no LP) are facets of K: the support LP
+    (max a'theta over K) agrees on every one, on problems of both styles."""
+    from controllers.mpqp.certificate import RAY, SUPPORT_TOL, _Support
+
+    rays = 0
+    for seed in (6, 8, 11):
+        prob = random_mpqp(seed)
+        sol = solve(prob)
+        core = prob.core().row_scaled()
+        certifier = _certifier(core, thin=True)
+        certifier.certify({name: getattr(sol, name) for name in sol.ARRAYS})
+        full, status = certifier.last, certifier.last_status
+        support = _Support(core)
+        for row in np.nonzero(status == RAY)[0].tolist():
+            rays += 1
+            a, b = full["A"][row], full["b"][row]
+            assert support.excess(a, b) <= SUPPORT_TOL * max(1.0, abs(b))
+    assert rays >= 50
