@@ -211,7 +211,8 @@ class _Rounds:
 
 def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
           progress: bool | None = None, time_limit_s: float | None = None,
-          workers: int | None = None, client=None, strict: bool = False) -> ExplicitSolution:
+          workers: int | None = None, client=None, strict: bool = False,
+          certify: bool = True) -> ExplicitSolution:
     """Partition the feasible parameter set of ``prob`` into critical regions.
 
     ``workers=N`` explores on a Dask ``LocalCluster`` of N single-threaded processes; ``client``
@@ -223,7 +224,9 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     the feasible parameter set.  Where facets are left unsettled, the walk goes on from points
     beyond them; what is still unsettled then is in ``info`` (``complete`` False, the count and
     points in ``unsettled`` and ``unsettled_at``) with an IncompleteSolutionWarning, or an
-    IncompleteSolutionError with ``strict=True``.
+    IncompleteSolutionError with ``strict=True``.  ``certify=False`` skips the certificate (and
+    its repair): ``info["complete"]`` is then None, "not checked"; on partitions of 10^5 regions
+    full of slivers the certificate costs more than the walk.
 
     RegionLimitError when the partition has more than ``max_regions`` regions; SolveLimitError
     (a RegionLimitError) when it takes longer than ``time_limit_s`` seconds.
@@ -236,24 +239,13 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     bar = _progress(None, progress)
     walk = _Walk(expander, bar)
     rounds = None
+    certifier = Certifier(prob, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count),
+                          _thin_pieces(expander, walk)) if certify else None
     try:
         _seed(walk, _start_point(prob), rng)
         rounds = _Rounds(expander, workers, client)
-        found = -1
-        certifier = Certifier(prob, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count),
-                              _thin_pieces(expander, walk))
-        for _ in range(REPAIR_ROUNDS + 1):
-            while walk.next:
-                _walk_rounds(walk, rounds, t0, max_regions, time_limit_s)
-                _probe_uncovered(walk, rng)
-            # one canonical order (by active set): serial and parallel walks give the same arrays
-            arrays = partition.canonical(walk.arrays())
-            cert = certifier.certify(arrays)  # later passes test only what no earlier one settled
-            if walk.next:  # a "thin piece" that is a full region: the walk builds it
-                continue
-            if cert.complete or len(arrays["radius"]) == found or not _repair(walk, certifier.last, cert):
-                break  # certified, or the last repair found no region: what is left is reported
-            found = len(arrays["radius"])
+        arrays, cert = _explore(walk, rounds, certifier, rng, lambda: _walk_rounds(
+            walk, rounds, t0, max_regions, time_limit_s))
     finally:
         if bar is not None:
             bar.close()
@@ -265,15 +257,46 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     holes = walk.uncovered(found=arrays)
     walk.stats["unresolved"] = len(holes)
     log.info("mpQP: %d regions in %.2f s (%s; certificate %s)", walk.stats["regions"], elapsed, walk.stats,
-             cert.summary())
-    _report(cert, strict)
+             cert.summary() if cert is not None else "not asked for")
+    if cert is not None:
+        _report(cert, strict)
     if original.reduction is not None:  # laws in the core's variables -> laws in U
         arrays["F"], arrays["g"] = original.reduction.law(arrays["F"], arrays["g"])
     info = {"solve_time_s": elapsed, **walk.stats, "unresolved_at": [h.tolist() for h in holes],
-            "complete": cert.complete, "certificate": cert.summary(), "thin": cert.thin,
-            "thin_at": certifier.pieces()["center"].tolist(),
-            "unsettled": len(cert.unsettled), "unsettled_at": cert.unsettled_at.tolist()}
+            **_certificate_info(cert, certifier)}
     return ExplicitSolution(original, arrays=arrays, info=info)
+
+
+def _explore(walk: _Walk, rounds: _Rounds, certifier: Certifier | None, rng, walk_on):
+    """Walk until no active set is queued, certify, and go on from what the certificate finds
+    open (thin pieces that are full regions, points beyond unsettled facets) until it is
+    complete or a repair finds nothing new: (the canonical arrays, the certificate or None)."""
+    found, cert = -1, None
+    for _ in range(REPAIR_ROUNDS + 1):
+        while walk.next:
+            walk_on()
+            _probe_uncovered(walk, rng)
+        # one canonical order (by active set): serial and parallel walks give the same arrays
+        arrays = partition.canonical(walk.arrays())
+        if certifier is None:
+            break
+        cert = certifier.certify(arrays)  # later passes test only what no earlier one settled
+        if walk.next:  # a "thin piece" that is a full region: the walk builds it
+            continue
+        if cert.complete or len(arrays["radius"]) == found or not _repair(walk, certifier.last, cert):
+            break  # certified, or the last repair found no region: what is left is reported
+        found = len(arrays["radius"])
+    return arrays, cert
+
+
+def _certificate_info(cert, certifier) -> dict:
+    """The solution's ``info`` entries of the certificate (None where none was asked for)."""
+    if cert is None:
+        return {"complete": None, "certificate": None, "thin": None, "thin_at": [], "unsettled": None,
+                "unsettled_at": []}
+    return {"complete": cert.complete, "certificate": cert.summary(), "thin": cert.thin,
+            "thin_at": certifier.pieces()["center"].tolist(), "unsettled": len(cert.unsettled),
+            "unsettled_at": cert.unsettled_at.tolist()}
 
 
 REPAIR_ROUNDS = 4  #: times the walk goes on from the points beyond unsettled facets

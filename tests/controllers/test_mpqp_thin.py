@@ -90,3 +90,11 @@ def test_a_dual_ray_puts_a_facet_on_the_feasible_sets_boundary_as_the_support_lp
             a, b = full["A"][row], full["b"][row]
             assert support.excess(a, b) <= SUPPORT_TOL * max(1.0, abs(b))
     assert rays >= 50
+
+
+def test_a_solve_without_the_certificate_says_it_was_not_checked():
+    prob = random_mpqp(SEED)
+    sol = solve(prob, certify=False)
+    assert sol.info["complete"] is None and sol.info["certificate"] is None
+    certified = solve(prob)
+    assert certified.info["complete"] is True and len(certified) >= len(sol)
