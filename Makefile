@@ -10,13 +10,16 @@ PEERS := $(VENV)/.installed-peers
 GLSTAMP := $(VENV)/.gl-checked
 CCSTAMP := $(VENV)/.cc-checked
 
-.PHONY: setup run test bench lint models clean claims
+.PHONY: setup run test test-portable bench lint models clean claims
 
 setup: $(STAMP) $(GLSTAMP) $(CCSTAMP)
 
-$(STAMP): pyproject.toml
+# LOCK=requirements/ci.txt (what .ci/run passes): the exact versions the suite was last green with
+LOCK ?=
+$(STAMP): pyproject.toml $(LOCK)
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
+	@if [ -n "$(LOCK)" ]; then $(PY) -m pip install -q --disable-pip-version-check -r $(LOCK); fi
 	@$(PY) -m pip install -q --disable-pip-version-check -e '.[dev]'
 	@touch $@
 
@@ -34,6 +37,20 @@ run: setup
 test: setup
 	@$(PY) -m ruff check .
 	@$(PY) -m pytest -q
+
+# the mpQP and numerics tests again on other arithmetic paths of this machine: an AVX2 machine
+# without AVX-512 (numpy's X86_V4 kernels off, OpenBLAS's Haswell kernels, numba for haswell),
+# then a generic x86-64 (no AVX at all in numpy and numba, OpenBLAS's Nehalem kernels); each with
+# numba caches of its own
+PORTABLE_TESTS ?= tests/controllers
+AVX2_ENV := NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Haswell \
+	NUMBA_CPU_NAME=haswell NUMBA_CACHE_DIR=$(VENV)/numba-haswell
+GENERIC_ENV := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Nehalem \
+	NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(VENV)/numba-generic
+test-portable: setup
+	@echo "== AVX2 path" && $(AVX2_ENV) $(PY) scripts/arith_path.py && $(AVX2_ENV) $(PY) -m pytest -q $(PORTABLE_TESTS)
+	@echo "== generic x86-64 path" && $(GENERIC_ENV) $(PY) scripts/arith_path.py && \
+		$(GENERIC_ENV) $(PY) -m pytest -q $(PORTABLE_TESTS)
 
 # the README's claims table: `all` on both profiles (the paper's from `make run`), then the table
 claims: setup

@@ -6,6 +6,8 @@ import importlib
 import os
 import sys
 
+from benchmarks.record import recorded
+
 # one BLAS thread, as Dask's workers run (distributed's nanny sets these before a worker starts):
 # on 2 cores a second OpenBLAS thread spins after each small matrix product and takes the core a
 # measurement runs on (the loop's CPU time rose by 1.4x with it)
@@ -28,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: unknown benchmark {name!r}; valid: {', '.join(SUBJECTS + EXTRA)}", file=sys.stderr)
             return 2
         print(f"\n=== benchmark: {name} ===", flush=True)
-        importlib.import_module(f"benchmarks.{name}").main()
+        with recorded(name):  # its output also goes into docs/benchmarks.md
+            importlib.import_module(f"benchmarks.{name}").main()
     return 0
 
 

@@ -4,16 +4,18 @@
 
 prints the issue-9 targets per profile (the first file is the paper profile's, the second the
 lab's) and, with ``--readme``, replaces the table between ``<!-- claims:begin -->`` and
-``<!-- claims:end -->``.
+``<!-- claims:end -->`` (:mod:`heli_twin.docblocks`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from pathlib import Path
+
+from controllers.errors import HeliTwinError
+from heli_twin import docblocks
 
 #: (row, paper target, lab target, how to read it from one run's metrics, better is smaller)
 TARGETS = (
@@ -79,15 +81,11 @@ def main(argv: list[str] | None = None) -> int:
     text = table(paper, lab)
     print(text)
     if args.readme:
-        path = Path(args.readme)
-        readme = path.read_text()
-        block = f"<!-- claims:begin -->\n{text}\n<!-- claims:end -->"
-        new, n = re.subn(r"<!-- claims:begin -->.*?<!-- claims:end -->", lambda _: block, readme, flags=re.S)
-        if n != 1:
-            print(f"error: {path} has no <!-- claims:begin --> ... <!-- claims:end --> block",
-                  file=sys.stderr)
+        try:
+            docblocks.write(args.readme, "claims", text)
+        except (OSError, HeliTwinError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
             return 2
-        path.write_text(new)
     return 0
 
 

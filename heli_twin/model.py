@@ -28,8 +28,11 @@ def _to_logging(message: str) -> None:
     mujoco_log.warning("MuJoCo: %s", message.strip())
 
 
-if mujoco.get_mju_user_warning() is None:  # a handler the user installed stays
-    mujoco.set_mju_user_warning(_to_logging)
+def route_warnings() -> None:
+    """Send MuJoCo's warnings to :func:`_to_logging` (called when a model is compiled, not at
+    import: importing has no side effects); a handler the user installed stays."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_to_logging)
 
 
 def _model_dir() -> Path:
@@ -70,6 +73,7 @@ def compile_model(params: HeliParams, path: Path | str = SCENE_XML) -> mujoco.Mj
     """The twin compiled for ``params``: a copy of this process's compiled model for the same
     parameters and file when there is one (a copy takes ~3 ms, a compile ~20 ms; every loop run
     builds its plant), else a fresh compile."""
+    route_warnings()
     key = (params, str(path))
     model = _COMPILED.get(key)
     if model is None:

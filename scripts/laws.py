@@ -1,6 +1,6 @@
 """Region counts and offline times of the laws `make run` uses (and their variants), both profiles.
 
-    python scripts/laws.py [--readme README.md]
+    python scripts/laws.py [--readme docs/offset_free.md]
 
 Solves every law afresh (no cache) and prints a markdown table; with --readme, replaces the table
 between <!-- laws:begin --> and <!-- laws:end -->.
@@ -10,12 +10,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import re
 import time
-from pathlib import Path
 
 from controllers.mpqp import solve
-from heli_twin import baselines, scenarios
+from heli_twin import baselines, docblocks, scenarios
 from heli_twin.params import HeliParams
 
 ROWS = (
@@ -52,11 +50,7 @@ def main() -> None:
         print(lines[-1], flush=True)
     text = "\n".join(lines)
     if args.readme:
-        path = Path(args.readme)
-        block = f"<!-- laws:begin -->\n{text}\n<!-- laws:end -->"
-        path.write_text(re.sub(r"<!-- laws:begin -->.*?<!-- laws:end -->", lambda _: block, path.read_text(),
-                               flags=re.S))
-
+        docblocks.write(args.readme, "laws", text)
 
 if __name__ == "__main__":
     main()

@@ -175,3 +175,40 @@ def test_user_mujoco_gl_wins_and_render_works_after_mujoco_was_imported():
     res = _python(code.replace("import heli_twin.plant  #", "#"), MUJOCO_GL="egl")
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["egl", "True"]
+
+
+def test_the_layout_blocks_are_current_and_list_every_module():
+    from heli_twin import docblocks, layout
+
+    assert docblocks.read(ROOT / "README.md", "layout") == layout.summary(), \
+        "README's layout is stale: run `python -m heli_twin.layout --write`"
+    table = docblocks.read(ROOT / "docs" / "architecture.md", "modules")
+    assert table == layout.table(), "docs/architecture.md is stale: python -m heli_twin.layout --write"
+    on_disk = sorted(p.relative_to(ROOT).as_posix() for pkg in ("controllers", "heli_twin")
+                     for p in (ROOT / pkg).rglob("*.py")
+                     if "__pycache__" not in p.parts and "_models" not in p.parts)
+    assert len(on_disk) > 60
+    missing = [rel for rel in on_disk if f"`{rel}`" not in table]
+    assert not missing, missing
+
+
+def test_a_generated_block_without_markers_is_a_clear_error(tmp_path):
+    from heli_twin import docblocks
+
+    doc = tmp_path / "doc.md"
+    doc.write_text("text\n<!-- x:begin -->\nold\n<!-- x:end -->\nmore\n")
+    docblocks.write(doc, "x", "new")
+    assert docblocks.read(doc, "x") == "new" and doc.read_text().endswith("more\n")
+    with pytest.raises(InvalidInputError, match="no <!-- y:begin -->"):
+        docblocks.write(doc, "y", "z")
+
+
+def test_the_readme_is_a_guide():
+    """At most 250 lines, no dated figures, every document it links exists."""
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 250
+    assert not re.search(r"20\d\d-\d\d-\d\d|this session|before this", readme)
+    for link in re.findall(r"\]\(((?:docs/)?[\w./-]+\.md|LICENSE)\)", readme):
+        assert (ROOT / link).is_file(), link
