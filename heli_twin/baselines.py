@@ -51,9 +51,12 @@ class ControllerEntry:
     in_all: bool = False  #: part of ``python -m heli_twin.run all``
     mpc: bool = False  #: an MPC law (takes the MPCDesign)
 
-    def period_s(self, params: HeliParams, every_sample: bool = False) -> float:
-        """The period it is called at [s]: the sample period, or the design period design.TS."""
-        return 1.0 / params.sample_rate_hz if (self.at_sample_rate or every_sample) else design.TS
+    def period_s(self, params: HeliParams, every_sample: bool = False,
+                 mpc_design: MPCDesign | None = None) -> float:
+        """The period it is called at [s]: the sample period, or the MPC design's period."""
+        if self.at_sample_rate or every_sample:
+            return params.sample_period_s
+        return (mpc_design or DEFAULT_DESIGN).period_s
 
 
 CONTROLLERS: Registry[ControllerEntry] = Registry("controller")
@@ -79,11 +82,11 @@ class MPCDesign:
     lag: bool = True  #: the thrust lag in the design model when the rig has one
     soft_states: bool = False  #: exact-penalty slack on the state bounds
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
-    ts_s: float | None = None  #: sampling time of the law [s]; None: the paper's Ts = 0.5 s
+    ts_s: float = design.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
 
     def __post_init__(self) -> None:
-        if self.ts_s is not None and not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
+        if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
             raise InvalidInputError(f"MPCDesign.ts_s must be a sampling time in seconds (0, 60), got "
                                     f"{self.ts_s!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
@@ -92,7 +95,7 @@ class MPCDesign:
     @property
     def period_s(self) -> float:
         """The law's sampling time [s] (the period the loop holds it for)."""
-        return design.TS if self.ts_s is None else float(self.ts_s)
+        return float(self.ts_s)
 
     @classmethod
     def paper(cls) -> MPCDesign:
@@ -111,9 +114,7 @@ def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, eve
     entry = CONTROLLERS.get(name)
     params = design_params(scenario, params)
     design = design or DEFAULT_DESIGN
-    period = entry.period_s(params, every_sample)
-    if entry.mpc and not every_sample:
-        period = design.period_s
+    period = entry.period_s(params, every_sample, design)
     return equip(entry.build(scenario, params, period, design), params, design, mpc=entry.mpc)
 
 
@@ -149,7 +150,7 @@ def law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: M
     sizes = dict(spec.layout)
     obs = None
     if "d" in sizes:
-        block = max(1, int(round(period_s * params.sample_rate_hz)))
+        block = params.samples_per_period(period_s, "the law's period")
         obs = observer(params, lag=sizes["x"] > 6, block=block)
     ref = None
     if "ref" in sizes:

@@ -25,8 +25,7 @@ from typing import TYPE_CHECKING
 
 from controllers.codegen import CCode, generate
 from controllers.codegen.c_law import c_literal, check_prefix, check_real
-from controllers.errors import unknown_name
-from heli_twin import design
+from controllers.errors import InvalidInputError, unknown_name
 from heli_twin.params import HeliParams
 from heli_twin.scenarios import SCENARIOS
 from heli_twin.sensors import DerivativeFilter
@@ -102,7 +101,7 @@ def step_code(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> 
 
 
 def _common_header(P: str, params: HeliParams, every: int, v_op: float) -> str:
-    ts = 1.0 / params.sample_rate_hz
+    ts = params.sample_period_s
     return f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
 #define {P}_SAMPLE_S {c_literal(ts, "double")} /* sample period [s] ({params.sample_rate_hz:g} Hz) */
@@ -113,8 +112,11 @@ def _common_header(P: str, params: HeliParams, every: int, v_op: float) -> str:
 
 
 def _every(ctrl, params: HeliParams) -> int:
-    ts = 1.0 / params.sample_rate_hz
-    return int(round(design.TS / ts)) if ctrl.period_s is None else int(round(ctrl.period_s / ts))
+    """Samples per law evaluation: the law's own period (its design's Ts)."""
+    if ctrl.period_s is None:
+        raise InvalidInputError("the law states no period (period_s None): build it with its design's "
+                                "period, as baselines.make does")
+    return params.samples_per_period(ctrl.period_s, "the controller period")
 
 
 def _array(name: str, ctype: str, values, real: str) -> str:
@@ -271,7 +273,7 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
 def _filter_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
     """The step of a law without observer: the rig's derivative filter for the rates."""
     P = prefix
-    ts = 1.0 / params.sample_rate_hz
+    ts = params.sample_period_s
     filt = DerivativeFilter(params.deriv_cutoff_hz, params.deriv_zeta, ts, n=1)
     a, b = filt.matrices
     tracking = ctrl.tracking

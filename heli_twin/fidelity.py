@@ -16,7 +16,7 @@ import numpy as np
 from heli_twin.linear import continuous_with_lag, zoh
 from heli_twin.model import load_spec
 from heli_twin.params import HeliParams
-from heli_twin.plant import HeliPlant, as_params
+from heli_twin.plant import HeliPlant
 
 LINEARIZATION_TS = (0.002, 0.05, 0.5)
 TRAVEL_ELEVATIONS_DEG = (-20.0, 0.0, 20.0)
@@ -196,7 +196,7 @@ ALL_CHECKS = (hover, linearization, step_accelerations, travel_at_held_pitch, en
 
 def run_all(profile: str | HeliParams = "paper") -> list[Check]:
     """Every check for a profile, in table order."""
-    params = as_params(profile)
+    params = HeliParams.resolve(profile)
     return [row for check in ALL_CHECKS for row in check(params)]
 
 

@@ -26,7 +26,7 @@ log = logging.getLogger(__name__)
 
 def _params(plant, profile) -> HeliParams:
     if isinstance(plant, str):
-        return profile if isinstance(profile, HeliParams) else HeliParams.profile(profile)
+        return HeliParams.resolve(profile)
     return check_plant(plant).params
 
 
@@ -58,17 +58,13 @@ def _held_map(input_map, u):
     return held(u) if held is not None else (lambda y: input_map(u, y))
 
 
-def _period(controller, ctrl_period_s: float | None, ts: float) -> int:
+def _period(controller, ctrl_period_s: float | None, params: HeliParams) -> int:
     """Samples per controller call: the controller's own period (or ``ctrl_period_s``)."""
     period = ctrl_period_s if ctrl_period_s is not None else getattr(controller, "period_s", None)
     if period is None:
         raise InvalidInputError("the controller states no period: give it a period_s attribute or pass "
                                 "ctrl_period_s to loop.run")
-    ratio = period / ts
-    if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise InvalidInputError(f"the controller period {period} s must be a whole multiple of the "
-                                f"sample period {ts} s")
-    return int(round(ratio))
+    return params.samples_per_period(period, "the controller period")
 
 
 def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile: str | HeliParams = "paper",
@@ -93,8 +89,8 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     duration = scenario.duration_s if duration_s is None else float(duration_s)
     if not math.isfinite(duration) or duration <= 0:
         raise InvalidInputError(f"duration must be a positive number of seconds, got {duration_s!r}")
-    ts = 1.0 / params.sample_rate_hz
-    ctrl_every = _period(controller, ctrl_period_s, ts)
+    ts = params.sample_period_s
+    ctrl_every = _period(controller, ctrl_period_s, params)
     sim = make_plant(plant, params)
     sensors = Sensors(params)
     sim.reset(np.array(scenario.x0))
@@ -231,12 +227,8 @@ class _Hold:
         at = [k, 0]  # the next sample, clipped samples so far
 
         def feedback(x):
-            um = mapped(x)
-            v0 = v_op + um[0]
-            v1 = v_op + um[1]
-            if v0 > v_max or v0 < -v_max or v1 > v_max or v1 < -v_max:  # as amplifier() clips
-                v0, v1 = min(max(v0, -v_max), v_max), min(max(v1, -v_max), v_max)
-                at[1] += 1
+            v0, v1, clipped = amplifier(v_op, mapped(x), v_max)
+            at[1] += clipped
             j = at[0]
             volts[j, 0] = v0
             volts[j, 1] = v1

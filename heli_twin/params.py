@@ -118,6 +118,12 @@ class HeliParams:
             raise unknown_name("profile", name, PROFILES) from None
         return dataclasses.replace(base, **overrides) if overrides else base
 
+    @classmethod
+    def resolve(cls, profile: str | HeliParams) -> HeliParams:
+        """The parameters a caller means by ``profile``: a profile name, or a HeliParams as it is
+        (the one place a profile string becomes parameters)."""
+        return profile if isinstance(profile, HeliParams) else cls.profile(profile)
+
     def replace(self, **changes) -> HeliParams:
         """A copy with some fields changed (validated again)."""
         unknown = set(changes) - {f.name for f in fields(self)}
@@ -202,6 +208,23 @@ class HeliParams:
     def sample_steps(self) -> int:
         """Physics steps per sensor sample [-]."""
         return round(1.0 / (self.sample_rate_hz * self.physics_dt_s))
+
+    @property
+    def sample_period_s(self) -> float:
+        """The sensors' sample period [s] (the loop's tick; controllers run at whole multiples)."""
+        return 1.0 / self.sample_rate_hz
+
+    def samples_per_period(self, period_s: float, what: str = "the period") -> int:
+        """Sensor samples in ``period_s`` seconds: the one rounding rule of the project.
+        InvalidInputError unless the period is a whole multiple (>= 1) of the sample period."""
+        try:
+            ratio = float(period_s) / self.sample_period_s
+        except (TypeError, ValueError):
+            ratio = math.nan
+        if not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise InvalidInputError(f"{what} {period_s!r} s must be a whole multiple of the sample period "
+                                    f"{self.sample_period_s:g} s")
+        return int(round(ratio))
 
     @property
     def pivot_height_m(self) -> float:

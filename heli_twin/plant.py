@@ -17,6 +17,7 @@ import numpy as np
 from controllers.errors import InvalidInputError, ShapeError, unknown_name
 from heli_twin.model import PAPER_JOINTS, RigPose, compile_model, paper_state_index
 from heli_twin.params import HeliParams
+from heli_twin.plants import amplifier
 
 ADS_POSITION_GAIN = 20.0  #: outer position loop of the ADS carriage [1/s]
 CHUNK_STEPS = 20  #: physics steps between contact-gating decisions
@@ -24,13 +25,6 @@ CONTACT_SLACK_M = 0.005  #: extra clearance before table contacts are switched o
 _CONTACT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 _mj_step = mujoco.mj_step
 _CONSTRAINT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-
-
-def as_params(profile: str | HeliParams) -> HeliParams:
-    """A HeliParams from a profile name or a HeliParams."""
-    if isinstance(profile, HeliParams):
-        return profile
-    return HeliParams.profile(profile)
 
 
 def finite_vector(value, size: int, what: str) -> np.ndarray:
@@ -50,7 +44,7 @@ class HeliPlant:
     """The twin: a MuJoCo model and data with the paper's state and input conventions."""
 
     def __init__(self, profile: str | HeliParams = "paper", **overrides) -> None:
-        params = as_params(profile)
+        params = HeliParams.resolve(profile)
         self.params = params.replace(**overrides) if overrides else params
         self.model = compile_model(self.params)
         self.data = mujoco.MjData(self.model)
@@ -86,7 +80,7 @@ class HeliPlant:
         self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl  # views
         self._v_op = p.v_op
         self._steps_cache: dict[float, int] = {}
-        self._sample_n = self.steps(1.0 / p.sample_rate_hz)  #: physics steps per sensor sample
+        self._sample_n = self.steps(p.sample_period_s)  #: physics steps per sensor sample
         self._sample_h = self._sample_n * self.dt - 1e-12  #: their duration, as _gate_contacts tests it
         self._gate_until = -1.0
         #: skip the constraint pipeline while no stop or table contact can engage (exact)
@@ -150,8 +144,9 @@ class HeliPlant:
         return self._vadr.copy()
 
     def voltages(self) -> np.ndarray:
-        """Motor voltages applied now, after saturation [V]."""
-        return np.clip(self.data.ctrl[self._act_motor], -self.params.v_max, self.params.v_max)
+        """Motor voltages applied now, after the amplifier's saturation [V]."""
+        v0, v1, _ = amplifier(0.0, self.data.ctrl[self._act_motor], self.params.v_max)
+        return np.array([v0, v1])
 
     # --- ADS and pushes ------------------------------------------------------------------
     def ads_position(self) -> float:
@@ -379,4 +374,4 @@ class HeliPlant:
         return model
 
 
-__all__ = ["HeliPlant", "PAPER_JOINTS", "as_params", "finite_vector"]
+__all__ = ["HeliPlant", "PAPER_JOINTS", "finite_vector"]

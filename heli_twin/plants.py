@@ -56,7 +56,7 @@ class LinearPlant:
 
     def __init__(self, params: HeliParams) -> None:
         self.params = params
-        self.dt = 1.0 / params.sample_rate_hz
+        self.dt = params.sample_period_s
         a_c, b_c, _ = continuous(params)
         self._a, self._b = zoh(a_c, b_c, self.dt)
         bd = np.zeros((6, 3))

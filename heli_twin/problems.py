@@ -151,16 +151,17 @@ TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
           "encoders": ObserverTuning(0.01, [0.003, 0.003, 0.003], 1e-4)}
 
 
-def observer(params: HeliParams, *, lag: bool = False, block: int | None = None):
+def observer(params: HeliParams, *, block: int, lag: bool = False):
     """The steady-state Kalman filter of the offset-free laws, at the sensors' sample rate.
 
     Measures the three encoder angles (the first three entries of the loop's measurement);
     noise: quantization of the profile's encoders (uniform, variance res^2 / 12) or of
-    DESIGN_ENCODERS when the profile is ideal.  ``block``: samples per controller period.
+    DESIGN_ENCODERS when the profile is ideal.  ``block``: samples per controller period
+    (``params.samples_per_period`` of the law's period).
     """
     from controllers.observer import KalmanObserver
 
-    ts = 1.0 / params.sample_rate_hz
+    ts = params.sample_period_s
     a, b, bd = _discrete(params, ts, lag)
     n = a.shape[0]
     c = np.zeros((3, n))
@@ -173,5 +174,4 @@ def observer(params: HeliParams, *, lag: bool = False, block: int | None = None)
     q[3:6] = (tune.accel * ts) ** 2  # rate increments
     q[6:n] = tune.lag ** 2
     q[n:] = tune.drift ** 2 * ts
-    block = block or int(round(TS / ts))
     return KalmanObserver(a, b, bd, c, np.diag(q), rv, outputs=(0, 1, 2), block=block)

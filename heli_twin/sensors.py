@@ -86,7 +86,7 @@ class Sensors:
         self._noise = float(params.sensor_noise_rad)
         self._seed = int(params.noise_seed)
         self._filter = DerivativeFilter(params.deriv_cutoff_hz, params.deriv_zeta,
-                                        1.0 / params.sample_rate_hz)
+                                        params.sample_period_s)
         self.reset(np.zeros(6))
 
     def reset(self, state: np.ndarray) -> None:

@@ -373,7 +373,9 @@ def _thin_pieces(exp: Expander, walk: _Walk):
                 found = Expansion(None, stats={"qp_solves": 0, "boundary": 0})
                 exp.solve_at(probe, active, found)
                 walk.stats["qp_solves"] += found.stats["qp_solves"]
-                build(found.exact)
+                for optimal in found.exact:
+                    if build([optimal]) and out[optimal] is None:  # weakly active members: a subset's
+                        build([tuple(m for m in optimal if m != drop) for drop in optimal])
         return out
 
     return thin

@@ -212,3 +212,23 @@ def test_the_readme_is_a_guide():
     assert not re.search(r"20\d\d-\d\d-\d\d|this session|before this", readme)
     for link in re.findall(r"\]\(((?:docs/)?[\w./-]+\.md|LICENSE)\)", readme):
         assert (ROOT / link).is_file(), link
+
+
+def test_one_owner_of_time_and_of_clipping():
+    """The sample period is computed in HeliParams alone (sample_period_s, samples_per_period:
+    one rounding rule) and the voltages are clipped in plants.amplifier alone."""
+    import re
+
+    timing = re.compile(r"[/*]\s*[\w.]*sample_rate_hz|sample_rate_hz\s*[/*]")
+    clipping = re.compile(r"(min\(max\(|np\.clip\().*v_max")
+    for path in sorted((ROOT / "heli_twin").rglob("*.py")) + sorted((ROOT / "controllers").rglob("*.py")):
+        text = path.read_text()
+        if path.name != "params.py":
+            assert not timing.search(text), f"{path.relative_to(ROOT)} computes the sample period itself"
+        if path.name != "plants.py":
+            assert not clipping.search(text), f"{path.relative_to(ROOT)} clips the voltages itself"
+    p = HeliParams.profile("paper")
+    assert p.samples_per_period(0.5) == 250 and p.samples_per_period(p.sample_period_s) == 1
+    for bad in (0.0011, 0.0, -0.5, float("nan"), "x"):
+        with pytest.raises(InvalidInputError, match="whole multiple of the sample period"):
+            p.samples_per_period(bad)
