@@ -35,6 +35,8 @@ class MPCLaw:
         self.spec = spec
         #: the period the law is called at [s] (the closed loop reads it); None: not stated
         self.period_s = period_s
+        self.v_op: float | None = None  #: design-model quiescent voltage [V] (controllers.contract)
+        self.input_map = None  #: a static map of the held output at every sample (contract.InputMap)
         self.m = int(spec.Bz.shape[1])
         self.layout = spec.layout
         sizes = dict(self.layout)

@@ -31,6 +31,8 @@ class LQRI:
         self.K = np.linalg.solve(r, bb.T @ p)
         self.ci, self.dt, self.reference = ci, float(dt), reference
         self.period_s = float(dt)  #: the period it is called at [s] (the closed loop reads it)
+        self.v_op: float | None = None  #: design-model quiescent voltage [V] (controllers.contract)
+        self.input_map = None  #: no static map of the output
         self.ref_index = tuple(ref_index)
         self.n = n
         self.integral_limit = integral_limit

@@ -37,6 +37,8 @@ class CascadePID:
         self.g = (collective, outer, inner)
         self.dt = float(dt)
         self.period_s = float(dt)  #: the period it is called at [s] (the closed loop reads it)
+        self.v_op: float | None = None  #: design-model quiescent voltage [V] (controllers.contract)
+        self.input_map = None  #: no static map of the output
         self.reference = reference
         self.idx = (c_pos, c_rate, o_pos, o_rate, i_pos, i_rate, ref_c, ref_o)
         self.inner_limit = float(inner_limit)

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from controllers.contract import Controller, HeldInputMap, Observing, input_map_of, outside_count_of, v_op_of
 from controllers.errors import InvalidInputError
 from heli_twin.params import HeliParams
 from heli_twin.plants import Plant, amplifier, check_plant, make_plant
@@ -43,7 +44,7 @@ def _rig_params(scenario: Scenario, plant, profile) -> HeliParams:
 
 def _quiescent_voltage(controller, sim) -> tuple[float, str]:
     """(V_op added to the controller's output [V], where it came from: "controller" or "plant")."""
-    v_op = getattr(controller, "v_op", None)
+    v_op = v_op_of(controller)
     if v_op is None:
         return float(sim.v_op), "plant"
     return float(v_op), "controller"
@@ -54,13 +55,12 @@ def _held_map(input_map, u):
     path), else ``input_map(u, y)``; None without a map."""
     if input_map is None:
         return None
-    held = getattr(input_map, "held", None)
-    return held(u) if held is not None else (lambda y: input_map(u, y))
+    return input_map.held(u) if isinstance(input_map, HeldInputMap) else (lambda y: input_map(u, y))
 
 
 def _period(controller, ctrl_period_s: float | None, params: HeliParams) -> int:
     """Samples per controller call: the controller's own period (or ``ctrl_period_s``)."""
-    period = ctrl_period_s if ctrl_period_s is not None else getattr(controller, "period_s", None)
+    period = ctrl_period_s if ctrl_period_s is not None else controller.period_s
     if period is None:
         raise InvalidInputError("the controller states no period: give it a period_s attribute or pass "
                                 "ctrl_period_s to loop.run")
@@ -85,6 +85,9 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     rig) plus its output; a controller without ``v_op`` gets the plant's own (recorded in the
     trajectory's ``meta["v_op_source"]``), which hides any gravity mismatch.
     """
+    if not isinstance(controller, Controller):
+        raise InvalidInputError(f"{type(controller).__name__} is not a controller: the loop needs "
+                                "controller(y, t) -> [U_f, U_b], reset() and period_s (controllers.contract)")
     params = _rig_params(scenario, plant, profile)
     duration = scenario.duration_s if duration_s is None else float(duration_s)
     if not math.isfinite(duration) or duration <= 0:
@@ -134,7 +137,7 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             "ctrl_period_s": ctrl_every * ts, "v_op": v_op, "v_op_source": v_op_source,
             "every_sample": ctrl_every == 1, "clip_count": hold.clip,
             "sim_time_s": duration, "wall_time_s": wall, "events": events,
-            "outside_count": int(getattr(controller, "outside_count", 0)),
+            "outside_count": outside_count_of(controller),
             "mujoco_warnings": sim.mujoco_warnings() if hasattr(sim, "mujoco_warnings") else {}}
     log.info("%s/%s on %s: %.1f s simulated in %.2f s", scenario.name, meta["controller"], meta["plant"],
              duration, wall)
@@ -172,9 +175,10 @@ class _Hold:
     def __init__(self, sim, sensors, controller, rec: _Record, v_op: float, v_max: float, ts: float) -> None:
         self.sim, self.sensors, self.rec = sim, sensors, rec
         self.v_op, self.v_max, self.v_plant = v_op, v_max, sim.v_op
-        self.input_map = getattr(controller, "input_map", None)
-        self.observe = getattr(controller, "observe", None)
-        self.observe_many = getattr(controller, "observe_many", None)
+        self.input_map = input_map_of(controller)
+        observing = isinstance(controller, Observing)
+        self.observe = controller.observe if observing else None
+        self.observe_many = controller.observe_many if observing else None
         self.read = getattr(sim, "state_into", None) or (
             lambda out: out.__setitem__(slice(None), sim.state()))
         self.advance = getattr(sim, "sample_step", None) or (lambda a, b: sim.step((a, b), ts))

@@ -82,7 +82,14 @@ def test_polytope_without_a_box_gets_its_bounding_box():
     boxed = MPQP(base.H, base.F, base.G, base.W, base.E, prob.theta_lb, prob.theta_ub)
     a, b = solve(prob, progress=False), solve(boxed, progress=False)
     assert len(a) == len(b)  # the polytope is the box: the same partition
-    assert np.array_equal(np.sort(a.g, axis=0), np.sort(b.g, axis=0))
+    # the same laws, region by region (matched by active set), to round-off: the two problems
+    # reach them by different arithmetic (the polytope's rows are inequalities of the first)
+    by_set = {tuple(r["active"]): r for r in (b.region(i) for i in range(len(b)))}
+    for i in range(len(a)):
+        mine = a.region(i)
+        other = by_set[tuple(m for m in mine["active"] if m < base.q)]
+        np.testing.assert_allclose(mine["g"], other["g"], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(mine["F"], other["F"], rtol=1e-9, atol=1e-12)
 
 
 def _condensed_di(N: int, Q, R: float, y_bound: float, u_bound: float, box: float) -> MPQP:

@@ -97,8 +97,17 @@ def test_controller_period_must_be_a_multiple_of_the_sample_period():
         loop.run(sc, baselines.make("empc", sc), plant="hardware")
     with pytest.raises(UnknownNameError, match="empc"):
         baselines.make("fuzzy", sc)
+    class Unperiodic:
+        period_s = None
+
+        def __call__(self, y, t=0.0):
+            return np.zeros(2)
+
+        def reset(self):
+            pass
+
     with pytest.raises(InvalidInputError, match="states no period"):
-        loop.run(sc, lambda x, t: np.zeros(2))
+        loop.run(sc, Unperiodic())
     with pytest.raises(UnknownNameError, match="regulation"):
         scenarios.get("loop-the-loop")
 
@@ -144,3 +153,18 @@ def test_metrics_no_motion_is_zero():
     m = axis_metrics(t, np.zeros_like(t), np.zeros_like(t), None)
     assert m == {"overshoot_deg": 0.0, "settling_time_s": 0.0, "max_offset_deg": 0.0, "iae": 0.0,
                  "late_offset_deg": None, "steps": []}
+
+
+def test_the_loop_takes_controllers_by_their_contract():
+    """Every registered controller is a contract.Controller with its optional attributes
+    declared; an object that is not a controller is refused with a clear error."""
+    from controllers import contract
+
+    sc = scenarios.get("regulation")
+    for name in baselines.CONTROLLERS.names():
+        ctrl = baselines.make(name, sc)
+        assert isinstance(ctrl, contract.Controller) and isinstance(ctrl, contract.Equipped)
+        assert contract.v_op_of(ctrl) == pytest.approx(HeliParams.profile("paper").v_op)
+    assert contract.outside_count_of(object()) == 0 and contract.input_map_of(object()) is None
+    with pytest.raises(InvalidInputError, match="is not a controller"):
+        loop.run(sc, lambda y, t: (0.0, 0.0), ctrl_period_s=0.5)
