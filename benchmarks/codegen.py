@@ -20,9 +20,7 @@ import numpy as np
 from controllers.codegen import generate, harness
 from controllers.codegen.build import compile_c
 from controllers.explicit import ExplicitMPC
-from controllers.mpqp.firstmove import FirstMoveLaw
-from controllers.mpqp.qp import QPOracle
-from controllers.mpqp.tree import SearchTree
+from controllers.mpqp import FirstMoveLaw, QPOracle, SearchTree, clip_law, merge_law
 from heli_twin.cache import cache_dir
 from heli_twin.problems import regulation_spec, tracking_spec
 
@@ -126,8 +124,8 @@ def main() -> None:
                   + " | ".join(f"{k} {v:6.1f} us = {v * 1e3 / med:6.0f}x" for k, v in online.items())
                   + f" (>= 100x the fastest QP: {'met' if slowest_qp * 1e3 / med >= 100 else 'NOT met'})",
                   flush=True)
-        for label, reduced in (("none", law), ("clip", law.clip()), ("merge", law.merge()),
-                               ("clip+merge", law.clip().merge())):
+        for label, reduced in (("none", law), ("clip", clip_law(law)), ("merge", merge_law(law)),
+                               ("clip+merge", merge_law(clip_law(law)))):
             same = len(reduced) == len(law) and np.array_equal(reduced.A, law.A)
             tree = ctrl.tree if same else SearchTree.build(reduced, m=reduced.m)
             for real in ("double", "float"):

@@ -12,8 +12,7 @@ import time
 
 import numpy as np
 
-from controllers.mpqp import solve
-from controllers.mpqp.cluster import local_client
+from controllers.mpqp import local_client, solve
 from heli_twin.problems import regulation_spec, tracking_spec
 
 N_POINTS = 10_000

@@ -19,8 +19,7 @@ import numpy as np
 
 from benchmarks.mpqp import run_ppopt
 from controllers.errors import IncompleteSolutionWarning, SolveLimitError
-from controllers.mpqp import MPQP, solve
-from controllers.mpqp.random_problems import random_mpqp
+from controllers.mpqp import MPQP, random_mpqp, solve
 
 LIMIT_S = 10.0
 SAMPLES = 2000

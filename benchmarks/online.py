@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from controllers.explicit import ExplicitMPC
-from controllers.mpqp.qp import QPOracle
+from controllers.mpqp import QPOracle
 from heli_twin.cache import cache_dir
 from heli_twin.problems import tracking_spec
 

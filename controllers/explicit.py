@@ -19,9 +19,7 @@ import numpy as np
 from controllers.errors import ArtifactError, InvalidInputError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
-from controllers.mpqp import ExplicitSolution, solve
-from controllers.mpqp.solution import npz_path
-from controllers.mpqp.tree import SearchTree
+from controllers.mpqp import ExplicitSolution, SearchTree, npz_path, solve
 
 log = logging.getLogger(__name__)
 SEARCHES = ("tree", "sequential")

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from controllers.errors import InvalidInputError
-from controllers.mpqp.problem import MPQP
+from controllers.mpqp import MPQP
 
 TERMINAL_COSTS = ("lqr", "q")
 
@@ -161,7 +161,7 @@ def invariant_set(A: np.ndarray, B: np.ndarray, K: np.ndarray, x_lb, x_ub, u_lb,
     Returns (T, t, steps) with the set {x : T x <= t}; rows are added step by step
     until the next step's rows are all redundant (checked by LP).
     """
-    from controllers.mpqp.lp import Polytope
+    from controllers.mpqp import Polytope
 
     Acl = A - B @ K
     n = A.shape[0]

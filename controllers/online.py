@@ -14,7 +14,7 @@ import numpy as np
 from controllers.errors import SolverError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
-from controllers.mpqp.qp import QPOracle, QPStatus
+from controllers.mpqp import QPOracle, QPStatus
 
 
 class OnlineMPC(MPCLaw):

@@ -31,7 +31,7 @@ from heli_twin.scenarios import SCENARIOS
 from heli_twin.sensors import DerivativeFilter
 
 if TYPE_CHECKING:  # the command line imports LAWS and REDUCTIONS: no solver stack at start-up
-    from controllers.mpqp.firstmove import FirstMoveLaw
+    from controllers.mpqp import FirstMoveLaw
 
 LAWS = ("regulation", "tracking")  #: the laws that can be exported (by the scenario that uses them)
 REDUCTIONS = ("none", "clip", "merge", "clip+merge")
@@ -50,8 +50,7 @@ class Export:
 
 def first_move_law(controller, reduce: str = "none") -> tuple[FirstMoveLaw, object]:
     """The ExplicitMPC's first-move law (reduced as asked) and a search tree over it."""
-    from controllers.mpqp.firstmove import FirstMoveLaw
-    from controllers.mpqp.tree import SearchTree
+    from controllers.mpqp import FirstMoveLaw, SearchTree, clip_law, merge_law
 
     if reduce not in REDUCTIONS:
         raise unknown_name("reduction", reduce, REDUCTIONS)
@@ -59,9 +58,9 @@ def first_move_law(controller, reduce: str = "none") -> tuple[FirstMoveLaw, obje
     if reduce == "none":
         return law, controller.tree  # same regions: the Python tree serves as it is
     if "clip" in reduce:
-        law = law.clip()
+        law = clip_law(law)
     if "merge" in reduce:
-        law = law.merge()
+        law = merge_law(law)
     return law, SearchTree.build(law, m=law.m)
 
 

@@ -1,6 +1,6 @@
 """Trajectory: what a closed-loop run recorded, with the rig and the scenario it ran with.
 
-Saved as an npz archive with a verified JSON manifest (``controllers.mpqp.artifact``):
+Saved as an npz archive with a verified JSON manifest (``controllers.artifact``):
 the arrays, the run's meta data, the full :class:`HeliParams` and the scenario (its
 references and disturbances), so that a saved run is re-drawn and re-measured from
 what it was, not from a profile name.
@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import artifact
 from controllers.errors import ArtifactError
-from controllers.mpqp import artifact
 from heli_twin.params import HeliParams
 from heli_twin.scenarios import Scenario
 

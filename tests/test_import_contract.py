@@ -1,9 +1,12 @@
 """The layering rules, checked on every module's imports (module level and inside functions):
 
 1. ``controllers`` never imports ``heli_twin`` (nor MuJoCo: it knows nothing of the twin);
-2. ``controllers.mpqp`` imports nothing of the project but itself and ``controllers.errors``
-   (the solver knows nothing of helicopters or MPC);
-3. ``controllers.codegen`` imports only ``controllers`` (the law it writes, not the rig)."""
+2. ``controllers.mpqp`` imports nothing of the project but itself, ``controllers.errors`` and
+   ``controllers.artifact`` (the solver knows nothing of helicopters or MPC);
+3. ``controllers.codegen`` imports only ``controllers`` (the law it writes, not the rig);
+4. code outside ``controllers.mpqp`` uses its public face (``from controllers.mpqp import ...``),
+   never its modules (the tests may reach inside);
+5. no import cycle among the solver's modules, lazy imports inside functions included."""
 
 import ast
 from pathlib import Path
@@ -24,9 +27,13 @@ def _imports(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                names.add(".".join(base + ([node.module] if node.module else [])))
+                module = ".".join(base + ([node.module] if node.module else []))
             else:
-                names.add(node.module)
+                module = node.module
+            folder = ROOT.joinpath(*module.split("."))
+            subs = {f"{module}.{a.name}" for a in node.names if (folder / f"{a.name}.py").is_file()}
+            # "from package import module" imports the module; anything else, the package's names
+            names |= subs if len(subs) == len(node.names) else subs | {module}
     return names
 
 
@@ -47,7 +54,8 @@ def test_controllers_import_no_twin(path):
 @pytest.mark.parametrize("path", _modules("controllers/mpqp"), ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_the_solver_imports_only_itself_and_the_errors(path):
     project = {n for n in _imports(path) if _under(n, "controllers") or _under(n, "heli_twin")}
-    bad = {n for n in project if not (_under(n, "controllers.mpqp") or n == "controllers.errors")}
+    allowed = ("controllers.errors", "controllers.artifact")
+    bad = {n for n in project if not (_under(n, "controllers.mpqp") or n in allowed)}
     assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
 
 
@@ -55,6 +63,40 @@ def test_the_solver_imports_only_itself_and_the_errors(path):
 def test_codegen_imports_only_controllers(path):
     bad = {n for n in _imports(path) if _under(n, "heli_twin") or _under(n, "mujoco")}
     assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+OUTSIDE = [p for pkg in ("heli_twin", "controllers", "benchmarks", "scripts") for p in _modules(pkg)
+           if "mpqp" not in p.relative_to(ROOT).parts]
+
+
+@pytest.mark.parametrize("path", OUTSIDE, ids=lambda p: str(p.relative_to(ROOT)))
+def test_outside_code_uses_the_solvers_public_face(path):
+    bad = {n for n in _imports(path) if n.startswith("controllers.mpqp.")}
+    assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}; import the names from controllers.mpqp"
+
+
+def test_the_solver_has_no_import_cycle():
+    graph = {}
+    for path in _modules("controllers/mpqp"):
+        name = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+        if name.endswith(".__init__"):
+            continue
+        graph[name] = {n for n in _imports(path) if n.startswith("controllers.mpqp.") and n != name}
+    state: dict[str, int] = {}
+
+    def visit(node, trail):
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                raise AssertionError("import cycle: " + " -> ".join(trail[trail.index(nxt):] + [nxt]))
+            if nxt not in state:
+                visit(nxt, trail + [nxt])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert len(graph) > 20
 
 
 def test_the_checker_sees_a_violation(tmp_path, monkeypatch):

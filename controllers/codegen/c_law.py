@@ -28,7 +28,7 @@ import numpy as np
 from controllers.errors import ArtifactError, InvalidInputError
 
 if TYPE_CHECKING:  # the generator reads the law's arrays; importing the solver stack is not needed
-    from controllers.mpqp.firstmove import FirstMoveLaw
+    from controllers.mpqp import FirstMoveLaw
 
 REALS = ("double", "float")
 TOL = {"double": 1e-9, "float": 1e-6}  #: region-row slack (the Python tree uses 1e-9)

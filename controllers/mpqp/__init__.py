@@ -1,13 +1,34 @@
-"""A multi-parametric quadratic programming solver (proxsuite QPs, HiGHS LPs).
+"""A multi-parametric quadratic programming solver (proxsuite and DAQP QPs, HiGHS LPs).
 
-    from controllers.mpqp import MPQP, ExplicitSolution, solve
+    from controllers.mpqp import MPQP, solve
     sol = solve(MPQP(H, F, G, W, E, theta_lb, theta_ub))
 
-Knows nothing of helicopters or MPC; imports only ``controllers.errors``.
+This package's public face: code outside it imports these names from ``controllers.mpqp``, never
+its modules (a test checks).  Knows nothing of helicopters or MPC; imports only
+``controllers.errors`` and ``controllers.artifact`` (versioned archives).  The names of the
+cluster (Dask) are loaded when first asked for.
 """
 
+from controllers.mpqp.certificate import Certificate
+from controllers.mpqp.firstmove import FirstMoveLaw
+from controllers.mpqp.lp import Polytope
 from controllers.mpqp.problem import MPQP
-from controllers.mpqp.solution import ExplicitSolution
+from controllers.mpqp.qp import QPOracle, QPResult, QPStatus
+from controllers.mpqp.random_problems import random_mpqp
+from controllers.mpqp.reduce import clip as clip_law
+from controllers.mpqp.reduce import merge as merge_law
+from controllers.mpqp.solution import ExplicitSolution, npz_path
 from controllers.mpqp.solver import solve
+from controllers.mpqp.tree import SearchTree
 
-__all__ = ["MPQP", "ExplicitSolution", "solve"]
+__all__ = ["MPQP", "Certificate", "ExplicitSolution", "FirstMoveLaw", "Polytope", "QPOracle", "QPResult",
+           "QPStatus", "SearchTree", "clip_law", "local_client", "merge_law", "npz_path", "random_mpqp",
+           "solve"]
+
+
+def __getattr__(name: str):
+    if name == "local_client":  # imports dask.distributed: only for those who start a cluster
+        from controllers.mpqp.cluster import local_client
+
+        return local_client
+    raise AttributeError(f"module 'controllers.mpqp' has no attribute {name!r}")

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from controllers.errors import InvalidInputError
-from controllers.mpqp.solution import region_violations
+from controllers.mpqp.partition import region_violations
 
 SHARE_TOL = 2e-14  #: laws whose scaled coefficients differ by less share one stored law
 SAT_TOL = 1e-9  #: a first-move entry within this (relative) of one of its bounds is saturated
@@ -131,16 +131,6 @@ class FirstMoveLaw:
         for v, j, upper in zip(values, self.bound_comp, self.bound_upper):
             u[j] = min(u[j], v) if upper else max(u[j], v)
         return u
-
-    def clip(self) -> FirstMoveLaw:
-        from controllers.mpqp.reduce import clip
-
-        return clip(self)
-
-    def merge(self) -> FirstMoveLaw:
-        from controllers.mpqp.reduce import merge
-
-        return merge(self)
 
 
 def box_scale(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:

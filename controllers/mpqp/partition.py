@@ -88,3 +88,11 @@ def canonical(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 def active_sets(arrays: dict[str, np.ndarray]) -> list[tuple[int, ...]]:
     return [tuple(row[:k]) for row, k in zip(arrays["active"].tolist(), arrays["active_len"].tolist())]
+
+
+def region_violations(A: np.ndarray, b: np.ndarray, region_of_row: np.ndarray, n_regions: int,
+                      theta: np.ndarray) -> np.ndarray:
+    """The largest slack A theta - b of each region's rows (stacked, ``region_of_row`` says whose)."""
+    out = np.full(n_regions, -np.inf)
+    np.maximum.at(out, region_of_row, A @ theta - b)
+    return out

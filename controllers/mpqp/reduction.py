@@ -34,8 +34,7 @@ class Reduction:
     U = T y + V theta + t0 from the core's variables back to U."""
 
     def __init__(self, prob) -> None:
-        from controllers.mpqp.problem import MPQP
-
+        MPQP = type(prob)  # the core is a problem of the same class (no import back: no cycle)
         n, p = prob.n, prob.p
         H, F, G, W, E = prob.H, prob.F, prob.G, prob.W, prob.E
         c = np.zeros(n) if prob.c is None else prob.c

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import artifact
 from controllers.errors import ArtifactError, InvalidInputError, ShapeError
-from controllers.mpqp import artifact
-from controllers.mpqp.partition import from_objects
+from controllers.mpqp.partition import from_objects, region_violations
 from controllers.mpqp.problem import MPQP, OPTIONAL
 from controllers.mpqp.region import CriticalRegion
 
@@ -177,14 +177,6 @@ class ExplicitSolution:
             raise ArtifactError(f"{path} holds the solution of another problem (sha256 "
                                 f"{stored_prob.digest[:12]} vs {problem.digest[:12]}); solve this one")
         return cls(problem or stored_prob, arrays=arrays, info=manifest.get("info", {}))
-
-
-def region_violations(A: np.ndarray, b: np.ndarray, region_of_row: np.ndarray, n_regions: int,
-                      theta: np.ndarray) -> np.ndarray:
-    """The largest slack A theta - b of each region's rows (stacked, ``region_of_row`` says whose)."""
-    out = np.full(n_regions, -np.inf)
-    np.maximum.at(out, region_of_row, A @ theta - b)
-    return out
 
 
 def npz_path(path: str | Path) -> Path:

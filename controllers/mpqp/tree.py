@@ -25,8 +25,9 @@ import time
 import numpy as np
 from numba import njit
 
+from controllers import artifact
 from controllers.errors import ArtifactError
-from controllers.mpqp import artifact, cells, dense_lp
+from controllers.mpqp import cells, dense_lp
 
 log = logging.getLogger(__name__)
 

@@ -9,9 +9,10 @@ import textwrap
 import numpy as np
 import pytest
 
+from controllers import artifact
 from controllers.errors import ArtifactError, RegionLimitError, SolverError
 from controllers.explicit import ExplicitMPC
-from controllers.mpqp import artifact, solve
+from controllers.mpqp import solve
 from controllers.mpqp.tree import SearchTree
 from heli_twin.problems import regulation_spec
 from tests.controllers.conftest import random_problem

@@ -8,7 +8,7 @@ import pytest
 
 from controllers.codegen import generate, harness
 from controllers.codegen.build import CLaw, compile_c
-from controllers.mpqp.firstmove import FirstMoveLaw
+from controllers.mpqp import FirstMoveLaw, clip_law, merge_law
 from controllers.mpqp.tree import SearchTree
 
 N_RANDOM = 100_000
@@ -152,7 +152,7 @@ def test_reductions_keep_the_law(built, name):
     r0 = np.array([ctrl.tree.locate(th) for th in pts])
     feasible = r0 >= 0
     base = np.array([law.law_at(r, th) for r, th in zip(r0[feasible], pts[feasible])])
-    for reduced in (law.clip(), law.merge(), law.clip().merge()):
+    for reduced in (clip_law(law), merge_law(law), merge_law(clip_law(law))):
         same = len(reduced) == len(law) and np.array_equal(reduced.A, law.A)
         tree = ctrl.tree if same else SearchTree.build(reduced, m=reduced.m)  # same regions: same tree
         assert len(reduced) <= len(law) and reduced.laws.shape[0] <= law.laws.shape[0]
