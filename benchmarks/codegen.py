@@ -22,7 +22,7 @@ from controllers.codegen.build import compile_c
 from controllers.explicit import ExplicitMPC
 from controllers.mpqp import FirstMoveLaw, QPOracle, SearchTree, clip_law, merge_law
 from heli_twin.cache import cache_dir
-from heli_twin.problems import regulation_spec, tracking_spec
+from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
 N = 100_000
 

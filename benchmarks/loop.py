@@ -17,7 +17,7 @@ import warnings
 import numpy as np
 
 from heli_twin import baselines, loop, scenarios
-from heli_twin.plant import HeliPlant
+from heli_twin.twin import HeliPlant
 
 SECONDS = 60.0
 

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from controllers.mpqp import local_client, solve
-from heli_twin.problems import regulation_spec, tracking_spec
+from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
 N_POINTS = 10_000
 REPEATS = 5  #: our solve is timed this many times (median); PPOPT's once

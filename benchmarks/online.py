@@ -13,7 +13,7 @@ import numpy as np
 from controllers.explicit import ExplicitMPC
 from controllers.mpqp import QPOracle
 from heli_twin.cache import cache_dir
-from heli_twin.problems import tracking_spec
+from heli_twin.mpc_problems import tracking_spec
 
 
 def _time(fn, points) -> tuple[float, float]:

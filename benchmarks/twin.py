@@ -8,7 +8,7 @@ import time
 import mujoco
 import numpy as np
 
-from heli_twin.plant import HeliPlant
+from heli_twin.twin import HeliPlant
 
 TOTAL = 200_000
 

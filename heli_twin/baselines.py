@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.errors import InvalidInputError
-from heli_twin import design
+from heli_twin import weights
 from heli_twin.cache import cache_dir
 from heli_twin.params import HeliParams
 from heli_twin.registry import Registry
@@ -82,7 +82,7 @@ class MPCDesign:
     lag: bool = True  #: the thrust lag in the design model when the rig has one
     soft_states: bool = False  #: exact-penalty slack on the state bounds
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
-    ts_s: float = design.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
+    ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
 
     def __post_init__(self) -> None:
@@ -131,7 +131,7 @@ def equip(ctrl, params: HeliParams, design: MPCDesign, *, mpc: bool):
 
 def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT_DESIGN):
     """The MPC problem ``scenario`` needs (tracking or regulation), designed on ``params``."""
-    from heli_twin.problems import regulation_spec, tracking_spec
+    from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
     opts = dict(offset_free=design.offset_free, lag=design.lag and params.motor_tau_s > 0,
                 soft_states=design.soft_states, ts=design.period_s)
@@ -144,7 +144,7 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
 
 def law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):
     """(spec, reference, observer) of the MPC laws."""
-    from heli_twin.problems import TRACKED, observer
+    from heli_twin.mpc_problems import TRACKED, observer
 
     spec = mpc_spec(scenario, params, design)
     sizes = dict(spec.layout)

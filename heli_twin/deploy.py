@@ -7,7 +7,7 @@ step around it that a 500 Hz control loop calls as it is.
 
 ``angles`` are the encoder readings [eps, p, lambda] (rad) at every sample.  The offset-free
 laws run their Kalman filter at every sample (state and disturbance from the angles alone,
-``heli_twin.problems.observer``); the paper's laws estimate the rates with the rig's derivative
+``heli_twin.mpc_problems.observer``); the paper's laws estimate the rates with the rig's derivative
 filter (Quanser's 20 Hz, zeta 0.9 second-order filter, discretized exactly at the sample period,
 as ``heli_twin.sensors`` does).  The step evaluates the law every ``PREFIX_CTRL_EVERY`` samples
 (the design period; zero-order hold in between), keeps u(k-1), applies the thrust-projection

@@ -16,7 +16,7 @@ import numpy as np
 from heli_twin.linear import continuous_with_lag, zoh
 from heli_twin.model import load_spec
 from heli_twin.params import HeliParams
-from heli_twin.plant import HeliPlant
+from heli_twin.twin import HeliPlant
 
 LINEARIZATION_TS = (0.002, 0.05, 0.5)
 TRAVEL_ELEVATIONS_DEG = (-20.0, 0.0, 20.0)

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from heli_twin.design import X_BOUND
+from heli_twin.weights import X_BOUND
 
 AXES = ("elevation", "pitch", "travel")
 BAND = 0.02
@@ -105,7 +105,7 @@ def _disturbance_start(traj) -> float | None:
 
 def compute(traj, bounds=None) -> dict:
     """The metrics of a Trajectory; ``bounds`` the |x| bounds counted as constraint violations
-    (default the MPC problems' bounds, heli_twin.design.X_BOUND) [rad, rad/s]."""
+    (default the MPC problems' bounds, heli_twin.weights.X_BOUND) [rad, rad/s]."""
     bounds = X_BOUND if bounds is None else np.asarray(bounds)
     dist = _disturbance_start(traj)
     axes = {}

@@ -3,7 +3,7 @@
 * ``linear``: :class:`LinearPlant`, the discrete linear model at the sample period
   ("numerical study"); disturbances enter as accelerations (ADS gravity torque, push
   torque over the inertias);
-* ``twin``: :class:`heli_twin.plant.HeliPlant`, the MuJoCo twin ("hardware in the loop").
+* ``twin``: :class:`heli_twin.twin.HeliPlant`, the MuJoCo twin ("hardware in the loop").
 
 :func:`amplifier` is the one place where motor voltages are saturated.
 """
@@ -133,7 +133,7 @@ class PlantEntry:
 
 
 def _twin(params: HeliParams) -> Plant:
-    from heli_twin.plant import HeliPlant  # imports mujoco only when a twin is asked for
+    from heli_twin.twin import HeliPlant  # imports mujoco only when a twin is asked for
 
     return HeliPlant(params)
 

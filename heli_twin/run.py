@@ -327,15 +327,15 @@ def _export(args) -> int:
 
 
 def _partition(args) -> int:
-    from heli_twin import baselines, partition
+    from heli_twin import baselines, slices
 
     scenario = SCENARIOS.get(args.law)
-    dims, fixed = partition.parse_slice(scenario.tracking, args.dims, args.at)
-    names = [n for n, _ in partition.parameters(scenario.tracking)]
+    dims, fixed = slices.parse_slice(scenario.tracking, args.dims, args.at)
+    names = [n for n, _ in slices.parameters(scenario.tracking)]
     out = _writable(args.out or RENDERS / f"partition_{args.law}_{names[dims[0]]}_{names[dims[1]]}.png",
                     "plot")
     ctrl = baselines.make("empc", scenario)
-    path, _ = partition.plot(ctrl, dims, fixed, out, title=f"{args.law} law")
+    path, _ = slices.plot(ctrl, dims, fixed, out, title=f"{args.law} law")
     print(f"partition slice: {path}")
     return 0
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from controllers.explicit import ExplicitMPC
-from heli_twin.problems import regulation_spec, tracking_spec
+from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
 
 @pytest.fixture(scope="session")

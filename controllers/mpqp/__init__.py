@@ -15,8 +15,8 @@ from controllers.mpqp.lp import Polytope
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPOracle, QPResult, QPStatus
 from controllers.mpqp.random_problems import random_mpqp
-from controllers.mpqp.reduce import clip as clip_law
-from controllers.mpqp.reduce import merge as merge_law
+from controllers.mpqp.simplify import clip as clip_law
+from controllers.mpqp.simplify import merge as merge_law
 from controllers.mpqp.solution import ExplicitSolution, npz_path
 from controllers.mpqp.solver import solve
 from controllers.mpqp.tree import SearchTree

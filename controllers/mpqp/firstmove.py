@@ -9,7 +9,7 @@ what evaluating them needs, and nothing else:
   ``SHARE_TOL`` anywhere in the parameter box);
 * the first move's own bounds as affine functions of theta (the mpQP rows that bound one
   first-move entry alone, e.g. |u| <= 24 V, or u(k-1) + Delta u <= 24 V), used by
-  :meth:`clip` (:mod:`controllers.mpqp.reduce`) to clamp.
+  :meth:`clip` (:mod:`controllers.mpqp.simplify`) to clamp.
 
 It duck-types the parts of :class:`ExplicitSolution` that :class:`SearchTree` reads, so a
 tree can be built over a reduced law.

@@ -14,7 +14,7 @@ from controllers.errors import ArtifactError, RegionLimitError, SolverError
 from controllers.explicit import ExplicitMPC
 from controllers.mpqp import solve
 from controllers.mpqp.tree import SearchTree
-from heli_twin.problems import regulation_spec
+from heli_twin.mpc_problems import regulation_spec
 from tests.controllers.conftest import random_problem
 
 

@@ -7,7 +7,7 @@ from controllers.errors import InvalidInputError, ShapeError
 from controllers.explicit import ExplicitMPC
 from controllers.mpc import dlqr
 from controllers.online import OnlineMPC
-from heli_twin.problems import Q, R, regulation_spec, tracking_spec
+from heli_twin.mpc_problems import Q, R, regulation_spec, tracking_spec
 
 
 def _feasible_states(empc, n, seed):

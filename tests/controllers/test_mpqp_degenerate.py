@@ -7,7 +7,7 @@ import pytest
 from controllers.mpqp.dual_kernel import gi_solve
 from controllers.mpqp.qp import QPOracle, QPStatus, dual_active_set, polish
 from controllers.mpqp.region import RADIUS_TOL, build_region, ray_directions
-from heli_twin.problems import regulation_spec
+from heli_twin.mpc_problems import regulation_spec
 from tests.controllers.conftest import exact
 
 # points near the old holes of that law's partition (found by sampling around its unresolved

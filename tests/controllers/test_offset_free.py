@@ -8,7 +8,7 @@ from controllers.errors import InvalidInputError, ShapeError
 from controllers.mpc import steady_state_map
 from controllers.mpqp import solve
 from controllers.observer import KalmanObserver
-from heli_twin import problems
+from heli_twin import mpc_problems as problems
 from heli_twin.params import HeliParams
 
 from .conftest import exact

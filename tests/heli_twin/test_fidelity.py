@@ -9,7 +9,7 @@ import pytest
 from heli_twin import fidelity
 from heli_twin.linear import LinearModel
 from heli_twin.params import HeliParams
-from heli_twin.plant import HeliPlant
+from heli_twin.twin import HeliPlant
 
 PAPER = HeliParams.profile("paper")
 LAB = HeliParams.profile("lab")

@@ -73,13 +73,13 @@ def test_controller_periods_come_from_the_entry():
         ctrl = baselines.make(name, sc)
         assert ctrl.period_s == entry.period_s(paper)
         assert baselines.make(name, sc, every_sample=True).period_s == 1.0 / paper.sample_rate_hz
-    assert CONTROLLERS.get("empc").period_s(paper) == 0.5  # the paper's Ts, from heli_twin.design
+    assert CONTROLLERS.get("empc").period_s(paper) == 0.5  # the paper's Ts, from heli_twin.weights
 
 
 # --- plants ---------------------------------------------------------------------------------------
 
 def test_plants_implement_the_protocol_and_loop_takes_an_object():
-    from heli_twin.plant import HeliPlant
+    from heli_twin.twin import HeliPlant
 
     params = HeliParams.profile("paper")
     for name in PLANTS:
@@ -107,7 +107,7 @@ def test_amplifier_clips_in_one_place():
 
 
 def test_heliplant_pose_api():
-    from heli_twin.plant import HeliPlant
+    from heli_twin.twin import HeliPlant
 
     plant = HeliPlant(HeliParams.profile("paper", ads_installed=True))
     plant.set_pose(np.radians([10.0, -5.0, 30.0]), ads_m=0.05)
@@ -163,7 +163,7 @@ def test_imports_have_no_side_effects():
 def test_user_mujoco_gl_wins_and_render_works_after_mujoco_was_imported():
     code = """
         import numpy as np
-        import heli_twin.plant  # imports mujoco before any backend was chosen
+        import heli_twin.twin  # imports mujoco before any backend was chosen
         from heli_twin import render
         with render.RigRenderer(render.HeliParams.profile("paper"), 64, 48) as rr:
             img = rr.frame(np.zeros(6))
@@ -172,7 +172,7 @@ def test_user_mujoco_gl_wins_and_render_works_after_mujoco_was_imported():
     res = _python(code)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["osmesa", "True"]
-    res = _python(code.replace("import heli_twin.plant  #", "#"), MUJOCO_GL="egl")
+    res = _python(code.replace("import heli_twin.twin  #", "#"), MUJOCO_GL="egl")
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["egl", "True"]
 

@@ -9,7 +9,7 @@ import pytest
 
 from heli_twin import baselines, loop, scenarios
 from heli_twin.params import HeliParams
-from heli_twin.plant import HeliPlant
+from heli_twin.twin import HeliPlant
 
 
 def _final_offsets_deg(traj, last_s=5.0):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from controllers.errors import InvalidInputError, ShapeError, UnknownNameError
-from heli_twin.plant import HeliPlant
+from heli_twin.twin import HeliPlant
 
 
 @pytest.fixture(scope="module")

@@ -27,9 +27,9 @@ import math
 import numpy as np
 
 from controllers.mpc import MPCSpec, offset_free, regulation, tracking
-from heli_twin.design import TS, U_BOUND, X_BOUND, Q, R
 from heli_twin.linear import LinearModel, continuous, continuous_with_lag, zoh
 from heli_twin.params import HeliParams
+from heli_twin.weights import TS, U_BOUND, X_BOUND, Q, R
 
 __all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_spec", "observer",
            "DISTURBANCE_BOUND"]

@@ -1,4 +1,4 @@
-"""The design choices of the paper's MPC problems (section 3.3), in one place.
+"""The paper's MPC numbers (section 3.3): its design period, bounds and weights, in one place.
 
 Only numbers (numpy), so that metrics and the command line can read them without
 loading the solver stack.  Angles in rad, rates in rad/s, voltages in V.
