@@ -4,6 +4,6 @@ Knows nothing of MuJoCo or of helicopters; ``heli_twin`` imports this package,
 never the reverse.
 """
 
-from controllers.errors import HeliTwinError
+from controllers.errors import ControlError
 
-__all__ = ["HeliTwinError"]
+__all__ = ["ControlError"]

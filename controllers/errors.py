@@ -1,7 +1,8 @@
 """The project's exception hierarchy.
 
 Every error raised on purpose by ``controllers`` or ``heli_twin`` derives from
-:class:`HeliTwinError`.  Each subclass also derives from the built-in exception a
+:class:`ControlError` (a neutral name: this package knows nothing of helicopters;
+``heli_twin.HeliTwinError`` is the same class).  Each subclass also derives from the built-in exception a
 caller would naturally catch (``ValueError``, ``TypeError``, ``OSError``,
 ``RuntimeError``), so ``except ValueError`` keeps working.  Messages say what was
 wrong and how to fix it.
@@ -13,11 +14,12 @@ included) may use it without learning anything about helicopters.
 from __future__ import annotations
 
 
-class HeliTwinError(Exception):
-    """Base class of every error the project raises on purpose."""
+class ControlError(Exception):
+    """Base class of every error the project raises on purpose (``heli_twin.HeliTwinError`` is
+    the same class under the project's name)."""
 
 
-class InvalidInputError(HeliTwinError, ValueError):
+class InvalidInputError(ControlError, ValueError):
     """An argument has the wrong value, shape or type (NaN, a negative mass, ...)."""
 
 
@@ -32,11 +34,11 @@ class UnknownNameError(InvalidInputError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
-class InfeasibleProblemError(HeliTwinError, ValueError):
+class InfeasibleProblemError(ControlError, ValueError):
     """An optimization problem has no feasible point at all."""
 
 
-class SolverError(HeliTwinError, RuntimeError):
+class SolverError(ControlError, RuntimeError):
     """A numerical solver failed in a way the caller cannot fix by changing input."""
 
 
@@ -58,19 +60,19 @@ class IncompleteSolutionWarning(UserWarning):
     ``info`` lists how many and where (``strict=True`` raises IncompleteSolutionError instead)."""
 
 
-class CampaignError(HeliTwinError, RuntimeError):
+class CampaignError(ControlError, RuntimeError):
     """A campaign cannot start or go on: no scheduler at the address, an unusable output folder."""
 
 
-class ArtifactError(HeliTwinError, OSError):
+class ArtifactError(ControlError, OSError):
     """A saved artifact is missing, corrupted, of another schema, or of another problem."""
 
 
-class CompilerError(HeliTwinError, RuntimeError):
+class CompilerError(ControlError, RuntimeError):
     """No C compiler was found, or generated C code did not compile or run."""
 
 
-class RenderError(HeliTwinError, RuntimeError):
+class RenderError(ControlError, RuntimeError):
     """Offscreen rendering is unavailable or failed (missing OpenGL library, ...)."""
 
 

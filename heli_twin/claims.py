@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from controllers.errors import HeliTwinError
+from controllers.errors import ControlError
 from heli_twin import docblocks
 
 #: (row, paper target, lab target, how to read it from one run's metrics, better is smaller)
@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.readme:
         try:
             docblocks.write(args.readme, "claims", text)
-        except (OSError, HeliTwinError) as exc:
+        except (OSError, ControlError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
     return 0

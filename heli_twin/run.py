@@ -24,7 +24,7 @@ import time
 import warnings
 from pathlib import Path
 
-from controllers.errors import HeliTwinError, InvalidInputError
+from controllers.errors import ControlError, InvalidInputError
 from heli_twin.baselines import CONTROLLERS
 from heli_twin.gl import BACKENDS
 from heli_twin.params import PROFILES
@@ -382,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
 
             return campaign_cli.main(args)
         return _experiment(args)
-    except HeliTwinError as exc:
+    except ControlError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from controllers.errors import HeliTwinError, InfeasibleProblemError, InvalidInputError, ShapeError
+from controllers.errors import ControlError, InfeasibleProblemError, InvalidInputError, ShapeError
 from controllers.mpqp import MPQP, solve
 
 H = np.eye(2)
@@ -38,7 +38,7 @@ def test_bad_inputs_name_the_matrix(kwargs, match):
 def test_errors_are_value_errors_and_project_errors():
     with pytest.raises(ValueError):
         MPQP(-H, F, G, W, E, [-1], [1])
-    with pytest.raises(HeliTwinError):
+    with pytest.raises(ControlError):
         MPQP(-H, F, G, W, E, [-1], [1])
 
 

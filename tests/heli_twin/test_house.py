@@ -232,3 +232,14 @@ def test_one_owner_of_time_and_of_clipping():
     for bad in (0.0011, 0.0, -0.5, float("nan"), "x"):
         with pytest.raises(InvalidInputError, match="whole multiple of the sample period"):
             p.samples_per_period(bad)
+
+
+def test_one_error_base_under_two_names():
+    """The solver's package names the base neutrally; the twin's package gives it the project's
+    name; every error of both derives from it."""
+    import heli_twin
+    from controllers import errors
+
+    assert heli_twin.HeliTwinError is errors.ControlError
+    subclasses = [c for c in vars(errors).values() if isinstance(c, type) and issubclass(c, Exception)]
+    assert len(subclasses) > 8 and all(issubclass(c, heli_twin.HeliTwinError) for c in subclasses)

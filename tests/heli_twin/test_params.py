@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from controllers.errors import HeliTwinError, InvalidInputError, UnknownNameError
+from controllers.errors import ControlError, InvalidInputError, UnknownNameError
 from heli_twin.params import HeliParams
 
 
@@ -59,5 +59,5 @@ def test_sample_period_must_be_multiple_of_physics_step():
 
 
 def test_errors_share_one_base():
-    with pytest.raises(HeliTwinError):
+    with pytest.raises(ControlError):
         HeliParams.profile("paper").replace(not_a_field=1)
