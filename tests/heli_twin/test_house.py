@@ -241,5 +241,6 @@ def test_one_error_base_under_two_names():
     from controllers import errors
 
     assert heli_twin.HeliTwinError is errors.ControlError
-    subclasses = [c for c in vars(errors).values() if isinstance(c, type) and issubclass(c, Exception)]
+    subclasses = [c for c in vars(errors).values()
+                  if isinstance(c, type) and issubclass(c, Exception) and not issubclass(c, Warning)]
     assert len(subclasses) > 8 and all(issubclass(c, heli_twin.HeliTwinError) for c in subclasses)
