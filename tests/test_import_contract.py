@@ -1,8 +1,8 @@
 """The layering rules, checked on every module's imports (module level and inside functions):
 
 1. ``controllers`` never imports ``heli_twin`` (nor MuJoCo: it knows nothing of the twin);
-2. ``controllers.mpqp`` imports nothing of the project but itself, ``controllers.errors`` and
-   ``controllers.artifact`` (the solver knows nothing of helicopters or MPC);
+2. ``controllers.mpqp`` imports nothing of the project but itself, ``controllers.errors``,
+   ``controllers.artifact`` and ``controllers.tolerances`` (it knows nothing of helicopters or MPC);
 3. ``controllers.codegen`` imports only ``controllers`` (the law it writes, not the rig);
 4. code outside ``controllers.mpqp`` uses its public face (``from controllers.mpqp import ...``),
    never its modules (the tests may reach inside);
@@ -54,7 +54,7 @@ def test_controllers_import_no_twin(path):
 @pytest.mark.parametrize("path", _modules("controllers/mpqp"), ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_the_solver_imports_only_itself_and_the_errors(path):
     project = {n for n in _imports(path) if _under(n, "controllers") or _under(n, "heli_twin")}
-    allowed = ("controllers.errors", "controllers.artifact")
+    allowed = ("controllers.errors", "controllers.artifact", "controllers.tolerances")
     bad = {n for n in project if not (_under(n, "controllers.mpqp") or n in allowed)}
     assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
 

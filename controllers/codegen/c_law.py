@@ -26,14 +26,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from controllers.errors import ArtifactError, InvalidInputError
+from controllers.tolerances import C_BOX_TOL, C_NEAREST_TIE, C_ROW_TOL
 
 if TYPE_CHECKING:  # the generator reads the law's arrays; importing the solver stack is not needed
     from controllers.mpqp import FirstMoveLaw
 
 REALS = ("double", "float")
-TOL = {"double": 1e-9, "float": 1e-6}  #: region-row slack (the Python tree uses 1e-9)
-BOX_TOL = {"double": 1e-12, "float": 1e-6}  #: box slack (the Python tree uses 1e-12)
-NEAREST_TIE = {"double": 1e-9, "float": 1e-5}  #: ExplicitSolution.nearest's tie tolerance
+TOL = C_ROW_TOL  #: region-row slack per arithmetic (the Python tree's for double)
+BOX_TOL = C_BOX_TOL  #: box slack per arithmetic
+NEAREST_TIE = C_NEAREST_TIE  #: ExplicitSolution.nearest's tie tolerance per arithmetic
 
 
 @dataclass

@@ -5,7 +5,8 @@
 
 This package's public face: code outside it imports these names from ``controllers.mpqp``, never
 its modules (a test checks).  Knows nothing of helicopters or MPC; imports only
-``controllers.errors`` and ``controllers.artifact`` (versioned archives).  The names of the
+``controllers.errors``, ``controllers.artifact`` (versioned archives) and
+``controllers.tolerances``.  The names of the
 cluster (Dask) are loaded when first asked for.
 """
 

@@ -18,9 +18,8 @@ import numpy as np
 from controllers.mpqp import region_kernel
 from controllers.mpqp.lp import Polytope, chebyshev
 from controllers.mpqp.problem import MPQP
+from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
-RADIUS_TOL = 1e-7  #: Chebyshev radius below which a region counts as lower-dimensional
-ROW_TOL = 1e-9  #: slack tolerance of half-space tests on unit-norm rows
 N_RAYS = 64
 
 

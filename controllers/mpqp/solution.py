@@ -19,12 +19,10 @@ from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.mpqp.partition import from_objects, region_violations
 from controllers.mpqp.problem import MPQP, OPTIONAL
 from controllers.mpqp.region import CriticalRegion
+from controllers.tolerances import GAP_TOL, LOCATE_TOL, NEAREST_TIE
 
 SCHEMA = "heli-twin.mpqp-solution/4"  # 4: per-row kind (the facets' certificate)
 PROBLEM_ARRAYS = ("H", "F", "G", "W", "E", "theta_lb", "theta_ub")
-LOCATE_TOL = 1e-9  #: slack allowed on unit-norm region rows when locating a point
-NEAREST_TIE = 1e-9  #: violations this close count as a tie in ``nearest`` (lowest index wins)
-GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that region's law
 
 
 class ExplicitSolution:

@@ -36,8 +36,9 @@ from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPStatus
-from controllers.mpqp.region import RADIUS_TOL, ROW_TOL, CriticalRegion, build_region, ray_directions
+from controllers.mpqp.region import CriticalRegion, build_region, ray_directions
 from controllers.mpqp.solution import ExplicitSolution
+from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
 log = logging.getLogger(__name__)
 

@@ -28,6 +28,7 @@ from numba import njit
 from controllers import artifact
 from controllers.errors import ArtifactError
 from controllers.mpqp import cells, dense_lp
+from controllers.tolerances import BOX_TOL, ROW_TOL
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +40,7 @@ FIRST_SHARE = 0.1  #: a region holding this share of the samples is tested befor
 MAX_FIRST = 4
 SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
 MAX_DEPTH = 64
-TOL = 1e-9
+TOL = ROW_TOL  #: region-row slack of the walk and the leaves (controllers.tolerances)
 
 
 @njit(cache=True, inline="always")
@@ -136,7 +137,7 @@ def _evaluate(theta, f, g, tol, out):  # pragma: no cover
     law = (n_nodes + n_rows) * (p + 1)
     box = law + n_regions * m * (p + 1)
     for i in range(p):
-        if not (f[box + i] - 1e-12 <= theta[i] <= f[box + p + i] + 1e-12):  # also False for NaN
+        if not (f[box + i] - BOX_TOL <= theta[i] <= f[box + p + i] + BOX_TOL):  # also False for NaN
             return -2
     r = _walk(theta, f, g, tol)
     if r >= 0:
