@@ -36,6 +36,7 @@ run: setup
 
 test: setup
 	@$(PY) -m ruff check .
+	@$(PY) -m mypy
 	@$(PY) -m pytest -q
 
 # the mpQP and numerics tests again on other arithmetic paths of this machine: an AVX2 machine

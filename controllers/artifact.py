@@ -59,7 +59,7 @@ def write(path: str | Path, schema: str, arrays: dict[str, np.ndarray], what: st
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, manifest=np.array(json.dumps(head)), **arrays)
+            np.savez_compressed(fh, manifest=np.array(json.dumps(head)), **arrays)  # type: ignore[arg-type]
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

@@ -47,7 +47,7 @@ class ExplicitMPC(MPCLaw):
         t0 = time.perf_counter()
         self.solution, self.from_cache = self._load_or_solve(progress)
         #: the search tree (built or loaded now for search="tree"; see :meth:`use_tree`)
-        self.tree = self._load_or_build_tree() if search == "tree" else None
+        self.tree: SearchTree | None = self._load_or_build_tree() if search == "tree" else None
         self.offline_time_s = time.perf_counter() - t0
         self.outside_count = 0
         self._warned = False
@@ -101,6 +101,7 @@ class ExplicitMPC(MPCLaw):
         """(first m entries of U*, region index) at theta; region -1 = nearest region's law."""
         sol = self.solution
         if self.search == "tree":
+            assert self.tree is not None  # search "tree" always has one (see use_tree)
             r, u = self.tree.evaluate(theta)
             if r >= 0:
                 return u.copy(), r

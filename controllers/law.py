@@ -88,12 +88,14 @@ class MPCLaw:
             elif name == "u_prev":
                 blocks.append(self._u_prev)
             elif name == "ref":
+                assert self.reference is not None  # checked at construction
                 ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
                 if ref.size != self.ny:
                     raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
                 blocks.append(ref)
             elif name == "d":
-                blocks.append(np.clip(d, *self._d_box))
+                assert self._d_box is not None  # a d block has its box
+                blocks.append(np.clip(d, self._d_box[0], self._d_box[1]))
         return np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0], dtype=float)
 
     def _apply(self, first_move: np.ndarray, theta: np.ndarray) -> np.ndarray:

@@ -16,6 +16,9 @@ from controllers.errors import InvalidInputError
 
 
 class LQRI:
+    """LQR with integral action on the outputs ``integrate``, designed in continuous time and
+    called every ``dt`` seconds: u = -K [x - x_ref; integral of the tracked errors] (V)."""
+
     def __init__(self, a_c: np.ndarray, b_c: np.ndarray, q: np.ndarray, r: np.ndarray, *,
                  integrate: tuple[int, ...], dt: float, reference: Callable[[float], np.ndarray],
                  ref_index: tuple[int, ...], integral_limit: float = 10.0) -> None:

@@ -18,6 +18,8 @@ from controllers.mpqp import QPOracle, QPStatus
 
 
 class OnlineMPC(MPCLaw):
+    """The same MPC solved online at every call (proxsuite, made exact by an active-set polish)."""
+
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
                  exact: bool = True, period_s: float | None = None, observer=None) -> None:
         super().__init__(spec, reference, observer=observer, period_s=period_s)
@@ -38,7 +40,7 @@ class OnlineMPC(MPCLaw):
         if res.status is QPStatus.STALLED:
             raise SolverError(f"the exact QP solve did not converge at theta={theta.tolist()}; the problem "
                               "may be badly scaled (scale theta and U to order 1)")
-        return res.u[:self.m] if res.optimal else None
+        return res.u[:self.m] if res.optimal and res.u is not None else None
 
     def __call__(self, x, t: float = 0.0) -> np.ndarray:
         theta = self.theta(x, t)

@@ -22,12 +22,17 @@ from controllers.errors import InvalidInputError
 
 @dataclass(frozen=True)
 class Gains:
+    """PID gains: proportional, integral, derivative (units of the loop they belong to)."""
+
     kp: float
     ki: float = 0.0
     kd: float = 0.0
 
 
 class CascadePID:
+    """Quanser-style cascade PID: elevation to collective voltage, travel to a pitch set-point,
+    pitch to differential voltage (V), called every ``dt`` seconds."""
+
     def __init__(self, collective: Gains, outer: Gains, inner: Gains, *, dt: float,
                  reference: Callable[[float], np.ndarray], c_pos: int, c_rate: int, o_pos: int,
                  o_rate: int, i_pos: int, i_rate: int, ref_c: int = 0, ref_o: int = 2,

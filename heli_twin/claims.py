@@ -45,6 +45,7 @@ def _ok(v, target) -> bool:
 
 
 def table(paper: list[dict], lab: list[dict]) -> str:
+    """The claims table (Markdown) from the metrics of ``all`` on the paper and lab profiles."""
     runs = {"paper": paper, "lab": lab}
     find = {prof: {(m["scenario"], m["controller"]): m for m in ms} for prof, ms in runs.items()}
     lines = ["| measure | paper target | paper EMPC | paper PID | lab target | lab EMPC | lab PID |",
@@ -67,6 +68,7 @@ def table(paper: list[dict], lab: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: print the table, and write it into a document's claims block."""
     ap = argparse.ArgumentParser(prog="python -m heli_twin.claims", description=__doc__.splitlines()[0])
     ap.add_argument("paper", help="metrics.json of `all` on the paper profile")
     ap.add_argument("lab", help="metrics.json of `all --profile lab`")

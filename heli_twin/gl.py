@@ -37,6 +37,7 @@ BACKENDS.add("egl", Backend("egl", "EGL", "apt-get install libegl1 libgl1-mesa-d
 
 
 def available(backend: str) -> bool:
+    """Whether the OpenGL library of ``backend`` can be loaded here."""
     return BACKENDS.get(backend).available()
 
 

@@ -68,6 +68,7 @@ def _wrap(text: str, width: int, indent: str) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: print the layout, or write both generated blocks."""
     ap = argparse.ArgumentParser(prog="python -m heli_twin.layout", description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="update README.md and docs/architecture.md")
     args = ap.parse_args(argv)

@@ -39,6 +39,8 @@ def _segments(ref: np.ndarray) -> list[tuple[int, int]]:
 
 
 def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start: float | None) -> dict:
+    """Overshoot, settling and offset of one axis: time ``t`` [s], output ``y`` and reference ``r``
+    (rad), the disturbance start [s] or None."""
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     err = y - r
     overshoot = 0.0

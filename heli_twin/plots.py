@@ -62,6 +62,7 @@ def plot_comparison(trajs: dict, path: str | Path | None = None, suptitle: str =
 
 
 def save(fig, path: str | Path) -> Path:
+    """Save ``fig`` to ``path`` (folders made); the path, or ArtifactError where it cannot be written."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

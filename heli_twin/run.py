@@ -61,6 +61,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command line's parser (its choices come from the registries)."""
     parser = _Parser(prog="python -m heli_twin.run", description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log progress (-vv: debug)")
@@ -290,6 +291,7 @@ def _all(args) -> int:
 
 
 def format_table(results: list[dict]) -> str:
+    """The metrics of several runs as one fixed-width table (degrees, seconds, volts)."""
     head = (f"{'scenario':12s} {'ctrl':5s} {'plant':6s} | {'eps os':>6s} {'eps ts':>6s} {'eps off':>7s} | "
             f"{'lam os':>6s} {'lam ts':>6s} {'lam off':>7s} | {'p off':>6s} | {'|u|pk':>5s} {'clip':>5s} "
             f"{'viol':>5s} {'ctl us':>7s}")
@@ -353,6 +355,7 @@ def _fidelity(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m heli_twin.run``: the exit code (2 on bad input, with one line on stderr)."""
     parser = build_parser()
     valid = ", ".join(("fidelity", *SCENARIOS, "all", "list", "export", "partition", "campaign"))
     try:

@@ -67,6 +67,8 @@ class Push:
 
 @dataclass(frozen=True)
 class Scenario:
+    """One experiment as data: duration [s], initial state, references, ADS and push disturbances."""
+
     name: str
     duration_s: float
     x0: tuple[float, ...]  #: initial state [eps, p, lambda, rates] (rad, rad/s)

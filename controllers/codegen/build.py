@@ -19,8 +19,9 @@ SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-san
 def compiler() -> str:
     """The C compiler: $CC, else ``cc``, ``gcc`` or ``clang`` on the PATH."""
     for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
+        found = shutil.which(name) if name else None
+        if found:
+            return found
     raise CompilerError("no C compiler found: install one (apt-get install gcc) or set CC")
 
 

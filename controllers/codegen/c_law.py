@@ -138,7 +138,8 @@ def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double"
     for name, (values, is_real) in arrays.items():
         ctype = f"{P}_real" if is_real else _int_type(np.asarray(values))
         data.append(_array(ctype, f"{P}_{name}", values, real if is_real else None))
-        size = real_size if is_real else int(re.search(r"\d+", ctype).group()) // 8
+        bits = re.search(r"\d+", ctype)
+        size = real_size if is_real or bits is None else int(bits.group()) // 8
         nbytes += max(np.size(values), 1) * size
     stats = {"regions": n_regions, "laws": int(law.laws.shape[0]), "nodes": int(tree.node_ab.shape[0]),
              "leaves": int(tree.leaf_range.shape[0]), "depth": int(tree.stats.get("depth", 0)),

@@ -21,6 +21,7 @@ from controllers.errors import CompilerError
 
 
 def source(prefix: str) -> str:
+    """The C source of the driver for the law ``prefix``: reads parameters, prints the first moves."""
     P = prefix
     return f"""#define _POSIX_C_SOURCE 199309L
 #include <stdio.h>

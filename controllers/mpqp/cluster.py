@@ -133,7 +133,7 @@ def _expand_task(expander: Expander, token: str, blob: bytes) -> bytes:
             built.append(True)
             learn(active, BUILT)
             regions.append(res.region)
-            for active_, point in zip(res.guesses, res.guess_points):
+            for active_, point in zip(res.guesses, () if res.guess_points is None else res.guess_points):
                 guess(active_, point)
         for name, value in res.stats.items():
             stats[name] += value
@@ -235,7 +235,7 @@ class Cluster:
             least = 1 if min(load.values()) == 0 else MIN_CHUNK
             size = int(np.clip(len(items) // (2 * self.n_workers) + 1, least, MAX_CHUNK))
             for a in range(0, len(items), size):
-                worker = min(load, key=load.get)
+                worker = min(load, key=lambda w: load[w])
                 load[worker] += len(items[a:a + size])
                 used.add(worker)
                 self._submit(items[a:a + size], worker, sent, done)

@@ -44,7 +44,7 @@ def flatten(results: list[Expansion], p: int):
     with its point (a guesses x p array), every QP's active set, the stalled points, and the
     counts summed."""
     guesses = [g for r in results for g in r.guesses]
-    points = [r.guess_points for r in results if r.guesses]
+    points = [r.guess_points for r in results if r.guesses and r.guess_points is not None]
     stats: dict[str, int] = {}
     for r in results:
         for name, value in r.stats.items():
@@ -79,6 +79,7 @@ class Expander:
                 self.solve_at(point, active, out)
             return out
         prob = self.prob
+        assert region.facet_points is not None  # build_region gives every facet a point
         points = region.facet_points + self.step * region.A
         rows = np.nonzero(np.all((points >= prob.theta_lb) & (points <= prob.theta_ub), axis=1))[0]
         members = np.asarray(region.active, dtype=np.int64)

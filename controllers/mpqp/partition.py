@@ -87,6 +87,7 @@ def canonical(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def active_sets(arrays: dict[str, np.ndarray]) -> list[tuple[int, ...]]:
+    """Each region's active set as a tuple (sorted, as the walk keys them)."""
     return [tuple(row[:k]) for row, k in zip(arrays["active"].tolist(), arrays["active_len"].tolist())]
 
 

@@ -39,6 +39,8 @@ def area(poly: np.ndarray) -> float:
 
 
 def check_slice(sol, dims, fixed) -> tuple[tuple[int, int], np.ndarray]:
+    """The two parameter indices ``dims`` to plot and the full parameter point ``fixed`` fills in;
+    InvalidInputError when either does not fit the solution."""
     p = sol.problem.p
     try:
         i, j = (int(d) for d in dims)

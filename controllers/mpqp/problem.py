@@ -73,7 +73,8 @@ class MPQP:
                                         "map and needs no mpQP")
             from controllers.mpqp.reduction import Reduction
 
-            self.reduction = Reduction(self)  # checks rank, strict convexity, the parameter set
+            # checks rank, strict convexity, the parameter set
+            self.reduction: Reduction | None = Reduction(self)
             return
         self.reduction = None
         if eig[0] <= 1e-12 * max(1.0, eig[-1]):
@@ -101,7 +102,7 @@ class MPQP:
             raise InvalidInputError("MPQP: give A_theta and b_theta together "
                                     "(the polytope A_theta theta <= b_theta)")
         self.A_theta = None if A_theta is None else _matrix("A_theta", A_theta, (None, p))
-        self.b_theta = None if b_theta is None else _matrix("b_theta", b_theta, (self.A_theta.shape[0],))
+        self.b_theta = None if self.A_theta is None else _matrix("b_theta", b_theta, (self.A_theta.shape[0],))
         if (theta_lb is None) != (theta_ub is None):
             raise InvalidInputError("MPQP: give theta_lb and theta_ub together (or neither, with a polytope)")
         if theta_lb is None:
@@ -110,6 +111,7 @@ class MPQP:
                                         "A_theta/b_theta, or both")
             from controllers.mpqp.reduction import bounding_box
 
+            assert self.b_theta is not None  # given with A_theta
             theta_lb, theta_ub = bounding_box(self.A_theta, self.b_theta)
         self.theta_lb = _matrix("theta_lb", theta_lb, (p,))
         self.theta_ub = _matrix("theta_ub", theta_ub, (p,))

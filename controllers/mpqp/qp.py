@@ -173,7 +173,7 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
         else:
             mu = np.zeros(0)
             step = -prob.H_inv @ grad
-        if np.linalg.norm(step) <= 1e-12 * max(1.0, np.linalg.norm(x)):
+        if np.linalg.norm(step) <= 1e-12 * max(1.0, float(np.linalg.norm(x))):
             if mu.size == 0 or mu.min() >= -1e-12 * max(1.0, np.abs(mu).max()):
                 u, lam = kkt(prob, theta, work)  # exact re-solve on the final set
                 if not _holds(prob.G @ u, rhs, work, 1e3 * tol):

@@ -42,7 +42,8 @@ def random_mpqp(seed: int, *, n: int | None = None, p: int | None = None, q: int
     lb, ub = np.full(p, -BOX), np.full(p, BOX)
     for _ in range(100):
         parts = _dense(rng, n, p, q) if style == "dense" else _sparse(rng, n, p, q - base)
-        prob = MPQP(*parts[:5], lb, ub, c=parts[5])
+        H, F, G, W, E, c = parts
+        prob = MPQP(H, F, G, W, E, lb, ub, c=c)
         if _feasible_somewhere(prob, rng):
             return prob
     raise InvalidInputError(f"random_mpqp: seed {seed} drew no feasible problem in 100 tries")

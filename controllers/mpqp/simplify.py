@@ -173,4 +173,6 @@ def _convex_union(r1, r2, box_a, box_b, law: FirstMoveLaw):
     b = np.concatenate([b1[keep1], b2[keep2]])
     ball = dense_lp.chebyshev(a, b, law.theta_lb, law.theta_ub) or highs_chebyshev(a, b, law.theta_lb,
                                                                                        law.theta_ub)
+    if ball is None:
+        return None
     return [a, b, ball[0], float(ball[1]), r1[4]]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from controllers.mpqp.problem import MPQP, OPTIONAL
 from controllers.mpqp.region import CriticalRegion
 from controllers.tolerances import GAP_TOL, LOCATE_TOL, NEAREST_TIE
 
+if TYPE_CHECKING:
+    from controllers.mpqp.tree import SearchTree
+
 SCHEMA = "heli-twin.mpqp-solution/4"  # 4: per-row kind (the facets' certificate)
 PROBLEM_ARRAYS = ("H", "F", "G", "W", "E", "theta_lb", "theta_ub")
 
@@ -29,6 +33,16 @@ class ExplicitSolution:
     """The explicit solution U*(theta) = F_i theta + g_i on CR_i = {A_i theta <= b_i}."""
 
     ARRAYS = ("A", "b", "kind", "offsets", "F", "g", "active", "active_len", "center", "radius")
+    A: np.ndarray  #: every region's unit rows, stacked (``offsets`` say whose)
+    b: np.ndarray
+    kind: np.ndarray  #: per row: the constraint behind it (>= 0) or -1 - k for multiplier k
+    offsets: np.ndarray  #: region i's rows are ``offsets[i]:offsets[i + 1]``
+    F: np.ndarray  #: the laws U = F[i] theta + g[i]
+    g: np.ndarray
+    active: np.ndarray  #: each region's active set, padded with -1
+    active_len: np.ndarray
+    center: np.ndarray  #: Chebyshev centres
+    radius: np.ndarray  #: Chebyshev radii
 
     def __init__(self, prob: MPQP, regions: list[CriticalRegion] | None = None, *,
                  arrays: dict[str, np.ndarray] | None = None, info: dict | None = None) -> None:
@@ -39,7 +53,7 @@ class ExplicitSolution:
         for name in self.ARRAYS:
             setattr(self, name, arrays[name])
         self._region_of_row = np.repeat(np.arange(len(self)), np.diff(self.offsets))
-        self._tree = None
+        self._tree: SearchTree | None = None
 
     @staticmethod
     def _flatten(prob: MPQP, regions: list[CriticalRegion]) -> dict[str, np.ndarray]:

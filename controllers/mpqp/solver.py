@@ -125,9 +125,9 @@ class _Walk:
 
     def merge(self, items, results: list[Expansion]) -> None:
         """Record a round's expansions (in their order), then queue their neighbours."""
-        self.merge_parts(items, [res.region is not None for res in results],
-                         *flatten(results, self.expander.prob.p),
-                         regions=[res.region for res in results if res.region is not None])
+        guesses, guess_points, exact, stalled, stats = flatten(results, self.expander.prob.p)
+        self.merge_parts(items, [res.region is not None for res in results], guesses, guess_points, exact,
+                         stalled, stats, regions=[res.region for res in results if res.region is not None])
 
     def merge_parts(self, items, built, guesses, guess_points, exact, stalled, stats,
                     regions: list[CriticalRegion] | None = None) -> None:

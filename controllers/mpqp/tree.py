@@ -168,7 +168,10 @@ class SearchTree:
             item_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
             item_rows = (np.concatenate([np.arange(offsets[r], offsets[r + 1]) for r in leaf_items])
                          if leaf_items.size else np.zeros(0)).astype(np.int64)
-        self.item_start, self.item_rows = item_start, item_rows
+        if item_rows is None:
+            raise ArtifactError("a search tree's leaf rows come with their starts (item_start, item_rows)")
+        self.item_start: np.ndarray = item_start
+        self.item_rows: np.ndarray = item_rows
         self._reduced: SearchTree | None = self if reduced else None  #: see with_leaf_rows
         header = [p, law.shape[1], node_ab.shape[0], leaf_range.shape[0], leaf_items.size,
                   law.shape[0], region_ab.shape[0], item_rows.size]
@@ -396,7 +399,7 @@ class _Builder:
             li, ri = items[sides <= 0], items[sides >= 0]
             if best is None or max(li.size, ri.size) < best[0]:
                 best = (max(li.size, ri.size), a_b, li, ri)
-        if best[0] > 0.9 * items.size:
+        if best is None or best[0] > 0.9 * items.size:
             return self._leaf(items, sidx)  # no hyperplane tried splits well enough
         _, a_b, li, ri = best
         left = self.samples[sidx] @ a_b[:p] - a_b[p] <= 0  # the walk's turn, near enough

@@ -25,6 +25,7 @@ PITCH_BOUND_DEG = 60.0  #: |p| bound of the verdict (the MPC's), and 0.5 deg ins
 
 
 def positive_int(value, what: str) -> int:
+    """``value`` as an int, or InvalidInputError naming ``what`` unless it is a whole number > 0."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
         raise InvalidInputError(f"{what} must be a whole number > 0, got {value!r}")
     return int(value)

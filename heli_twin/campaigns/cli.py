@@ -7,6 +7,7 @@ from pathlib import Path
 
 
 def add_parser(sub) -> None:
+    """Add the ``campaign`` subcommand to the CLI's subparsers ``sub``."""
     from heli_twin.campaigns import CAMPAIGNS
     from heli_twin.params import PROFILES
 
@@ -57,6 +58,7 @@ def options(args) -> dict:
 
 
 def main(args) -> int:
+    """Run the campaign the parsed ``args`` name; the exit code."""
     from heli_twin.campaigns import engine, make
     from heli_twin.campaigns.store import CSV_NAME, PARQUET_NAME, SUMMARY_NAME
 
