@@ -93,13 +93,58 @@ def optimal_at(GHi, HiF, GHiG, GHiF, G, W, E, theta, active, tol):  # pragma: no
 
 
 @njit(cache=True)
+def _exchange_guess(GHiG, active, lam, c, out_row):  # pragma: no cover - compiled
+    """Where constraint c joins a set whose rows span it (G_c = sum alpha_i G_i over the set),
+    the member that leaves with it: the ratio test's j = argmin over alpha_i > 0 of
+    lambda_i / alpha_i at the point across (``lam``: the set's multipliers there).  Writes the
+    sorted set A + {c} - {j} into ``out_row`` (padded with -1); False where c is not spanned or
+    nothing can leave."""
+    k = active.shape[0]
+    S = np.empty((k, k))
+    rhs = np.empty((k, 1))
+    for s in range(k):
+        for t in range(k):
+            S[s, t] = GHiG[active[s], active[t]]
+        rhs[s, 0] = GHiG[active[s], c]
+    L, ok = cholesky(S, False)
+    if not ok:
+        return False
+    alpha = solve_cholesky(L, rhs)[:, 0]
+    resid = GHiG[c, c]
+    amax = 0.0
+    for s in range(k):
+        resid -= GHiG[c, active[s]] * alpha[s]
+        amax = max(amax, abs(alpha[s]))
+    if resid > 1e-9 * GHiG[c, c] or amax == 0.0:
+        return False
+    best, leave = np.inf, -1
+    for s in range(k):
+        if alpha[s] > 1e-12 * amax and lam[s] / alpha[s] < best:
+            best, leave = lam[s] / alpha[s], s
+    if leave < 0:
+        return False
+    n_out = 0
+    for s in range(k):
+        if s != leave:
+            out_row[n_out] = active[s]
+            n_out += 1
+    out_row[n_out] = c
+    out_row[:n_out + 1] = np.sort(out_row[:n_out + 1])
+    out_row[n_out + 1:] = -1
+    return True
+
+
+@njit(cache=True)
 def guesses(GHi, HiF, GHiG, GHiF, G, W, E, active, kind, points, rows, tol):  # pragma: no cover
     """For each facet in ``rows``: the active set across it (its multiplier's constraint
-    leaves, or its constraint joins), padded with -1, and whether that set is optimal at the
+    leaves, or its constraint joins; where the joining constraint is spanned by the set's rows,
+    the exchange the ratio test picks), padded with -1, and whether that set is optimal at the
     facet's point across (:func:`optimal_at`)."""
     k = active.shape[0]
     out = np.full((rows.shape[0], k + 1), -1, dtype=np.int64)
     ok = np.zeros(rows.shape[0], dtype=np.bool_)
+    have_law = False
+    lam_F, lam_g = np.zeros((k, points.shape[1])), np.zeros(k)
     for r in range(rows.shape[0]):
         row = rows[r]
         c = kind[row]
@@ -118,6 +163,19 @@ def guesses(GHi, HiF, GHiG, GHiF, G, W, E, active, kind, points, rows, tol):  # 
             n_out += 1
         out[r, :n_out] = np.sort(out[r, :n_out])
         ok[r] = optimal_at(GHi, HiF, GHiG, GHiF, G, W, E, points[row], out[r, :n_out].copy(), tol)
+        if ok[r] or c < 0 or k == 0:
+            continue
+        if not have_law:  # the set's multipliers, once a facet needs them
+            good, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, active)
+            if not good:
+                continue
+            have_law = True
+        lam = lam_F @ points[row] + lam_g
+        if _exchange_guess(GHiG, active, lam, c, out[r]):
+            m = 0
+            while m < out.shape[1] and out[r, m] >= 0:
+                m += 1
+            ok[r] = optimal_at(GHi, HiF, GHiG, GHiF, G, W, E, points[row], out[r, :m].copy(), tol)
     return out, ok
 
 
