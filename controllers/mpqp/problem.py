@@ -135,6 +135,11 @@ class MPQP:
         return np.linalg.inv(self.H)
 
     @cached_property
+    def Ft(self) -> np.ndarray:
+        """F' (n x p), contiguous (the compiled kernels' layout)."""
+        return np.ascontiguousarray(self.F.T)
+
+    @cached_property
     def HiF(self) -> np.ndarray:
         """H^-1 F' (n x p)."""
         return self.H_inv @ self.F.T

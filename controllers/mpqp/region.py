@@ -62,7 +62,8 @@ def build_region(prob: MPQP, active: tuple[int, ...], dirs: np.ndarray,
     scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
     (status, rows, rhs, kind, F, g, lam_F, lam_g, center, radius, decided,
      points) = region_kernel.build(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub,
-                                   np.asarray(active, dtype=np.int64), dirs, ROW_TOL, radius_tol, scale)
+                                   np.asarray(active, dtype=np.int64), dirs, ROW_TOL, radius_tol, scale,
+                                   prob.H, prob.Ft)
     if status == region_kernel.NOT_REGION:
         return None
     if status == region_kernel.NEED_HIGHS:

@@ -454,13 +454,46 @@ def _clarkson(i, rows, rhs, all_rows, all_rhs, center, decided, points, row_tol)
 
 
 @njit(cache=True)
+def _kkt_law(H, Ft, G, W, E, active, F, g, lam_F, lam_g):  # pragma: no cover - compiled
+    """The law of ``active`` from the whole KKT system [H G_A'; G_A 0] [U; lambda] =
+    [-F' theta; W_A + E_A theta], solved by LU, into F, g, lam_F, lam_g.  The normal equations of
+    :func:`_law` square the condition of G_A and write U as a difference of H^-1 F' theta and
+    H^-1 G_A' lambda, which loses the digits of U where the multipliers are large (a nearly
+    dependent set, big-M rows); the stored law is solved here instead."""
+    n, p = Ft.shape
+    k = active.shape[0]
+    K = np.zeros((n + k, n + k))
+    R = np.zeros((n + k, p + 1))
+    K[:n, :n] = H
+    for i in range(k):
+        a = active[i]
+        for r in range(n):
+            K[r, n + i] = G[a, r]
+            K[n + i, r] = G[a, r]
+        for j in range(p):
+            R[n + i, j] = E[a, j]
+        R[n + i, p] = W[a]
+    for r in range(n):
+        for j in range(p):
+            R[r, j] = -Ft[r, j]
+    X = np.linalg.solve(K, R)
+    F[:, :] = X[:n, :p]
+    g[:] = X[:n, p]
+    lam_F[:, :] = X[n:, :p]
+    lam_g[:] = X[n:, p]
+
+
+@njit(cache=True)
 def build(GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_tol,
-          scale):  # pragma: no cover - compiled
+          scale, H, Ft):  # pragma: no cover - compiled
     """The region of ``active``: (status, rows, rhs, kind, F, g, lam_F, lam_g, centre, radius,
     decided, points).  status NOT_REGION: LICQ fails, empty or thin; NEED_HIGHS: the dense LP
-    could not find the Chebyshev ball (the caller asks HiGHS and calls :func:`facets`)."""
+    could not find the Chebyshev ball (the caller asks HiGHS and calls :func:`facets`).  The law
+    is solved from the whole KKT system (``H``, ``Ft`` = F'), see :func:`_kkt_law`."""
     p = HiF.shape[1]
     ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, active)
+    if ok and active.shape[0] > 0:
+        _kkt_law(H, Ft, G, W, E, active, F, g, lam_F, lam_g)
     center = np.zeros(p)
     none_dec = np.zeros(0, dtype=np.int64)
     none_pts = np.zeros((0, p))
