@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
+import warnings
 
 import numpy as np
 
+from controllers.errors import IncompleteSolutionWarning, SolveLimitError
 from controllers.mpqp import local_client, solve
 from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
@@ -40,21 +42,40 @@ def large_problems():
 PARALLEL_PAIRS = 2  #: interleaved serial / parallel solves of the largest law (the machine drifts)
 
 
+CERTIFIED_LIMIT_S = 900.0  #: the certified solve of a large law is given this long
+
+
 def main_large() -> None:
+    """The walk alone (``certify=False``: the growth per region and the 2-worker ratio, as these
+    laws were always measured), then each law once with its certificate, its cost beside."""
     solve(regulation_spec().condense(), progress=False)  # load the compiled kernels first
     base = None
+    walks = {}
     for name, prob in large_problems():
         times = []
         for _ in range(5 if base is None else 1):  # the N=2 law takes 0.5 s: its median of 5
             t0 = time.perf_counter()
-            sol = solve(prob, progress=False)
+            sol = solve(prob, progress=False, certify=False)
             times.append(time.perf_counter() - t0)
         elapsed = float(np.median(times))
+        walks[name] = elapsed
         per = elapsed / len(sol) * 1e3
         base = base or per
         print(f"{name}: ours {len(sol)} regions in {elapsed:.1f} s = {per:.3f} ms per region "
-              f"({per / base:.2f}x the N=2 law's, same run); stalled crossings {sol.info['stalled']}, "
-              f"unresolved {sol.info['unresolved']}", flush=True)
+              f"({per / base:.2f}x the N=2 law's, same run; walk only); stalled crossings "
+              f"{sol.info['stalled']}, unresolved {sol.info['unresolved']}", flush=True)
+    for name, prob in large_problems():
+        t0 = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", IncompleteSolutionWarning)
+                cert = solve(prob, progress=False, time_limit_s=CERTIFIED_LIMIT_S)
+        except SolveLimitError:
+            print(f"{name} certified: no result within {CERTIFIED_LIMIT_S:.0f} s", flush=True)
+            continue
+        took = time.perf_counter() - t0
+        print(f"{name} certified: {len(cert)} regions in {took:.1f} s = {took / walks[name]:.2f}x the walk; "
+              f"complete {cert.info['complete']}, certificate {cert.info['certificate']}", flush=True)
     serial, warm = [elapsed], []
     own, client = local_client(2)
     try:
@@ -62,10 +83,10 @@ def main_large() -> None:
         for repeat in range(PARALLEL_PAIRS):  # interleaved: 2 workers, then (after the first) 1 again
             if repeat:
                 t0 = time.perf_counter()
-                solve(prob, progress=False)
+                solve(prob, progress=False, certify=False)
                 serial.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            par = solve(prob, progress=False, client=client)
+            par = solve(prob, progress=False, client=client, certify=False)
             warm.append(time.perf_counter() - t0)
             print(f"{name} on 2 Dask workers (a LocalCluster started before): {warm[-1]:.1f} s = "
                   f"{serial[-1] / warm[-1]:.2f}x one process ({serial[-1]:.1f} s, just before); "
@@ -74,7 +95,7 @@ def main_large() -> None:
         client.close()
         own.close()
     t0 = time.perf_counter()
-    par = solve(prob, progress=False, workers=2)
+    par = solve(prob, progress=False, workers=2, certify=False)
     cold = time.perf_counter() - t0
     print(f"{name} with workers=2 (its own LocalCluster, started and closed inside the solve): "
           f"{cold:.1f} s = {serial[-1] / cold:.2f}x the last serial solve; identical partition: "
