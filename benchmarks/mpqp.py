@@ -45,6 +45,19 @@ PARALLEL_PAIRS = 2  #: interleaved serial / parallel solves of the largest law (
 CERTIFIED_LIMIT_S = 900.0  #: the certified solve of a large law is given this long
 
 
+def timed_solve(prob, limit_s: float):
+    """(solution or None past ``limit_s``, seconds): a certified solve, its warnings (an
+    incomplete certificate) kept out of the output (the caller prints ``info``)."""
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IncompleteSolutionWarning)
+            sol = solve(prob, progress=False, time_limit_s=limit_s)
+    except SolveLimitError:
+        sol = None
+    return sol, time.perf_counter() - t0
+
+
 def main_large() -> None:
     """The walk alone (``certify=False``: the growth per region and the 2-worker ratio, as these
     laws were always measured), then each law once with its certificate, its cost beside."""
@@ -65,15 +78,10 @@ def main_large() -> None:
               f"({per / base:.2f}x the N=2 law's, same run; walk only); stalled crossings "
               f"{sol.info['stalled']}, unresolved {sol.info['unresolved']}", flush=True)
     for name, prob in large_problems():
-        t0 = time.perf_counter()
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", IncompleteSolutionWarning)
-                cert = solve(prob, progress=False, time_limit_s=CERTIFIED_LIMIT_S)
-        except SolveLimitError:
+        cert, took = timed_solve(prob, CERTIFIED_LIMIT_S)
+        if cert is None:
             print(f"{name} certified: no result within {CERTIFIED_LIMIT_S:.0f} s", flush=True)
             continue
-        took = time.perf_counter() - t0
         print(f"{name} certified: {len(cert)} regions in {took:.1f} s = {took / walks[name]:.2f}x the walk; "
               f"complete {cert.info['complete']}, certificate {cert.info['certificate']}", flush=True)
     serial, warm = [elapsed], []

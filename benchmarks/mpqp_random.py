@@ -12,13 +12,10 @@ the problems both solve, as a ratio measured in the same run.
 from __future__ import annotations
 
 import os
-import time
-import warnings
 
 import numpy as np
 
-from benchmarks.mpqp import run_ppopt
-from controllers.errors import IncompleteSolutionWarning, SolveLimitError
+from benchmarks.mpqp import run_ppopt, timed_solve
 from controllers.mpqp import MPQP, random_mpqp, solve
 
 LIMIT_S = 10.0
@@ -77,14 +74,7 @@ def main() -> None:
     buckets = {0.1: 0, 1.0: 0, 10.0: 0}
     for seed in range(count):
         prob = random_mpqp(seed)
-        t0 = time.perf_counter()
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", IncompleteSolutionWarning)
-                sol = solve(prob, time_limit_s=LIMIT_S, progress=False)
-        except SolveLimitError:
-            sol = None
-        elapsed = time.perf_counter() - t0
+        sol, elapsed = timed_solve(prob, LIMIT_S)
         line = f"seed {seed:3d} n {prob.n} p {prob.p} q {prob.q:2d}: "
         if sol is None:
             line += f"ours no result within {LIMIT_S:.0f} s"

@@ -27,7 +27,7 @@ from numba import njit
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
 from controllers.mpqp.region_kernel import _law
-from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
+from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky
 
 #: how :func:`match` settled a row (0: not settled); RAY: on the feasible set's boundary
 MATCHED, EXCHANGED, RAY = 1, 2, 3
@@ -181,11 +181,7 @@ def _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i):  # pragm
     """(ok, the Cholesky factor of region i's G_A H^-1 G_A', its multipliers' law lam_F, lam_g)."""
     k = active_len[i]
     act = active[i, :k].copy()
-    S = np.empty((k, k))
-    for s in range(k):
-        for t in range(k):
-            S[s, t] = GHiG[act[s], act[t]]
-    L, ok = cholesky(S, False)
+    L, ok = gram_cholesky(GHiG, act, False)
     if not ok:
         return False, L, np.zeros((k, E.shape[1])), np.zeros(k)
     ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, act)

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, lp_max, min_ratio
-from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
+from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky
 
 BUILT, NOT_REGION, NEED_HIGHS = 0, 1, 2  #: ``build`` status: a region, none, ask HiGHS for the ball
 FACET, REDUNDANT, UNDECIDED = 1, 0, -1  #: per row of ``build``'s rows
@@ -35,11 +35,7 @@ def _law(GHi, HiF, GHiG, GHiF, W, E, active):  # pragma: no cover - compiled
         return True, F, g, lam_F, lam_g
     if k > n:
         return False, F, g, lam_F, lam_g
-    S = np.empty((k, k))
-    for i in range(k):
-        for j in range(k):
-            S[i, j] = GHiG[active[i], active[j]]
-    L, ok = cholesky(S, True)
+    L, ok = gram_cholesky(GHiG, active, True)
     if not ok:
         return False, F, g, lam_F, lam_g
     rhs = np.empty((k, p + 1))
@@ -100,13 +96,10 @@ def _exchange_guess(GHiG, active, lam, c, out_row):  # pragma: no cover - compil
     sorted set A + {c} - {j} into ``out_row`` (padded with -1); False where c is not spanned or
     nothing can leave."""
     k = active.shape[0]
-    S = np.empty((k, k))
     rhs = np.empty((k, 1))
     for s in range(k):
-        for t in range(k):
-            S[s, t] = GHiG[active[s], active[t]]
         rhs[s, 0] = GHiG[active[s], c]
-    L, ok = cholesky(S, False)
+    L, ok = gram_cholesky(GHiG, active, False)
     if not ok:
         return False
     alpha = solve_cholesky(L, rhs)[:, 0]

@@ -57,3 +57,15 @@ def solve_cholesky(L, B):  # pragma: no cover - compiled
                 v -= L[t, i] * X[t, col]
             X[i, col] = v / L[i, i]
     return X
+
+
+@njit(cache=True)
+def gram_cholesky(GHiG, active, licq):  # pragma: no cover - compiled
+    """(L, ok): the factor of G_A H^-1 G_A' for the rows ``active`` of ``GHiG`` (see
+    :func:`cholesky` for ``licq``)."""
+    k = active.shape[0]
+    S = np.empty((k, k))
+    for i in range(k):
+        for j in range(k):
+            S[i, j] = GHiG[active[i], active[j]]
+    return cholesky(S, licq)
