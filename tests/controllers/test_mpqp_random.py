@@ -172,3 +172,18 @@ def test_a_dependent_working_set_in_the_polish_falls_back_instead_of_raising():
     sol = solve(prob, time_limit_s=120)
     assert len(sol) > 1000
     assert check_against_daqp(prob, sol, np.random.default_rng(16), m=400) > 0
+
+
+def test_laws_keep_their_digits_where_multipliers_are_large():
+    """Seed 28 (sparse, |U| <= 1e7 bounds; n 7, p 2, q 50) has vertex regions whose multipliers
+    are large: laws from the normal equations broke their own active rows by 2e-7 and differed
+    from the QP by 2.6e-8. Solved from the whole KKT system they hold 1e-8 everywhere sampled."""
+    prob = random_mpqp(28)
+    sol = solve(prob, strict=True)
+    assert check_against_daqp(prob, sol, np.random.default_rng(28)) > 500
+    for i in range(len(sol)):  # every law meets its own active rows at its region's centre
+        region = sol.region(i)
+        act = list(region["active"])
+        u = region["F"] @ region["center"] + region["g"]
+        rhs = prob.W[act] + prob.E[act] @ region["center"]
+        assert np.all(np.abs(prob.G[act] @ u - rhs) <= 1e-9 * np.maximum(1.0, np.abs(rhs))), i
