@@ -1,6 +1,7 @@
 """Our mpQP solver on random problems of the field's benchmark class, beside PPOPT.
 
-``random_mpqp(seed)`` for the seeds 0..K-1 (K = 100 by default, ``HELI_BENCH_RANDOM=K``): n <= 8,
+``random_mpqp(seed)`` for the seeds 0..K-1 (K = 200 by default, ``HELI_BENCH_RANDOM=K``; the
+summary is printed for the first 100, the target's set, and for all): n <= 8,
 p <= 8, q <= 64, theta in [-10, 10]^p, half dense Gaussian, half sparse integer with big-M
 bounds.  Each problem: our solve with a 10 s limit, its certificate, 2000 sampled theta checked
 against daqp (every feasible theta in a region, the law within 1e-8); PPOPT's graph and
@@ -60,8 +61,11 @@ def _ppopt_form(prob: MPQP) -> MPQP:
     return MPQP(prob.H, prob.F, prob.G, prob.W + prob.G @ shift, prob.E, prob.theta_lb, prob.theta_ub)
 
 
+TARGET_SET = 100  #: the issue's target is on the first 100 seeds; the run goes on to ``count``
+
+
 def main() -> None:
-    count = int(os.environ.get("HELI_BENCH_RANDOM", "100"))
+    count = int(os.environ.get("HELI_BENCH_RANDOM", "200"))
     try:
         import ppopt  # noqa: F401
         have_ppopt = True
@@ -69,44 +73,52 @@ def main() -> None:
         have_ppopt = False
         print("PPOPT is not installed (pip install -e '.[peers]'): our figures only")
     solve(random_mpqp(2), progress=False)  # load the compiled kernels first
-    ours_t, solved, complete, holes_total = {}, 0, 0, 0
-    peer_t: dict[int, float] = {}
-    buckets = {0.1: 0, 1.0: 0, 10.0: 0}
-    for seed in range(count):
-        prob = random_mpqp(seed)
-        sol, elapsed = timed_solve(prob, LIMIT_S)
-        line = f"seed {seed:3d} n {prob.n} p {prob.p} q {prob.q:2d}: "
-        if sol is None:
-            line += f"ours no result within {LIMIT_S:.0f} s"
-        else:
-            solved += 1
-            ours_t[seed] = elapsed
-            for edge in buckets:
-                buckets[edge] += elapsed <= edge
-            holes, feasible, err = _holes(prob, sol, np.random.default_rng(seed))
-            holes_total += holes
-            complete += bool(sol.info["complete"])
-            line += (f"ours {len(sol):6d} regions {elapsed:7.3f} s complete {sol.info['complete']!s:5} "
-                     f"(unsettled {sol.info['unsettled']}) holes {holes}/{feasible} law err {err:.1e}")
-        if have_ppopt:
-            best = None
-            for algorithm in ("combinatorial", "graph"):
-                res = run_ppopt(_ppopt_form(prob), algorithm, np.zeros((0, prob.p)), LIMIT_S, grace=1.0)
-                if res is not None and res[0] <= LIMIT_S:
-                    best = res[0] if best is None else min(best, res[0])
-                    line += f" | PPOPT {algorithm} {res[1]} regions {res[0]:.2f} s"
-            if best is not None:
-                peer_t[seed] = best
-            else:
-                line += " | PPOPT no result within the limit"
-        print(line, flush=True)
-    print(f"\nours: {solved} of {count} solved within {LIMIT_S:.0f} s; within 0.1 / 1 / 10 s: "
-          f"{buckets[0.1]} / {buckets[1.0]} / {buckets[10.0]}; certified complete {complete} of {solved}; "
-          f"sampled holes {holes_total}")
+    records = [_one(seed, have_ppopt) for seed in range(count)]
+    for upto in sorted({min(TARGET_SET, count), count}):
+        _summary(records[:upto], have_ppopt)
+
+
+def _one(seed: int, have_ppopt: bool) -> dict:
+    """Ours and PPOPT's best on ``random_mpqp(seed)``, printed as one line and returned."""
+    prob = random_mpqp(seed)
+    sol, elapsed = timed_solve(prob, LIMIT_S)
+    rec = {"ours": None, "peer": None, "complete": False, "holes": 0, "err": 0.0}
+    line = f"seed {seed:3d} n {prob.n} p {prob.p} q {prob.q:2d}: "
+    if sol is None or elapsed > LIMIT_S:  # the limit is checked between steps: a solve may end past it
+        line += f"ours no result within {LIMIT_S:.0f} s" + ("" if sol is None else f" ({elapsed:.2f} s)")
+    else:
+        holes, feasible, err = _holes(prob, sol, np.random.default_rng(seed))
+        rec.update(ours=elapsed, complete=bool(sol.info["complete"]), holes=holes, err=err)
+        line += (f"ours {len(sol):6d} regions {elapsed:7.3f} s complete {sol.info['complete']!s:5} "
+                 f"(unsettled {sol.info['unsettled']}) holes {holes}/{feasible} law err {err:.1e}")
     if have_ppopt:
-        both = sorted(set(ours_t) & set(peer_t))
-        mine = sum(ours_t[s] for s in both)
-        theirs = sum(peer_t[s] for s in both)
-        print(f"PPOPT (best of graph and combinatorial per problem): {len(peer_t)} of {count} within "
+        for algorithm in ("combinatorial", "graph"):
+            res = run_ppopt(_ppopt_form(prob), algorithm, np.zeros((0, prob.p)), LIMIT_S, grace=1.0)
+            if res is not None and res[0] <= LIMIT_S:
+                rec["peer"] = res[0] if rec["peer"] is None else min(rec["peer"], res[0])
+                line += f" | PPOPT {algorithm} {res[1]} regions {res[0]:.2f} s"
+        if rec["peer"] is None:
+            line += " | PPOPT no result within the limit"
+    print(line, flush=True)
+    return rec
+
+
+def _summary(records: list[dict], have_ppopt: bool) -> None:
+    """The distribution of our times, certificates, holes and law errors on ``records``, and the
+    total time beside PPOPT's on the problems both solve."""
+    solved = [r for r in records if r["ours"] is not None]
+    within = {edge: sum(r["ours"] <= edge for r in solved) for edge in (0.1, 1.0, 10.0)}
+    certified = sum(r["complete"] for r in solved)
+    holes = sum(r["holes"] for r in solved)
+    worst = max([r["err"] for r in solved], default=0.0)
+    print(f"\nseeds 0..{len(records) - 1}: ours {len(solved)} of {len(records)} solved within "
+          f"{LIMIT_S:.0f} s; within 0.1 / 1 / 10 s: {within[0.1]} / {within[1.0]} / {within[10.0]}; "
+          f"certified complete {certified} of {len(solved)}; sampled holes {holes}; largest law error "
+          f"{worst:.1e} ({sum(r['err'] > 1e-8 for r in solved)} above 1e-8)")
+    if have_ppopt:
+        both = [r for r in solved if r["peer"] is not None]
+        mine, theirs = sum(r["ours"] for r in both), sum(r["peer"] for r in both)
+        peers = sum(r["peer"] is not None for r in records)
+        print(f"PPOPT (best of graph and combinatorial per problem): {peers} of {len(records)} within "
               f"{LIMIT_S:.0f} s; on the {len(both)} both solve: ours {mine:.2f} s, PPOPT {theirs:.2f} s "
               f"=> ours {theirs / max(mine, 1e-9):.1f}x faster")
