@@ -60,10 +60,13 @@ def build_region(prob: MPQP, active: tuple[int, ...], dirs: np.ndarray,
     One compiled call (:func:`region_kernel.build`); HiGHS only where the dense LP fails."""
     lb, ub = prob.theta_lb, prob.theta_ub
     scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
-    (status, rows, rhs, kind, F, g, lam_F, lam_g, center, radius, decided,
-     points) = region_kernel.build(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub,
-                                   np.asarray(active, dtype=np.int64), dirs, ROW_TOL, radius_tol, scale,
-                                   prob.H, prob.Ft)
+    args = (prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub,
+            np.asarray(active, dtype=np.int64), dirs, ROW_TOL, radius_tol, scale, prob.H, prob.Ft)
+    try:
+        built = region_kernel.build(*args, True)
+    except np.linalg.LinAlgError:  # the whole KKT system singular to working precision
+        built = region_kernel.build(*args, False)
+    status, rows, rhs, kind, F, g, lam_F, lam_g, center, radius, decided, points = built
     if status == region_kernel.NOT_REGION:
         return None
     if status == region_kernel.NEED_HIGHS:

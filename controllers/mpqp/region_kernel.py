@@ -478,14 +478,16 @@ def _kkt_law(H, Ft, G, W, E, active, F, g, lam_F, lam_g):  # pragma: no cover - 
 
 @njit(cache=True)
 def build(GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_tol,
-          scale, H, Ft):  # pragma: no cover - compiled
+          scale, H, Ft, precise):  # pragma: no cover - compiled
     """The region of ``active``: (status, rows, rhs, kind, F, g, lam_F, lam_g, centre, radius,
     decided, points).  status NOT_REGION: LICQ fails, empty or thin; NEED_HIGHS: the dense LP
     could not find the Chebyshev ball (the caller asks HiGHS and calls :func:`facets`).  The law
-    is solved from the whole KKT system (``H``, ``Ft`` = F'), see :func:`_kkt_law`."""
+    is solved from the whole KKT system (``H``, ``Ft`` = F', see :func:`_kkt_law`) when
+    ``precise``; LU raises LinAlgError where that system is singular to working precision (a set
+    that passed the LICQ test by a hair), and the caller builds it again without."""
     p = HiF.shape[1]
     ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, active)
-    if ok and active.shape[0] > 0:
+    if ok and precise and active.shape[0] > 0:
         _kkt_law(H, Ft, G, W, E, active, F, g, lam_F, lam_g)
     center = np.zeros(p)
     none_dec = np.zeros(0, dtype=np.int64)

@@ -187,3 +187,30 @@ def test_laws_keep_their_digits_where_multipliers_are_large():
         u = region["F"] @ region["center"] + region["g"]
         rhs = prob.W[act] + prob.E[act] @ region["center"]
         assert np.all(np.abs(prob.G[act] @ u - rhs) <= 1e-9 * np.maximum(1.0, np.abs(rhs))), i
+
+
+def test_a_singular_kkt_system_falls_back_to_the_normal_equations(monkeypatch):
+    """Where LU finds the whole KKT system singular (a set that passed the LICQ test by a hair:
+    it happened on the Ts 0.05 N 5 law's thin pieces), the region is built from the normal
+    equations instead of the solve failing with numpy's LinAlgError."""
+    from controllers.mpqp import region_kernel
+
+    prob = random_mpqp(6).core().row_scaled()
+    sol = solve(random_mpqp(6), certify=False)
+    active = tuple(int(k) for k in sol.active[0, :sol.active_len[0]])
+    dirs = ray_directions(prob.p, np.random.default_rng(0))
+    expected = build_region(prob, active, dirs)
+    real = region_kernel.build
+    calls = []
+
+    def singular_when_precise(*args):
+        calls.append(args[-1])
+        if args[-1]:
+            raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+        return real(*args)
+
+    monkeypatch.setattr(region_kernel, "build", singular_when_precise)
+    region = build_region(prob, active, dirs)
+    assert calls == [True, False] and region is not None
+    np.testing.assert_allclose(region.F, expected.F, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(region.b, expected.b, rtol=1e-7, atol=1e-9)
