@@ -181,12 +181,12 @@ class Certifier:
         for row in np.nonzero(status == UNSETTLED)[0].tolist():
             if self.check is not None:
                 self.check()
-            if index is None:
-                index = _HyperplaneIndex(A, b, sliver_tol)
             region = int(region_of_row[row])
             if not deep:
                 unsettled.append((region, row))
                 continue
+            if index is None:  # only the LP stages look for the regions on a row's hyperplane
+                index = _HyperplaneIndex(A, b, sliver_tol)
             # beyond a multiplier's facet the region's own point stays feasible: K goes on there
             if kind[row] >= 0 and self.support.excess(A[row], b[row]) <= SUPPORT_TOL * max(1.0, abs(b[row])):
                 status[row] = BOUNDARY

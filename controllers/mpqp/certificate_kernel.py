@@ -27,7 +27,7 @@ from numba import njit
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
 from controllers.mpqp.region_kernel import _law
-from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky
+from controllers.mpqp.spd_kernel import gram_cholesky, span_coefficients
 
 #: how :func:`match` settled a row (0: not settled); RAY: on the feasible set's boundary
 MATCHED, EXCHANGED, RAY = 1, 2, 3
@@ -202,18 +202,9 @@ def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, 
     it is violated: the QP is infeasible there (the multipliers (-alpha, 1) are its dual ray)."""
     k = active_len[i]
     act = active[i, :k].copy()
-    rhs = np.empty((k, 1))
-    for s in range(k):
-        rhs[s, 0] = GHiG[act[s], c]
-    alpha = solve_cholesky(L, rhs)[:, 0]
-    resid = GHiG[c, c]
-    for s in range(k):
-        resid -= GHiG[c, act[s]] * alpha[s]
-    if resid > 1e-9 * GHiG[c, c]:
+    spanned, alpha, amax = span_coefficients(L, GHiG, act, c)
+    if not spanned:
         return 0  # G_c is not in the span of the set's rows: no exchange
-    amax = 0.0
-    for s in range(k):
-        amax = max(amax, abs(alpha[s]))
     lo, hi = offsets[i], offsets[i + 1]
     m_own = hi - lo - 1
     n_pos = 0

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, lp_max, min_ratio
-from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky
+from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky, span_coefficients
 
 BUILT, NOT_REGION, NEED_HIGHS = 0, 1, 2  #: ``build`` status: a region, none, ask HiGHS for the ball
 FACET, REDUNDANT, UNDECIDED = 1, 0, -1  #: per row of ``build``'s rows
@@ -96,19 +96,11 @@ def _exchange_guess(GHiG, active, lam, c, out_row):  # pragma: no cover - compil
     sorted set A + {c} - {j} into ``out_row`` (padded with -1); False where c is not spanned or
     nothing can leave."""
     k = active.shape[0]
-    rhs = np.empty((k, 1))
-    for s in range(k):
-        rhs[s, 0] = GHiG[active[s], c]
     L, ok = gram_cholesky(GHiG, active, False)
     if not ok:
         return False
-    alpha = solve_cholesky(L, rhs)[:, 0]
-    resid = GHiG[c, c]
-    amax = 0.0
-    for s in range(k):
-        resid -= GHiG[c, active[s]] * alpha[s]
-        amax = max(amax, abs(alpha[s]))
-    if resid > 1e-9 * GHiG[c, c] or amax == 0.0:
+    spanned, alpha, amax = span_coefficients(L, GHiG, active, c)
+    if not spanned or amax == 0.0:
         return False
     best, leave = np.inf, -1
     for s in range(k):

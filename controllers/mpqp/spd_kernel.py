@@ -69,3 +69,21 @@ def gram_cholesky(GHiG, active, licq):  # pragma: no cover - compiled
         for j in range(k):
             S[i, j] = GHiG[active[i], active[j]]
     return cholesky(S, licq)
+
+
+@njit(cache=True)
+def span_coefficients(L, GHiG, active, c):  # pragma: no cover - compiled
+    """(spanned, alpha, max |alpha|): G_c = sum alpha_i G_i over the rows ``active`` (``L`` the
+    :func:`gram_cholesky` factor of their G H^-1 G'), in the H^-1 metric; ``spanned`` False where
+    the residual of that projection is more than 1e-9 of G_c's own size."""
+    k = active.shape[0]
+    rhs = np.empty((k, 1))
+    for s in range(k):
+        rhs[s, 0] = GHiG[active[s], c]
+    alpha = solve_cholesky(L, rhs)[:, 0]
+    resid = GHiG[c, c]
+    amax = 0.0
+    for s in range(k):
+        resid -= GHiG[c, active[s]] * alpha[s]
+        amax = max(amax, abs(alpha[s]))
+    return resid <= 1e-9 * GHiG[c, c], alpha, amax
