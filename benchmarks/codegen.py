@@ -77,7 +77,7 @@ def _per_call_us(fn, pts) -> float:
 def _c_timing(exe, pts, m, folder) -> tuple[float, float]:
     """(median, p99) ns of the quietest of PASSES driver runs of 5 passes each."""
     runs = [harness.run(exe, pts, m, folder, repeat=5)[2] for _ in range(PASSES)]
-    return min(runs)
+    return min(r[:2] for r in runs)
 
 
 def _size(obj: Path) -> tuple[int, int]:

@@ -1,9 +1,10 @@
 """ExplicitMPC: the MPC law as a lookup table, built offline by the mpQP solver (paper 3.1-3.2).
 
-Online it locates the region of theta (search tree, or the paper's sequential
-search) and applies u = f_i theta + g_i.  Outside every region, it uses the law
-of the nearest region and says so: ``outside_count`` counts those calls and the
-first one of each run raises a RuntimeWarning.
+Online it clamps theta into the law's box (O(p)), locates its region (search tree, or the
+paper's sequential search) and applies u = f_i theta + g_i.  Where no region holds it (a law
+whose feasible set is not the whole box), it uses the law of the nearest region of the leaf
+the tree reached (a bounded search; the sequential search scans every region) and says so:
+``outside_count`` counts those calls and the first one of each run raises a RuntimeWarning.
 """
 
 from __future__ import annotations
@@ -105,17 +106,26 @@ class ExplicitMPC(MPCLaw):
             r, u = self.tree.evaluate(theta)
             if r >= 0:
                 return u.copy(), r
-        else:
-            r = sol.locate_sequential(theta)
-            if r >= 0:
-                return self._law(theta, r), r
+            i = self.tree.fallback
+            if i < 0:
+                raise InvalidInputError(f"theta must be finite, got {np.asarray(theta).tolist()}")
+            self._outside(i)
+            return u.copy(), -1
+        lo, hi = self.theta_box
+        theta = np.minimum(np.maximum(theta, lo), hi)
+        r = sol.locate_sequential(theta)
+        if r >= 0:
+            return self._law(theta, r), r
         i, _ = sol.nearest(theta)
+        self._outside(i)
+        return self._law(theta, i), -1
+
+    def _outside(self, i: int) -> None:
         self.outside_count += 1
         if not self._warned:
             self._warned = True
-            warnings.warn(f"theta lies in no critical region (outside the feasible set or the box); "
-                          f"using the nearest region's law (region {i})", RuntimeWarning, stacklevel=3)
-        return self._law(theta, i), -1
+            warnings.warn(f"theta lies in no critical region (outside the law's feasible set); using the "
+                          f"nearest region's law (region {i})", RuntimeWarning, stacklevel=4)
 
     def _law(self, theta: np.ndarray, r: int) -> np.ndarray:
         """The first move of region ``r``'s law at theta (the tree's kernel when there is a tree)."""

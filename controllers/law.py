@@ -24,8 +24,8 @@ class MPCLaw:
 
     ``observer``: a :class:`controllers.observer.KalmanObserver` (needed when theta has a
     ``d`` block); ``x`` then comes from its estimate and the measured ``y`` of each call
-    only feeds it.  ``d_lb``/``d_ub`` of the spec's theta box clip the disturbance
-    estimate before it enters theta.
+    only feeds it.  theta is clamped to the spec's box (theta_lb, theta_ub) before the law
+    reads it: a state or disturbance estimate beyond the box is read at the box's face.
     """
 
     def __init__(self, spec: MPCSpec, reference: Callable[[float], np.ndarray] | None = None, *,
@@ -58,8 +58,8 @@ class MPCLaw:
         for name, size in self.layout:
             self._slices[name] = slice(offset, offset + size)
             offset += size
-        d = self._slices.get("d")
-        self._d_box = None if d is None else (spec.theta_lb[d], spec.theta_ub[d])
+        #: the law's parameter box: theta is clamped to it (O(p)) before the law reads it
+        self.theta_box = (np.asarray(spec.theta_lb, dtype=float), np.asarray(spec.theta_ub, dtype=float))
         self._u_prev = np.zeros(self.m)
         if observer is not None:
             self.observe = observer.observe  # the loop feeds every sample straight to the filter
@@ -94,9 +94,10 @@ class MPCLaw:
                     raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
                 blocks.append(ref)
             elif name == "d":
-                assert self._d_box is not None  # a d block has its box
-                blocks.append(np.clip(d, self._d_box[0], self._d_box[1]))
-        return np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0], dtype=float)
+                blocks.append(d)
+        theta = np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0], dtype=float)
+        lo, hi = self.theta_box
+        return np.minimum(np.maximum(theta, lo, out=theta), hi, out=theta)
 
     def _apply(self, first_move: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """The input u = Cu_z theta + v_0; keeps u(k-1) and tells the observer."""

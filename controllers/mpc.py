@@ -3,7 +3,10 @@
 Both problems are written as: z_{k+1} = Az z_k + Bz v_k, cost
     sum_{k=1}^{N-1} z_k' Qz z_k + z_N' Pz z_N + sum_{k=0}^{N-1} v_k' R v_k,
 input-side bounds  Cu_z z_k + Cu_v v_k in [u_lb, u_ub] for k = 0..N-1, state bounds
-Cx z_k in [x_lb, x_ub] for k = 1..N, and (option) a terminal set T z_N <= t.
+Cx z_k in [x_lb, x_ub] for k = 1..N, and (option) a terminal set T z_N <= t.  Intersample
+bounds (option): between two samples, under the held v_k, the state at a sub-sample instant
+is affine in (z_k, v_k), z(k + tau) = A_tau z_k + B_tau v_k (the zero-order-hold response
+at tau), and the chosen rows of Cx hold there too, for k = 0..N-1.
 Substituting Z = Sz z_0 + Sv V gives the mpQP in theta = z_0:
     H = 2 (Sv' Qbar Sv + Rbar),  F = 2 Sz' Qbar Sv.
 """
@@ -49,6 +52,16 @@ class MPCSpec:
     #: every state bound of every stage, costing rho_lin s + rho_quad s^2 (an exact penalty when
     #: rho_lin exceeds the bounds' multipliers); None: hard bounds
     soft: tuple[float, float] | None = None
+    #: intersample bounds: (A_tau, B_tau) per sub-sample instant of a hold, z(k + tau) =
+    #: A_tau z_k + B_tau v_k; the rows ``intersample_rows`` of Cx keep [x_lb, x_ub] there too
+    #: (softened with the other state bounds when ``soft`` is set)
+    intersample: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    intersample_rows: tuple[int, ...] = ()
+    #: the holds that get intersample rows: the first ``intersample_stages`` of the horizon
+    #: (1: the hold of the move the law applies; None: all N)
+    intersample_stages: int | None = None
+    #: the rows of Cx whose bounds the slack of ``soft`` relaxes (None: all); the others stay hard
+    soft_rows: tuple[int, ...] | None = None
 
     @property
     def layout(self) -> tuple[tuple[str, int], ...]:
@@ -101,7 +114,27 @@ class MPCSpec:
             rows_G += [g, -g]
             rows_E += [e, -e]
             rows_W += [self.x_ub, -self.x_lb]
-            rows_scale += [np.abs(self.x_ub), np.abs(self.x_lb)]
+            rows_scale += [self._soft_scale(self.x_ub), self._soft_scale(self.x_lb)]
+        rows = list(self.intersample_rows)
+        if self.intersample and not rows:
+            raise InvalidInputError("intersample instants need intersample_rows (the rows of Cx to bound)")
+        for a_tau, b_tau in self.intersample:
+            a_tau, b_tau = np.asarray(a_tau, dtype=float), np.asarray(b_tau, dtype=float)
+            if a_tau.shape != self.Az.shape or b_tau.shape != self.Bz.shape:
+                raise InvalidInputError(f"an intersample model must have A_tau {self.Az.shape} and B_tau "
+                                        f"{self.Bz.shape}, got {a_tau.shape} and {b_tau.shape}")
+            cx = self.Cx[rows]
+            stages = N if self.intersample_stages is None else min(N, int(self.intersample_stages))
+            for k in range(stages):
+                zk_z, zk_v = S0[k * nz:(k + 1) * nz], V0[k * nz:(k + 1) * nz]
+                sel = np.zeros((nv, N * nv))
+                sel[:, k * nv:(k + 1) * nv] = np.eye(nv)
+                g = cx @ (a_tau @ zk_v + b_tau @ sel)
+                e = -cx @ a_tau @ zk_z
+                rows_G += [g, -g]
+                rows_E += [e, -e]
+                rows_W += [self.x_ub[rows], -self.x_lb[rows]]
+                rows_scale += [self._soft_scale(self.x_ub)[rows], self._soft_scale(self.x_lb)[rows]]
         if self.terminal is not None:
             T, t = self.terminal
             zN_z, zN_v = Sz[(N - 1) * nz:], Sv[(N - 1) * nz:]
@@ -123,6 +156,15 @@ class MPCSpec:
         nonzero = np.abs(np.hstack([G, E])).max(axis=1) > 0
         keep = first[nonzero[first]]
         return MPQP(H, F, G[keep], W[keep], E[keep], self.theta_lb, self.theta_ub)
+
+    def _soft_scale(self, bound: np.ndarray) -> np.ndarray:
+        """The slack's weight in each state bound row: |bound| on the softened rows, 0 elsewhere."""
+        scale = np.abs(np.asarray(bound, dtype=float))
+        if self.soft_rows is not None:
+            keep = np.zeros(scale.shape, dtype=bool)
+            keep[list(self.soft_rows)] = True
+            scale = np.where(keep, scale, 0.0)
+        return scale
 
     def _soften(self, H, F, G, W, E, scale):
         """Add the slack as the last decision, shifted by c = rho_lin / (2 rho_quad) so that the
@@ -286,7 +328,8 @@ def steady_state_map(A, B, Bd, Cr) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
 
 def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_lb=None, r_ub=None,
                 x_theta_lb=None, x_theta_ub=None, delta_u: bool = True,
-                terminal_cost: str = "lqr") -> MPCSpec:
+                terminal_cost: str = "lqr", intersample=(), intersample_rows=(),
+                intersample_stages: int | None = None) -> MPCSpec:
     """Offset-free MPC on the model x+ = A x + B u + B_d d with a constant disturbance d.
 
     theta = [x, u(k-1) (Delta-u form), r (when r_lb/r_ub are given), d]: the state and the
@@ -297,7 +340,9 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
     u_k - u_s with R (terminal cost the LQR of (A, B, Q, R)); ``terminal_cost="q"``: P = Q.
     The constraints bound the absolute x_k and u_k, so the law is exact for the original
     bounds whatever the target.  The decision of the u form is v = u - u_s (the applied input
-    is u_s + v, i.e. Cu_z theta + v); of the Delta-u form, Delta u.
+    is u_s + v, i.e. Cu_z theta + v); of the Delta-u form, Delta u.  ``intersample``: the
+    plant's (A_tau, B_tau, B_d,tau) at sub-sample instants of a hold, where the states
+    ``intersample_rows`` keep their bounds too (see :class:`MPCSpec`).
     """
     A, B, Bd, Cr, Q, R = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, Cr, Q, R))
     _check_terminal(terminal_cost)
@@ -317,19 +362,29 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
     nz = n + nu_prev + nr + nd
     Z = np.zeros
     ix, iu, ir, id_ = 0, n, n + nu_prev, n + nu_prev + nr  # block offsets in theta
-    Az = np.eye(nz)
-    Az[:n, :n] = A
-    Az[:n, id_:] = Bd
-    Bz = Z((nz, m))
-    Bz[:n] = B
+
+    def augmented(a, b, bd):
+        """(Az, Bz) of the plant (a, b, bd) in z = theta's coordinates."""
+        az = np.eye(nz)
+        az[:n, :n] = a
+        az[:n, id_:] = bd
+        bz = Z((nz, m))
+        bz[:n] = b
+        if delta_u:
+            az[:n, iu:ir] = b
+            bz[iu:ir] = np.eye(m)
+        else:  # u = u_s(r, d) + v
+            az[:n, ir:id_] = b @ Mur
+            az[:n, id_:] += b @ Mud
+        return az, bz
+
+    Az, Bz = augmented(A, B, Bd)
+    subs = tuple(augmented(*(np.atleast_2d(np.asarray(M, dtype=float)) for M in model))
+                 for model in intersample)
     Cu_z = Z((m, nz))
     if delta_u:
-        Az[:n, iu:ir] = B
-        Bz[iu:ir] = np.eye(m)
         Cu_z[:, iu:ir] = np.eye(m)
-    else:  # u = u_s(r, d) + v
-        Az[:n, ir:id_] = B @ Mur
-        Az[:n, id_:] += B @ Mud
+    else:
         Cu_z[:, ir:id_], Cu_z[:, id_:] = Mur, Mud
     Mx = Z((n, nz))  # z -> x - x_s
     Mx[:, ix:iu] = np.eye(n)
@@ -355,4 +410,6 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
         [np.asarray(d_ub, float)]
     return MPCSpec(Az=Az, Bz=Bz, Qz=_sym(Qz), Pz=_sym(Pz), R=R, N=int(N), Cu_z=Cu_z, Cu_v=np.eye(m),
                    u_lb=u_lb, u_ub=u_ub, Cx=Cx, x_lb=x_lb, x_ub=x_ub,
-                   theta_lb=np.concatenate(lb), theta_ub=np.concatenate(ub), parts=tuple(parts))
+                   theta_lb=np.concatenate(lb), theta_ub=np.concatenate(ub), parts=tuple(parts),
+                   intersample=subs, intersample_rows=tuple(int(i) for i in intersample_rows),
+                   intersample_stages=intersample_stages)

@@ -58,7 +58,9 @@ class KalmanObserver:
         for _ in range(self._block):
             powers.append(self.Phi @ powers[-1])
         self._pow = np.array(powers)
-        self._pow_l = np.array([p @ self.L for p in powers[:-1]])[::-1]  # row j: Phi^(block-1-j) L
+        pow_l = np.array([p @ self.L for p in powers[:-1]])[::-1]  # row j: Phi^(block-1-j) L
+        #: [Phi^(block-1) L, ..., Phi L, L] side by side: the last k samples fold in one product
+        self._gain_row = np.ascontiguousarray(pow_l.transpose(1, 0, 2).reshape(na, self._block * ny))
         self._sum_g = np.cumsum(np.array([p @ self.Gamma for p in powers[:-1]]), axis=0)
         self._buf = np.empty((self._block, ny))
         self._count = 0
@@ -122,9 +124,9 @@ class KalmanObserver:
     def _fold(self) -> None:
         k = self._count
         if k:
-            ys = self._buf[:k]
+            ys = self._buf[:k].reshape(-1)
             self._a = self._pow[k] @ self._a + self._sum_g[k - 1] @ self._u + \
-                np.einsum("jab,jb->a", self._pow_l[self._block - k:], ys)
+                self._gain_row[:, (self._block - k) * self.ny:] @ ys
             self._count = 0
 
     def step(self, y) -> None:

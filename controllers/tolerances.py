@@ -8,7 +8,6 @@ All are on unit-norm rows (a slack in the units of theta) unless a docstring say
 from __future__ import annotations
 
 ROW_TOL = 1e-9  #: slack of a half-space test on a region's unit row (build, tree, location)
-BOX_TOL = 1e-12  #: slack of the parameter box test before the tree walk
 LOCATE_TOL = 1e-9  #: slack allowed on region rows when locating a point in the solution
 NEAREST_TIE = 1e-9  #: violations this close tie in ``nearest`` (the lowest index wins)
 GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that region's law
@@ -16,5 +15,3 @@ RADIUS_TOL = 1e-7  #: Chebyshev radius (relative to the box scale) below which a
 #: the generated C's tolerances per arithmetic: double as the Python law's, float looser (its
 #: round-off on a unit row of a parameter of size 10 is ~1e-6)
 C_ROW_TOL = {"double": ROW_TOL, "float": 1e-6}
-C_BOX_TOL = {"double": BOX_TOL, "float": 1e-6}
-C_NEAREST_TIE = {"double": NEAREST_TIE, "float": 1e-5}

@@ -80,10 +80,20 @@ class MPCDesign:
     terminal_cost: str = "lqr"  #: "lqr" (Riccati of the error system) or "q" (the paper's P = Q)
     offset_free: bool = True  #: disturbance model, Kalman filter and target calculation
     lag: bool = True  #: the thrust lag in the design model when the rig has one
-    soft_states: bool = False  #: exact-penalty slack on the state bounds
+    #: exact-penalty slack on the state bounds (so the law has a region at every theta of its box)
+    soft_states: bool = True
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
     ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
+    #: instants inside the applied hold where the pitch bound holds too (offset-free laws; 0: only
+    #: at the samples, as the paper); see heli_twin.mpc_problems
+    intersample: int = 3
+    #: bound the voltage the motors get (V_op + u, with the compensation's correction) by +-v_max,
+    #: not u by +-24 V (offset-free laws)
+    motor_volts: bool = True
+    #: the paper's bounds on all six states; off (offset-free laws): elevation and pitch only, the
+    #: rig's stops (travel's 360 deg and the rates' 45 deg/s stay as the law's parameter box)
+    paper_state_bounds: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
@@ -91,6 +101,10 @@ class MPCDesign:
                                     f"{self.ts_s!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
             raise InvalidInputError(f"MPCDesign.horizon must be a whole number >= 1, got {self.horizon!r}")
+        count = self.intersample
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise InvalidInputError(f"MPCDesign.intersample must be a whole number of instants >= 0, got "
+                                    f"{self.intersample!r}")
 
     @property
     def period_s(self) -> float:
@@ -100,7 +114,14 @@ class MPCDesign:
     @classmethod
     def paper(cls) -> MPCDesign:
         """The paper's laws as printed: P = Q for tracking, no observer, no lag, hard bounds."""
-        return cls(terminal_cost="q", offset_free=False, lag=False, compensate=False)
+        return cls(terminal_cost="q", offset_free=False, lag=False, compensate=False, intersample=0,
+                   motor_volts=False, paper_state_bounds=True, soft_states=False)
+
+    @classmethod
+    def sampled(cls) -> MPCDesign:
+        """The offset-free laws with the paper's bounds at the samples only, hard (the default
+        before the rig's own bounds): for comparisons."""
+        return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False)
 
 
 DEFAULT_DESIGN = MPCDesign()
@@ -133,8 +154,11 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     """The MPC problem ``scenario`` needs (tracking or regulation), designed on ``params``."""
     from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
-    opts = dict(offset_free=design.offset_free, lag=design.lag and params.motor_tau_s > 0,
-                soft_states=design.soft_states, ts=design.period_s)
+    lag = design.lag and params.motor_tau_s > 0
+    opts = dict(offset_free=design.offset_free, lag=lag, soft_states=design.soft_states, ts=design.period_s)
+    if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
+        opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
+                    compensate=design.compensate, paper_state_bounds=design.paper_state_bounds)
     if design.horizon is not None:
         opts["horizon"] = design.horizon
     if scenario.tracking:

@@ -17,6 +17,16 @@ disturbances as outputs, the condition of Pannocchia and Rawlings 2003 for zero 
 every output).  The targets hold eps and lambda at their set points; pitch settles where
 the travel torque needs it.  With ``lag=True`` the model has the rig's first-order thrust
 lag (states [x, V_f, V_b], the thrusts' voltages relative to V_op, discretized exactly).
+
+The rig's own bounds (options of the offset-free laws, on in the default design):
+``intersample=K`` keeps the elevation and pitch bounds at K instants inside every hold
+(j Ts / (K + 1), j = 1..K, the zero-order-hold response of the design model), not only at the
+samples; ``paper_state_bounds=False`` constrains only elevation and pitch, the rig's stops
+(the paper's 360 deg on travel and 45 deg/s on the rates are design choices, not stops; the
+theta box keeps them);
+``motor_volts=True`` bounds the voltage the motor gets, V_op + u (+ the
+thrust-projection map's correction when ``compensate``), within +-v_max, instead of the
+input u relative to V_op (see :func:`input_bound`).
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ import math
 
 import numpy as np
 
+from controllers.errors import InvalidInputError
 from controllers.mpc import MPCSpec, offset_free, regulation, tracking
 from heli_twin.linear import LinearModel, continuous, continuous_with_lag, zoh
 from heli_twin.params import HeliParams
@@ -41,6 +52,13 @@ DISTURBANCE_BOUND = np.array([2.0, 2.0, 0.5])
 TRACKED = (0, 2)  #: the outputs with set points: eps and lambda
 LAG_BOUND = U_BOUND  #: |V_f|, |V_b| box of the lag states in theta [V]
 PITCH_MARGIN = math.radians(2.0)  #: the design's pitch bound inside the rig's stops [rad]
+#: the states kept within their bounds between the samples too: elevation and pitch
+INTERSAMPLE_STATES = (1,)
+#: ... over the hold of the move the law applies (the next samples re-plan the later holds)
+INTERSAMPLE_STAGES = 1
+#: the pitch up to which the motor-voltage bound holds with the thrust-projection map's
+#: correction (see :func:`input_bound`) [rad]: the lab's design pitch bound
+COMPENSATED_PITCH = math.radians(30.0)
 #: soft state bounds (rho_lin, rho_quad) per unit of slack (a fraction of each bound): a 1 %
 #: violation costs 100, the cost of a 58 deg elevation error under Q: an exact penalty
 SOFT = (1.0e4, 1.0e3)
@@ -76,16 +94,47 @@ def state_bound(params: HeliParams) -> np.ndarray:
     return xb
 
 
-def _bounds(params: HeliParams, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(x bounds, theta box of x) for n states: :func:`state_bound`, lag states unbounded in
-    the constraints and within +-LAG_BOUND in the box."""
+def _bounds(params: HeliParams, n: int, paper_state_bounds: bool = True) -> tuple[np.ndarray, ...]:
+    """(x bounds, theta box of x) for n states: :func:`state_bound` (without
+    ``paper_state_bounds`` only elevation and pitch, the rig's stops, are constrained; travel and
+    the rates keep the paper's bounds in the box only), lag states unbounded in the constraints
+    and within +-LAG_BOUND in the box."""
     xb6 = state_bound(params)
-    xb = np.concatenate([xb6, np.full(n - 6, np.inf)])
     box = np.concatenate([np.maximum(xb6, X_BOUND), np.full(n - 6, LAG_BOUND)])
+    if not paper_state_bounds:
+        xb6 = xb6.copy()
+        xb6[2:6] = np.inf
+    xb = np.concatenate([xb6, np.full(n - 6, np.inf)])
     return -xb, xb, -box, box
 
 
-def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool) -> MPCSpec:
+def input_bound(params: HeliParams, motor_volts: bool, compensate: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(u_lb, u_ub) [V] of the input relative to V_op.
+
+    Without ``motor_volts``: the paper's |u| <= 24 V.  With it, the voltage the motor gets
+    stays within +-v_max: V_op + u in [-v_max, v_max]; with ``compensate`` the
+    thrust-projection map adds e = ((V_op + u_f + V_op + u_b) cos(eps) / cos(p) - 2 V_op -
+    u_f - u_b) / 2 to both motors, and V_op + u + e <= (V_op + u_max) / cos(p), so the bound
+    (V_op + u) / cos(COMPENSATED_PITCH) in [-v_max, v_max] holds the motors within +-v_max for
+    |p| <= COMPENSATED_PITCH (beyond it the amplifier clips, and the loop counts it).
+    """
+    if not motor_volts:
+        u = np.full(2, U_BOUND)
+        return -u, u
+    head = params.v_max * (math.cos(COMPENSATED_PITCH) if compensate else 1.0)
+    return np.full(2, -head - params.v_op), np.full(2, head - params.v_op)
+
+
+def _intersample(params: HeliParams, ts: float, lag: bool, count: int) -> tuple:
+    """The design model's (A_tau, B_tau, B_d,tau) at ``count`` instants inside a hold of ``ts``."""
+    if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+        raise InvalidInputError(f"intersample must be a whole number of instants >= 0, got {count!r}")
+    return tuple(_discrete(params, ts * j / (count + 1), lag) for j in range(1, count + 1))
+
+
+def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool, intersample: int = 0,
+                 motor_volts: bool = False, compensate: bool = False,
+                 paper_state_bounds: bool = True) -> MPCSpec:
     a, b, bd = _discrete(params, ts, lag)
     n = a.shape[0]
     cr = np.zeros((len(TRACKED), n))
@@ -93,22 +142,31 @@ def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool) -> MPCS
         cr[i, j] = 1.0
     q = np.zeros((n, n))
     q[:6, :6] = Q
-    x_lb, x_ub, box_lb, box_ub = _bounds(params, n)
-    u = np.full(2, U_BOUND)
+    x_lb, x_ub, box_lb, box_ub = _bounds(params, n, paper_state_bounds)
+    u_lb, u_ub = input_bound(params, motor_volts, compensate)
     ref = dict(r_lb=-X_BOUND[list(TRACKED)], r_ub=X_BOUND[list(TRACKED)]) if delta_u else {}
-    return offset_free(a, b, bd, cr, q, R, horizon, x_lb, x_ub, -u, u, -DISTURBANCE_BOUND, DISTURBANCE_BOUND,
+    subs = _intersample(params, ts, lag, intersample)
+    d_box = DISTURBANCE_BOUND
+    return offset_free(a, b, bd, cr, q, R, horizon, x_lb, x_ub, u_lb, u_ub, -d_box, d_box,
                        x_theta_lb=box_lb, x_theta_ub=box_ub, delta_u=delta_u, terminal_cost=terminal_cost,
-                       **ref)
+                       intersample=subs, intersample_rows=INTERSAMPLE_STATES if subs else (),
+                       intersample_stages=INTERSAMPLE_STAGES, **ref)
 
 
 def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 1,
                     terminal_cost: str = "lqr", terminal_set: bool = False, *, offset_free: bool = False,
-                    lag: bool = False, soft_states: bool = False) -> MPCSpec:
+                    lag: bool = False, soft_states: bool = False, intersample: int = 0,
+                    motor_volts: bool = False, compensate: bool = False,
+                 paper_state_bounds: bool = True) -> MPCSpec:
     """The regulation problem; ``offset_free``: theta = [x, d] (with ``lag``, x has the lag states);
-    ``soft_states``: the state bounds as an exact penalty (:data:`SOFT`)."""
+    ``soft_states``: the state bounds as an exact penalty (:data:`SOFT`); ``intersample``,
+    ``motor_volts``, ``compensate``: the rig's own bounds (module docstring; offset-free laws)."""
     params = params or HeliParams.profile("paper")
+    rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
+               paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
-        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False), soft_states)
+        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, **rig), soft_states)
+    _paper_bounds_only(rig)
     lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
     return _soft(regulation(lin.a, lin.b, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
@@ -117,15 +175,26 @@ def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: i
 
 def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 2,
                   terminal_cost: str = "lqr", *, offset_free: bool = False, lag: bool = False,
-                  soft_states: bool = False) -> MPCSpec:
+                  soft_states: bool = False, intersample: int = 0, motor_volts: bool = False,
+                  compensate: bool = False, paper_state_bounds: bool = True) -> MPCSpec:
     """The tracking problem; ``offset_free``: theta = [x, u(k-1), (eps_ref, lambda_ref), d]."""
     params = params or HeliParams.profile("paper")
+    rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
+               paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
-        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True), soft_states)
+        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True, **rig), soft_states)
+    _paper_bounds_only(rig)
     lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
     return _soft(tracking(lin.a, lin.b, lin.c, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
                           -X_BOUND[:3], X_BOUND[:3], terminal_cost=terminal_cost), soft_states)
+
+
+def _paper_bounds_only(rig: dict) -> None:
+    if rig["intersample"] or rig["motor_volts"] or not rig["paper_state_bounds"]:
+        raise InvalidInputError("intersample, motor_volts and paper_state_bounds=False are options of the "
+                                "offset-free laws (offset_free=True or lag=True); the paper's laws keep its "
+                                "bounds")
 
 
 #: encoders assumed by the observer's measurement noise when the profile has ideal sensors

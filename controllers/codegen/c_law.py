@@ -9,10 +9,12 @@ same move to round-off:
 
     int PREFIX_evaluate(const PREFIX_real *theta, PREFIX_real *u);
 
-returns the region index (>= 0) and writes the first move into ``u``; returns -1 when theta
-lies in no region (outside the box, or in a gap of the partition) and then writes the law of
-the nearest region (the one whose half-spaces theta violates least, as
-``ExplicitMPC.first_move`` does); returns -1 with ``u`` = 0 when theta holds NaN or inf.
+clamps theta into the law's box (O(p)), returns the region index (>= 0) and writes the first
+move into ``u``; returns -1 when the clamped theta lies in no region (outside the law's
+feasible set, or in a round-off gap of the partition) and then writes the law of the nearest
+region of the leaf the walk reached (the one whose half-spaces theta violates least, as
+``SearchTree.evaluate`` does): a search bounded by the leaf, never a scan of every region (see
+:func:`worst_case`); returns -1 with ``u`` = 0 when theta holds NaN or inf.
 Doubles are written as C99 hexadecimal literals (bit-exact); the float build rounds them.
 """
 
@@ -25,16 +27,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from controllers.codegen.worst_case import header_comment, worst_case
 from controllers.errors import ArtifactError, InvalidInputError
-from controllers.tolerances import C_BOX_TOL, C_NEAREST_TIE, C_ROW_TOL
+from controllers.tolerances import C_ROW_TOL
 
 if TYPE_CHECKING:  # the generator reads the law's arrays; importing the solver stack is not needed
     from controllers.mpqp import FirstMoveLaw
 
 REALS = ("double", "float")
 TOL = C_ROW_TOL  #: region-row slack per arithmetic (the Python tree's for double)
-BOX_TOL = C_BOX_TOL  #: box slack per arithmetic
-NEAREST_TIE = C_NEAREST_TIE  #: ExplicitSolution.nearest's tie tolerance per arithmetic
 
 
 @dataclass
@@ -145,6 +146,7 @@ def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double"
              "leaves": int(tree.leaf_range.shape[0]), "depth": int(tree.stats.get("depth", 0)),
              "rows": int(law.A.shape[0]), "leaf_rows": int(item_rows.size), "data_bytes": nbytes,
              "real": real, "clamp": bool(law.clamp)}
+    stats["worst_case"] = worst_case(tree, law, real)
     return CCode(prefix, real, _header(P, real, p, m, n_regions, stats),
                  _source(P, real, p, law.clamp, law.bounds.shape[0], "".join(data), tree.leaf_range.shape[0]),
                  stats)
@@ -157,9 +159,11 @@ def _header(P: str, real: str, p: int, m: int, n_regions: int, stats: dict) -> s
  * (depth {stats['depth']}), {stats['data_bytes']} bytes of {real} data{', first move clamped into its bounds'
                                                                      if stats['clamp'] else ''}.
  * Self-contained C99: static const data, no heap, no libm, no mutable globals.
- */
+{header_comment(stats["worst_case"])} */
 #ifndef {guard}
 #define {guard}
+
+#define {P}_WORST_ROWS {stats["worst_case"]["rows"]} /* half-space rows one evaluation tests, at most */
 
 #define {P}_N_THETA {p}
 #define {P}_N_U {m}
@@ -167,11 +171,11 @@ def _header(P: str, real: str, p: int, m: int, n_regions: int, stats: dict) -> s
 
 typedef {real} {P}_real;
 
-/* The first move u (N_U entries) of the explicit law at the parameter theta (N_THETA entries).
- * Returns the index (>= 0) of the region holding theta.  Returns -1 when theta lies in no
- * region (outside the parameter box, or in a gap of the partition): u is then the law of the
- * nearest region, the one whose half-spaces theta violates least (as the Python controller
- * does).  Returns -1 with u set to 0 when theta holds NaN or inf. */
+/* The first move u (N_U entries) of the explicit law at the parameter theta (N_THETA entries),
+ * clamped into the law's box first.  Returns the index (>= 0) of the region holding theta.
+ * Returns -1 when theta lies in no region (outside the law's feasible set): u is then the law
+ * of the nearest region of the leaf the search reached (as the Python controller does).
+ * Returns -1 with u set to 0 when theta holds NaN or inf. */
 int {P}_evaluate(const {P}_real *theta, {P}_real *u);
 
 #endif /* {guard} */
@@ -186,10 +190,11 @@ def _source(P: str, real: str, p: int, clamp: bool, n_bounds: int, data: str, n_
 
 {data}
 #define {P}_TOL (({P}_real){TOL[real]!r})
-#define {P}_BOX_TOL (({P}_real){BOX_TOL[real]!r})
-#define {P}_NEAREST_TIE (({P}_real){NEAREST_TIE[real]!r})
+#ifndef {P}_COUNT_ROW /* a hook for instrumented builds: called once per half-space row tested */
+#define {P}_COUNT_ROW() ((void)0)
+#endif
 """ + (_clamp_code(P, p, n_bounds) if clamp else "") + _law_code(P, p, clamp) + _rows_code(P, p, real)
-            + _locate_code(P, p, n_leaves) + _evaluate_code(P, p))
+            + _locate_code(P, p, n_leaves) + _evaluate_code(P, p, n_leaves))
 
 
 def _clamp_code(P: str, p: int, n_bounds: int) -> str:
@@ -233,24 +238,12 @@ static void {P}_law_at(int r, const {P}_real *theta, {P}_real *u)
 
 
 def _rows_code(P: str, p: int, real: str = "double") -> str:
-    """Half-space tests: a row's slack (:func:`_slack_code`), a node's turn, a region's worst
-    slack."""
+    """Half-space tests: a row's slack (:func:`_slack_code`) and a node's turn."""
     p1 = p + 1
     return _slack_code(P, p, real) + f"""
 static int {P}_left(const {P}_real *ab, const {P}_real *t)
 {{
   return {P}_slack(ab, t) <= 0;
-}}
-
-static {P}_real {P}_violation(int r, const {P}_real *theta)
-{{
-  int row;
-  {P}_real worst = -1e30;
-  for (row = (int){P}_region_start[r]; row < (int){P}_region_start[r + 1]; ++row) {{
-    const {P}_real s = {P}_slack({P}_region_ab + row * {p1}, theta);
-    if (s > worst) worst = s;
-  }}
-  return worst;
 }}
 """
 
@@ -282,6 +275,7 @@ def _slack_code(P: str, p: int, real: str) -> str:
     last = f" - ab[{p}]" if q % 2 else ""
     portable = f"""static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *t)
 {{
+  {P}_COUNT_ROW();
   return ({even} + {odd}){last};
 }}"""
     if real != "double":
@@ -300,7 +294,7 @@ def _slack_code(P: str, p: int, real: str) -> str:
 
     top = pairwise([f"v{k}" for k in range(half)], add)
     tail = f"  const __m128d tail = _mm_set_pd(-1.0, t[{p - 1}]);\n" if p % 2 else ""
-    simd = (tail + "\n".join(lines + out)
+    simd = (f"  {P}_COUNT_ROW();\n" + tail + "\n".join(lines + out)
             + f"\n  return _mm_cvtsd_f64(_mm_add_sd({top}, _mm_unpackhi_pd({top}, {top}))){last};")
     return f"""
 #if defined(__SSE2__) && !defined({P}_NO_SIMD)
@@ -316,8 +310,8 @@ static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *t)
 
 
 def _locate_code(P: str, p: int, n_leaves: int) -> str:
-    """The box test, the regions tested before the walk (the last leaf, which no node reaches),
-    the walk down the tree and the leaf's region tests: as the Python tree."""
+    """The regions tested before the walk (the last leaf, which no node reaches), the walk down
+    the tree, the leaf's region tests and the leaf's nearest region: as the Python tree."""
     p1 = p + 1
     return f"""
 /* the first region of leaf lf whose rows (those its cell does not imply) theta satisfies */
@@ -334,51 +328,69 @@ static int {P}_leaf(int lf, const {P}_real *theta)
   return -1;
 }}
 
-static int {P}_locate(const {P}_real *theta)
+/* the region of leaf lf whose kept rows theta violates least (theta is in the leaf's cell,
+   which implies the others), the first of equal ones; -1 for a leaf without regions */
+static int {P}_leaf_nearest(int lf, const {P}_real *theta)
 {{
-  int node = 0, i, r;
-  for (i = 0; i < {p}; ++i) {{
-    if (!({P}_box_lo[i] - {P}_BOX_TOL <= theta[i] && theta[i] <= {P}_box_hi[i] + {P}_BOX_TOL)) return -1;
+  int k, best = -1;
+  {P}_real least = 0;
+  for (k = (int){P}_leaf_start[lf]; k < (int){P}_leaf_start[lf + 1]; ++k) {{
+    const {P}_real *ab = {P}_region_ab + (long)(int){P}_region_start[(int){P}_leaf_items[k]] * {p1};
+    {P}_real worst = -1e30;
+    int j;
+    for (j = (int){P}_item_start[k]; j < (int){P}_item_start[k + 1]; ++j) {{
+      const {P}_real s = {P}_slack(ab + (int){P}_item_rows[j] * {p1}, theta);
+      if (s > worst) worst = s;
+    }}
+    if (best < 0 || worst < least) {{
+      best = (int){P}_leaf_items[k];
+      least = worst;
+    }}
   }}
+  return best;
+}}
+
+/* the region holding theta (-1: none), and the leaf searched last in *lf */
+static int {P}_locate(const {P}_real *theta, int *lf)
+{{
+  int node = 0, r;
+  *lf = {n_leaves - 1};
   r = {P}_leaf({n_leaves - 1}, theta); /* the regions that hold most of the box, before the walk */
   if (r >= 0) return r;
   while (node >= 0) {{
     node = {P}_left({P}_node_ab + node * {p1}, theta) ? (int){P}_node_child[2 * node]
                                                      : (int){P}_node_child[2 * node + 1];
   }}
-  return {P}_leaf(-node - 1, theta);
+  *lf = -node - 1;
+  return {P}_leaf(*lf, theta);
 }}
 """
 
 
-def _evaluate_code(P: str, p: int) -> str:
-    """The public entry: the located region's law; else NaN/inf (the box test has failed for
-    them already); else the nearest region's law."""
+def _evaluate_code(P: str, p: int, n_leaves: int) -> str:
+    """The public entry: NaN/inf out; theta clamped into the box; the located region's law, else
+    the law of the nearest region of the leaf the walk reached (a bounded search)."""
     return f"""
 int {P}_evaluate(const {P}_real *theta, {P}_real *u)
 {{
-  int i, r, best;
-  {P}_real least = 1e30;
-  r = {P}_locate(theta);
-  if (r >= 0) {{
-    {P}_law_at(r, theta, u);
-    return r;
-  }}
+  int i, r, lf;
+  {P}_real t[{p}];
   for (i = 0; i < {p}; ++i) {{
-    if (!(theta[i] - theta[i] == 0)) {{ /* NaN or inf */
+    const {P}_real v = theta[i];
+    if (!(v - v == 0)) {{ /* NaN or inf */
       for (r = 0; r < {P}_N_U; ++r) u[r] = 0;
       return -1;
     }}
+    t[i] = v < {P}_box_lo[i] ? {P}_box_lo[i] : (v > {P}_box_hi[i] ? {P}_box_hi[i] : v);
   }}
-  for (r = 0; r < {P}_N_REGIONS; ++r) {{
-    const {P}_real v = {P}_violation(r, theta);
-    if (v < least) least = v;
+  r = {P}_locate(t, &lf);
+  if (r >= 0) {{
+    {P}_law_at(r, t, u);
+    return r;
   }}
-  /* ties (violations within NEAREST_TIE, round-off) go to the lowest index, as in Python */
-  for (best = 0; best < {P}_N_REGIONS - 1; ++best) {{
-    if ({P}_violation(best, theta) <= least + {P}_NEAREST_TIE) break;
-  }}
-  {P}_law_at(best, theta, u);
+  r = {P}_leaf_nearest(lf, t);
+  if (r < 0) r = {P}_leaf_nearest({n_leaves - 1}, t);
+  {P}_law_at(r < 0 ? 0 : r, t, u);
   return -1;
 }}
 """

@@ -4,10 +4,12 @@ for timing.
     driver THETA_FILE OUT_FILE [REPEAT]
 
 THETA_FILE holds n x N_THETA doubles (raw, native order); OUT_FILE receives, per point, the
-region (as a double) and the N_U entries of u.  With REPEAT > 0 it also times every call
-(``clock_gettime``, its own overhead subtracted) over REPEAT passes and prints the
-``median_ns p99_ns`` of the pass with the lowest median on stdout (the machine's load
-changes between passes; the quietest pass is the code's own speed).
+region (as a double) and the N_U entries of u (and, in a counting build, the half-space rows
+the call tested).  With REPEAT > 0 it also times every call (``clock_gettime``, its own
+overhead subtracted) over REPEAT passes and prints the ``median_ns p99_ns`` of the pass with
+the lowest median (the machine's load changes between passes; the quietest pass is the code's
+own speed) and ``max_ns``, the slowest point's fastest pass (its own path, without the
+interrupts a pass meets).
 """
 
 from __future__ import annotations
@@ -28,6 +30,12 @@ def source(prefix: str) -> str:
 #include <stdlib.h>
 #include <time.h>
 #include "{P}.h"
+#ifdef HARNESS_COUNT
+long harness_rows = 0;
+#define N_OUT ({P}_N_U + 2)
+#else
+#define N_OUT ({P}_N_U + 1)
+#endif
 
 static double now_ns(void)
 {{
@@ -46,7 +54,7 @@ int main(int argc, char **argv)
 {{
   FILE *f;
   long n, k, j, rep, best = 0, repeat = argc > 3 ? atol(argv[3]) : 0;
-  double *theta, *out, *times, t0, overhead;
+  double *theta, *out, *times, *fastest, t0, overhead, slowest = 0;
   {P}_real th[{P}_N_THETA], u[{P}_N_U];
   volatile double sink = 0;
   if (argc < 3) return 2;
@@ -56,18 +64,25 @@ int main(int argc, char **argv)
   n = ftell(f) / (long)(sizeof(double) * {P}_N_THETA);
   fseek(f, 0, SEEK_SET);
   theta = malloc(sizeof(double) * (size_t)(n * {P}_N_THETA + 1));
-  out = malloc(sizeof(double) * (size_t)(n * ({P}_N_U + 1) + 1));
+  out = malloc(sizeof(double) * (size_t)(n * N_OUT + 1));
   times = malloc(sizeof(double) * (size_t)(n * (repeat > 0 ? repeat : 1) + 1));
-  if (!theta || !out || !times || fread(theta, sizeof(double), (size_t)(n * {P}_N_THETA), f)
+  fastest = malloc(sizeof(double) * (size_t)(n + 1));
+  if (!theta || !out || !times || !fastest || fread(theta, sizeof(double), (size_t)(n * {P}_N_THETA), f)
       != (size_t)(n * {P}_N_THETA)) return 4;
   fclose(f);
   for (k = 0; k < n; ++k) {{
     for (j = 0; j < {P}_N_THETA; ++j) th[j] = ({P}_real)theta[k * {P}_N_THETA + j];
-    out[k * ({P}_N_U + 1)] = (double){P}_evaluate(th, u);
-    for (j = 0; j < {P}_N_U; ++j) out[k * ({P}_N_U + 1) + 1 + j] = (double)u[j];
+#ifdef HARNESS_COUNT
+    harness_rows = 0;
+#endif
+    out[k * N_OUT] = (double){P}_evaluate(th, u);
+    for (j = 0; j < {P}_N_U; ++j) out[k * N_OUT + 1 + j] = (double)u[j];
+#ifdef HARNESS_COUNT
+    out[k * N_OUT + {P}_N_U + 1] = (double)harness_rows;
+#endif
   }}
   f = fopen(argv[2], "wb");
-  if (!f || fwrite(out, sizeof(double), (size_t)(n * ({P}_N_U + 1)), f) != (size_t)(n * ({P}_N_U + 1)))
+  if (!f || fwrite(out, sizeof(double), (size_t)(n * N_OUT), f) != (size_t)(n * N_OUT))
     return 5;
   fclose(f);
   if (repeat > 0) {{
@@ -81,12 +96,15 @@ int main(int argc, char **argv)
         t0 = now_ns();
         sink += {P}_evaluate(th, u);
         pass[k] = now_ns() - t0 - overhead;
+        if (rep == 0 || pass[k] < fastest[k]) fastest[k] = pass[k];
       }}
       qsort(pass, (size_t)n, sizeof(double), cmp);
       if (rep == 0 || pass[n / 2] < times[best * n + n / 2]) best = rep;
     }}
-    printf("%.1f %.1f\\n", times[best * n + n / 2], times[best * n + (long)(0.99 * (double)n)]);
+    for (k = 0; k < n; ++k) if (fastest[k] > slowest) slowest = fastest[k];
+    printf("%.1f %.1f %.1f\\n", times[best * n + n / 2], times[best * n + (long)(0.99 * (double)n)], slowest);
   }}
+  free(fastest);
   free(theta);
   free(out);
   free(times);
@@ -96,21 +114,28 @@ int main(int argc, char **argv)
 
 
 def build(prefix: str, law_source: str | Path, folder: str | Path, *, sanitize: bool = False,
-          name: str | None = None) -> Path:
-    """Compile the driver with the generated law in ``folder`` (its header beside the source)."""
+          name: str | None = None, count: bool = False) -> Path:
+    """Compile the driver with the generated law in ``folder`` (its header beside the source);
+    ``count``: the instrumented build, which also reports the rows each call tested."""
     from controllers.codegen.build import SANITIZE, STRICT
 
     folder = Path(folder)
     driver = folder / f"{prefix}_driver.c"
     driver.write_text(source(prefix))
-    exe = folder / (name or f"{prefix}_driver{'_asan' if sanitize else ''}")
+    exe = folder / (name or f"{prefix}_driver{'_asan' if sanitize else ''}{'_count' if count else ''}")
     flags = STRICT + (SANITIZE if sanitize else ())
-    return compile_c([driver, law_source], exe, shared=False, flags=flags, extra=(f"-I{folder}",))
+    extra: tuple[str, ...] = (f"-I{folder}",)
+    if count:
+        hook = folder / "harness_count.h"
+        hook.write_text(f"extern long harness_rows;\n#define {prefix}_COUNT_ROW() (++harness_rows)\n")
+        extra += ("-DHARNESS_COUNT", "-include", str(hook))
+    return compile_c([driver, law_source], exe, shared=False, flags=flags, extra=extra)
 
 
 def run(exe: str | Path, thetas: np.ndarray, n_u: int, folder: str | Path, repeat: int = 0,
-        env: dict | None = None):
-    """(regions, u, timing or None, stderr) of the driver over ``thetas``."""
+        env: dict | None = None, count: bool = False):
+    """(regions, u, timing or None, stderr) of the driver over ``thetas``; timing is (median_ns,
+    p99_ns, max_ns); with ``count`` (a counting build) also the rows each call tested, last."""
     import subprocess
 
     folder = Path(folder)
@@ -120,6 +145,8 @@ def run(exe: str | Path, thetas: np.ndarray, n_u: int, folder: str | Path, repea
                           env=env, timeout=600)
     if proc.returncode != 0:
         raise CompilerError(f"{exe} exited {proc.returncode}: {proc.stderr[-3000:]}")
-    res = np.fromfile(out, dtype=np.float64).reshape(-1, n_u + 1)
+    res = np.fromfile(out, dtype=np.float64).reshape(-1, n_u + 1 + bool(count))
     timing = tuple(float(v) for v in proc.stdout.split()) if repeat else None
+    if count:
+        return res[:, 0].astype(int), res[:, 1:-1], timing, proc.stderr, res[:, -1].astype(int)
     return res[:, 0].astype(int), res[:, 1:], timing, proc.stderr

@@ -28,7 +28,7 @@ from numba import njit
 from controllers import artifact
 from controllers.errors import ArtifactError
 from controllers.mpqp import cells, dense_lp
-from controllers.tolerances import BOX_TOL, ROW_TOL
+from controllers.tolerances import ROW_TOL
 
 log = logging.getLogger(__name__)
 
@@ -99,23 +99,54 @@ def _leaf_hit(theta, f, g, tol, lf, leaf, items, starts, item_rows, rows, even, 
 
 
 @njit(cache=True)
-def _walk(theta, f, g, tol):  # pragma: no cover
+def _walk_leaf(theta, f, g, tol, even, odd):  # pragma: no cover
+    """(region holding theta or -1, the leaf searched last)."""
     p, n_nodes, n_leaves, n_items, n_regions = g[0], g[2], g[3], g[4], g[5]
     child, leaf, items = _HEADER, _HEADER + 2 * n_nodes, _HEADER + 2 * n_nodes + 2 * n_leaves
     starts = items + n_items + n_regions + 1
     item_rows = starts + n_items + 1
     rows = n_nodes * (p + 1)
-    even = np.empty((p + 1) // 2)
-    odd = np.empty((p + 1) // 2)
     # the last leaf holds the regions tested before the walk (those that hold most of the box)
     r = _leaf_hit(theta, f, g, tol, n_leaves - 1, leaf, items, starts, item_rows, rows, even, odd)
     if r >= 0:
-        return r
+        return r, n_leaves - 1
     node = 0
     while node >= 0:
         left = _slack(f, node * (p + 1), theta, even, odd) <= 0.0
         node = g[child + 2 * node] if left else g[child + 2 * node + 1]
-    return _leaf_hit(theta, f, g, tol, -node - 1, leaf, items, starts, item_rows, rows, even, odd)
+    lf = -node - 1
+    return _leaf_hit(theta, f, g, tol, lf, leaf, items, starts, item_rows, rows, even, odd), lf
+
+
+@njit(cache=True)
+def _walk(theta, f, g, tol):  # pragma: no cover
+    p = g[0]
+    even = np.empty((p + 1) // 2)
+    odd = np.empty((p + 1) // 2)
+    return _walk_leaf(theta, f, g, tol, even, odd)[0]
+
+
+@njit(cache=True)
+def _leaf_nearest(theta, f, g, lf, even, odd):  # pragma: no cover
+    """The region of leaf ``lf`` whose kept rows theta violates least (the first of equal ones;
+    -1 for a leaf without regions): the bounded fallback where theta lies in no region.  theta
+    lies in the leaf's cell, which implies the other rows, so this is the region it violates
+    least."""
+    p, n_nodes, n_leaves, n_items, n_regions = g[0], g[2], g[3], g[4], g[5]
+    leaf, items = _HEADER + 2 * n_nodes, _HEADER + 2 * n_nodes + 2 * n_leaves
+    starts = items + n_items + n_regions + 1
+    item_rows = starts + n_items + 1
+    rows = n_nodes * (p + 1)
+    best, least = -1, np.inf
+    for k in range(g[leaf + 2 * lf], g[leaf + 2 * lf + 1]):
+        worst = -np.inf
+        for j in range(g[starts + k], g[starts + k + 1]):
+            v = _slack(f, rows + g[item_rows + j] * (p + 1), theta, even, odd)
+            if v > worst:
+                worst = v
+        if best < 0 or worst < least:
+            best, least = g[items + k], worst
+    return best
 
 
 @njit(cache=True)
@@ -133,21 +164,37 @@ def _first_move(theta, law, r):  # pragma: no cover
 
 @njit(cache=True)
 def _evaluate(theta, f, g, tol, out):  # pragma: no cover
+    """The region holding theta clamped into the box (>= 0) and its first move in ``out``; where
+    no region holds it, -2 - r with ``out`` the law of r, the nearest region of the leaf the walk
+    reached; -1 with ``out`` = 0 for NaN or inf."""
     p, m, n_nodes, n_regions, n_rows = g[0], g[1], g[2], g[5], g[6]
     law = (n_nodes + n_rows) * (p + 1)
     box = law + n_regions * m * (p + 1)
+    t = np.empty(p)
     for i in range(p):
-        if not (f[box + i] - BOX_TOL <= theta[i] <= f[box + p + i] + BOX_TOL):  # also False for NaN
-            return -2
-    r = _walk(theta, f, g, tol)
-    if r >= 0:
-        for j in range(m):
-            base = law + (r * m + j) * (p + 1)
-            s = f[base + p]
-            for i in range(p):
-                s += f[base + i] * theta[i]
-            out[j] = s
-    return r
+        v = theta[i]
+        if not (v - v == 0.0):  # NaN or inf
+            for j in range(m):
+                out[j] = 0.0
+            return -1
+        lo, hi = f[box + i], f[box + p + i]
+        t[i] = lo if v < lo else (hi if v > hi else v)
+    even = np.empty((p + 1) // 2)
+    odd = np.empty((p + 1) // 2)
+    r, lf = _walk_leaf(t, f, g, tol, even, odd)
+    code = r
+    if r < 0:
+        r = _leaf_nearest(t, f, g, lf, even, odd)
+        if r < 0:  # an empty leaf: the regions tested before the walk
+            r = max(_leaf_nearest(t, f, g, g[3] - 1, even, odd), 0)
+        code = -2 - r
+    for j in range(m):
+        base = law + (r * m + j) * (p + 1)
+        s = f[base + p]
+        for i in range(p):
+            s += f[base + i] * t[i]
+        out[j] = s
+    return code
 
 
 class SearchTree:
@@ -161,6 +208,7 @@ class SearchTree:
         self.region_ab, self.offsets, self.law = region_ab, offsets, law
         self.stats = stats
         self._out = np.empty(law.shape[1])
+        self.fallback = -1  #: the region whose law the last evaluation outside every region gave
         p = node_ab.shape[1] - 1
         self.box = np.array([[-np.inf] * p, [np.inf] * p]) if box is None else np.ascontiguousarray(box)
         if item_start is None:  # every row of every leaf item (see cells.leaf_rows for fewer)
@@ -190,10 +238,15 @@ class SearchTree:
         return _first_move(np.ascontiguousarray(theta, dtype=float), self.law, int(region))
 
     def evaluate(self, theta: np.ndarray) -> tuple[int, np.ndarray]:
-        """(region, first m entries of U*) at theta; region -1 in no region, -2 outside the box
-        (u is then stale)."""
+        """(region, first m entries of U*) at theta clamped into the box (O(p)).  Where no region
+        holds it: region -1 and the law of the nearest region of the leaf the walk reached
+        (:attr:`fallback` says which), a bounded search (see :meth:`worst_case`); -1 with u = 0
+        for NaN or inf (``fallback`` -1)."""
         r = _evaluate(theta, self._reals, self._ints, TOL, self._out)
-        return r, self._out
+        if r >= 0:
+            return r, self._out
+        self.fallback = -2 - r if r <= -2 else -1
+        return -1, self._out
 
     # --- construction and storage -------------------------------------------------------
     def leaf_rows(self) -> tuple[np.ndarray, np.ndarray]:

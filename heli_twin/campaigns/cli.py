@@ -28,6 +28,10 @@ def add_parser(sub) -> None:
     p.add_argument("--scenarios", default=None, help="robustness: comma-separated scenarios (default all)")
     p.add_argument("--controllers", default=None,
                    help="robustness: comma-separated controllers (default empc,pid,lqr,mpc)")
+    p.add_argument("--spreads", default=None,
+                   help="robustness: how far the sampled rigs lie from nominal: wide (default; masses "
+                        "+-10 %%, lengths +-2 %%, K_f +-10 %%, lag 0-0.15 s) or realistic (what a careful "
+                        "lab's calibration leaves: +-1 %%, +-0.5 %%, +-5 %%, 0.05-0.15 s)")
     p.add_argument("--limit", type=float, default=None, help="design: seconds a law's solve may take")
     p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
 
@@ -48,8 +52,11 @@ def options(args) -> dict:
             opts["scenarios"] = [s.strip() for s in args.scenarios.split(",") if s.strip()]
         if args.controllers:
             opts["controllers"] = [s.strip() for s in args.controllers.split(",") if s.strip()]
-    elif args.scenarios or args.controllers:
-        raise InvalidInputError("--scenarios and --controllers are options of the robustness campaign")
+        if args.spreads is not None:
+            opts["spreads"] = args.spreads
+    elif args.scenarios or args.controllers or args.spreads:
+        raise InvalidInputError("--scenarios, --controllers and --spreads are options of the robustness "
+                                "campaign")
     if args.limit is not None:
         if args.campaign != "design":
             raise InvalidInputError("--limit is an option of the design campaign")

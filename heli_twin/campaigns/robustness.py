@@ -22,10 +22,22 @@ from heli_twin.campaigns.base import (
     run_figures,
 )
 
-MASS_SPREAD = 0.10  #: m_f, m_b, m_w each within +-10 % of nominal
-LENGTH_SPREAD = 0.02  #: l_a, l_w, l_h each within +-2 %
-KF_SPREAD = 0.10  #: thrust constant K_f within +-10 %
-LAG_RANGE_S = (0.0, 0.15)  #: thrust lag time constant [s]
+
+@dataclasses.dataclass(frozen=True)
+class Spreads:
+    """How far a sampled rig's parameters lie from nominal (relative spreads, uniform)."""
+
+    mass: float  #: m_f, m_b, m_w each within +-mass of nominal
+    length: float  #: l_a, l_w, l_h each within +-length
+    k_f: float  #: thrust constant K_f within +-k_f
+    lag_s: tuple[float, float]  #: thrust lag time constant [s], uniform in this range
+
+
+#: ``wide``: a rig nobody weighed (the default); ``realistic``: what a careful lab's
+#: calibration leaves (parts weighed to 1 %, arms measured to 0.5 %, K_f to 5 %, lag 50-150 ms)
+SPREADS = {"wide": Spreads(mass=0.10, length=0.02, k_f=0.10, lag_s=(0.0, 0.15)),
+           "realistic": Spreads(mass=0.01, length=0.005, k_f=0.05, lag_s=(0.05, 0.15))}
+DEFAULT_SPREADS = "wide"
 ENCODER_COUNTS = ((1024, 2048, 4096), (1024, 2048, 4096), (2048, 4096, 8192))  #: counts/rev choices
 NOISE_RANGE_DEG = (0.0, 0.05)  #: white noise on each angle, standard deviation [deg]
 X0_TRAVEL_DEG = 10.0  #: initial travel within +-10 deg of the scenario's
@@ -38,17 +50,18 @@ SAMPLED = ["m_f_kg", "m_b_kg", "m_w_kg", "l_a_m", "l_w_m", "l_h_m", "k_f_n_per_v
 CONTROLLERS = ("empc", "pid", "lqr", "mpc")
 
 
-def sample(seed: int, case: int, nominal) -> dict:
-    """The sampled parameters of case ``case`` (from (seed, case) alone)."""
+def sample(seed: int, case: int, nominal, spreads: str = DEFAULT_SPREADS) -> dict:
+    """The sampled parameters of case ``case`` (from (seed, case) and the spreads' name alone)."""
     rng = np.random.default_rng([int(seed), int(case)])
+    sp = SPREADS[spreads]
 
     def scale(spread):
         return float(rng.uniform(1.0 - spread, 1.0 + spread))
 
-    out = {"m_f_kg": nominal.m_f * scale(MASS_SPREAD), "m_b_kg": nominal.m_b * scale(MASS_SPREAD),
-           "m_w_kg": nominal.m_w * scale(MASS_SPREAD), "l_a_m": nominal.l_a * scale(LENGTH_SPREAD),
-           "l_w_m": nominal.l_w * scale(LENGTH_SPREAD), "l_h_m": nominal.l_h * scale(LENGTH_SPREAD),
-           "k_f_n_per_v": nominal.k_f * scale(KF_SPREAD), "motor_tau_s": float(rng.uniform(*LAG_RANGE_S))}
+    out = {"m_f_kg": nominal.m_f * scale(sp.mass), "m_b_kg": nominal.m_b * scale(sp.mass),
+           "m_w_kg": nominal.m_w * scale(sp.mass), "l_a_m": nominal.l_a * scale(sp.length),
+           "l_w_m": nominal.l_w * scale(sp.length), "l_h_m": nominal.l_h * scale(sp.length),
+           "k_f_n_per_v": nominal.k_f * scale(sp.k_f), "motor_tau_s": float(rng.uniform(*sp.lag_s))}
     for name, choices in zip(("elevation", "pitch", "travel"), ENCODER_COUNTS):
         out[f"encoder_{name}_counts"] = int(rng.choice(choices))
     out.update(sensor_noise_deg=float(rng.uniform(*NOISE_RANGE_DEG)), noise_seed=int(rng.integers(2 ** 31)),
@@ -87,7 +100,7 @@ class RobustnessCampaign:
     columns = KEY_COLUMNS + SAMPLED + RUN_COLUMNS
 
     def __init__(self, cases: int = 100, seed: int = 0, profile: str = "lab", scenarios=None,
-                 controllers=None, duration_s: float | None = None) -> None:
+                 controllers=None, duration_s: float | None = None, spreads: str = DEFAULT_SPREADS) -> None:
         from heli_twin import baselines
         from heli_twin import scenarios as registry
         from heli_twin.params import PROFILES
@@ -103,10 +116,12 @@ class RobustnessCampaign:
             registry.get(s)
         for c in controllers:
             baselines.CONTROLLERS.get(c)
+        if spreads not in SPREADS:
+            raise InvalidInputError(f"unknown spreads {spreads!r}; choose one of {', '.join(SPREADS)}")
         if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
             raise InvalidInputError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
         self.options = {"cases": cases, "seed": seed, "profile": profile, "scenarios": scenarios,
-                        "controllers": controllers, "duration_s": duration_s}
+                        "controllers": controllers, "duration_s": duration_s, "spreads": spreads}
 
     @property
     def nominal(self):
@@ -116,7 +131,8 @@ class RobustnessCampaign:
 
     def cases(self) -> list[dict]:
         o, nominal = self.options, self.nominal
-        return [{"case": i, "seed": o["seed"], **sample(o["seed"], i, nominal)} for i in range(o["cases"])]
+        return [{"case": i, "seed": o["seed"], **sample(o["seed"], i, nominal, o["spreads"])}
+                for i in range(o["cases"])]
 
     def prepare(self) -> None:
         """Solve every explicit law of the nominal design once, into the shared cache."""
@@ -178,8 +194,9 @@ class RobustnessCampaign:
         invalid = sorted({r["case"] for r in rows if r["status"] == "invalid_plant"})
         return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
                 "invalid_plant_cases": len(invalid),
-                "ranges": {"mass": MASS_SPREAD, "length": LENGTH_SPREAD, "k_f": KF_SPREAD,
-                           "lag_s": LAG_RANGE_S, "encoder_counts": ENCODER_COUNTS,
+                "spreads": self.options["spreads"],
+                "ranges": {**dataclasses.asdict(SPREADS[self.options["spreads"]]),
+                           "encoder_counts": ENCODER_COUNTS,
                            "noise_deg": NOISE_RANGE_DEG,
                            "x0_travel_deg": X0_TRAVEL_DEG, "x0_elevation_deg": X0_ELEVATION_DEG,
                            "push_scale": PUSH_RANGE}}

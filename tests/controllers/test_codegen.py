@@ -168,3 +168,29 @@ def test_law_sharing_groups_equal_first_moves(track_empc):
     assert law.laws.shape[0] < len(sol)  # some regions share a first move
     full = np.concatenate([sol.F[:, :2, :], sol.g[:, :2, None]], axis=2)
     np.testing.assert_allclose(law.laws[law.law_of], full, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["reg", "track"])
+def test_static_worst_case_bounds_the_rows_the_code_tests(built, name):
+    """The instrumented build counts the half-space rows of each call: none exceeds the header's
+    static bound, at random points in and beyond the box, on facets and in no region."""
+    from controllers.codegen.worst_case import worst_case
+
+    ctrl, law, libs, folder = built[name]
+    src = libs["double"][1]
+    bound = worst_case(ctrl.tree, law)
+    assert f"#define {src.stem}_WORST_ROWS {bound['rows']} " in src.with_suffix(".h").read_text()
+    exe = harness.build(src.stem, src, folder, count=True)
+    sol = ctrl.solution
+    lo, hi = sol.problem.theta_lb, sol.problem.theta_ub
+    rng = np.random.default_rng(7)
+    wide = rng.uniform(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo), size=(20_000, law.p))  # clamped
+    pts = np.vstack([_random(sol, 50_000, 3), _facet_points(sol, 1e-9), wide])
+    regions, us, _, stderr, rows = harness.run(exe, pts, law.m, folder, count=True)
+    assert stderr == "" and rows.min() >= 1
+    assert rows.max() <= bound["rows"], (rows.max(), bound)
+    assert rows.max() >= 0.2 * bound["rows"]  # the bound is of the code's own paths, not a loose cap
+    # the clamped points get the law at the box's face: the Python tree clamps alike
+    for th, r, u in zip(wide[:2000], regions[-20_000:], us[-20_000:]):
+        r_py, u_py = _python(ctrl, th)
+        assert r == max(r_py, -1) and np.abs(u - u_py).max() <= 1e-12

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from heli_twin.campaigns import engine, make
-from heli_twin.campaigns.robustness import LAG_RANGE_S, SAMPLED, sample
+from heli_twin.campaigns.robustness import SAMPLED, SPREADS, sample
 from heli_twin.params import HeliParams
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,7 +43,14 @@ def test_sampling_comes_from_seed_and_case_alone():
     lag = np.array([d["motor_tau_s"] for d in draws])
     assert 0.9 <= m_w.min() < 0.92 and 1.08 < m_w.max() <= 1.1  # +-10 %, and the range is used
     assert 0.98 <= l_a.min() and l_a.max() <= 1.02
-    assert LAG_RANGE_S[0] <= lag.min() and lag.max() <= LAG_RANGE_S[1]
+    assert SPREADS["wide"].lag_s[0] <= lag.min() and lag.max() <= SPREADS["wide"].lag_s[1]
+    real = [sample(0, i, lab, "realistic") for i in range(400)]
+    m_f = np.array([d["m_f_kg"] for d in real]) / lab.m_f
+    k_f = np.array([d["k_f_n_per_v"] for d in real]) / lab.k_f
+    lag = np.array([d["motor_tau_s"] for d in real])
+    assert 0.99 <= m_f.min() < 0.992 and 1.008 < m_f.max() <= 1.01  # +-1 %
+    assert 0.95 <= k_f.min() < 0.96 and 1.04 < k_f.max() <= 1.05  # +-5 %
+    assert 0.05 <= lag.min() < 0.06 and 0.14 < lag.max() <= 0.15
 
 
 def test_one_and_two_workers_write_identical_rows_and_resume_runs_the_rest(tmp_path):
