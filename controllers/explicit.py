@@ -49,6 +49,8 @@ class ExplicitMPC(MPCLaw):
         self.solution, self.from_cache = self._load_or_solve(progress)
         #: the search tree (built or loaded now for search="tree"; see :meth:`use_tree`)
         self.tree: SearchTree | None = self._load_or_build_tree() if search == "tree" else None
+        if self.tree is not None:  # load the compiled kernel now, not inside the loop's first call
+            self.tree.evaluate(0.5 * (self.theta_box[0] + self.theta_box[1]))
         self.offline_time_s = time.perf_counter() - t0
         self.outside_count = 0
         self._warned = False

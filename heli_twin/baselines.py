@@ -80,20 +80,23 @@ class MPCDesign:
     terminal_cost: str = "lqr"  #: "lqr" (Riccati of the error system) or "q" (the paper's P = Q)
     offset_free: bool = True  #: disturbance model, Kalman filter and target calculation
     lag: bool = True  #: the thrust lag in the design model when the rig has one
-    #: exact-penalty slack on the state bounds (so the law has a region at every theta of its box)
-    soft_states: bool = True
+    #: exact-penalty slack on the state bounds (so the law has a region at every theta of its box;
+    #: off by default: with the paper's rate bounds the soft tracking law passes 43 000 regions)
+    soft_states: bool = False
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
     ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
     #: instants inside the applied hold where the pitch bound holds too (offset-free laws; 0: only
-    #: at the samples, as the paper); see heli_twin.mpc_problems
-    intersample: int = 3
+    #: at the samples, as the paper, with the pitch bound tightened instead); see
+    #: heli_twin.mpc_problems
+    intersample: int = 0
     #: bound the voltage the motors get (V_op + u, with the compensation's correction) by +-v_max,
     #: not u by +-24 V (offset-free laws)
     motor_volts: bool = True
     #: the paper's bounds on all six states; off (offset-free laws): elevation and pitch only, the
-    #: rig's stops (travel's 360 deg and the rates' 45 deg/s stay as the law's parameter box)
-    paper_state_bounds: bool = False
+    #: rig's stops (travel's 360 deg and the rates' 45 deg/s stay as the law's parameter box).
+    #: On: without the rate bounds the 0.5 s holds swing pitch into the stops on perturbed rigs
+    paper_state_bounds: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):

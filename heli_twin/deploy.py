@@ -143,7 +143,8 @@ def _volts(P: str, compensate: bool) -> str:
 
 
 def _observer_theta(P: str, layout, n_state: int) -> str:
-    """C statements filling theta from the estimate c->a, u(k-1), the reference and clip(d^)."""
+    """C statements filling theta from the estimate c->a, u(k-1), the reference and d^, clamped
+    into the law's box."""
     parts, off = [], 0
     for name, size in layout:
         if name == "x":
@@ -153,17 +154,23 @@ def _observer_theta(P: str, layout, n_state: int) -> str:
         elif name == "ref":
             parts.append(f"theta[{off}] = ref[0];\n    theta[{off + 1}] = ref[2];")
         elif name == "d":
-            parts.append(f"""for (i = 0; i < {size}; ++i) {{
-      const {P}_real d = c->a[{n_state} + i];
-      theta[{off} + i] = d < {P}_d_lo[i] ? {P}_d_lo[i] : (d > {P}_d_hi[i] ? {P}_d_hi[i] : d);
-    }}""")
+            parts.append(f"for (i = 0; i < {size}; ++i) theta[{off} + i] = c->a[{n_state} + i];")
         off += size
-    return "\n    ".join(parts)
+    return "\n    ".join(parts + [_clamp_theta(P)])
+
+
+def _clamp_theta(P: str) -> str:
+    """C statements: theta clamped into the law's box, as the Python law reads it (the law and
+    u = Cu_z theta + v see the same theta)."""
+    return f"""for (i = 0; i < {P}_N_THETA; ++i) {{
+      theta[i] = theta[i] < {P}_box_lo[i] ? {P}_box_lo[i] : (theta[i] > {P}_box_hi[i] ? {P}_box_hi[i] : theta[i]);
+    }}"""
 
 
 def _observer_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float) -> tuple[str, str]:
     """The step of an offset-free law: the Kalman filter at every sample, the law every
-    CTRL_EVERY samples on theta = [x^, (u(k-1)), (eps_ref, lambda_ref), clip(d^)], u = Cu_z theta + v."""
+    CTRL_EVERY samples on theta = [x^, (u(k-1)), (eps_ref, lambda_ref), d^] clamped into the box,
+    u = Cu_z theta + v."""
     return (_observer_header(prefix, params, ctrl, v_op),
             _observer_source(prefix, real, ctrl, getattr(ctrl, "input_map", None) is not None))
 
@@ -221,7 +228,6 @@ def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
 
     obs = ctrl.observer
     na = obs.n + obs.nd
-    lo, hi = ctrl._d_box
     theta = _observer_theta(P, ctrl.layout, obs.n)
     cu = np.asarray(ctrl.spec.Cu_z)
     return f"""
@@ -232,8 +238,6 @@ def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
 {_array(f"{P}_gamma", f"{P}_real", obs.Gamma.ravel(), real)}
 {_array(f"{P}_gain", f"{P}_real", obs.L.ravel(), real)}
 {_array(f"{P}_cu", f"{P}_real", cu.ravel(), real)}
-{_array(f"{P}_d_lo", f"{P}_real", lo, real)}
-{_array(f"{P}_d_hi", f"{P}_real", hi, real)}
 
 void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
 {{
@@ -297,7 +301,9 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
     if tracking:
         theta += ("\n    theta[6] = c->u[0];\n    theta[7] = c->u[1];"
                   "\n    for (i = 0; i < 3; ++i) theta[8 + i] = ref[i];")
-    apply = ("c->u[0] += du[0]; c->u[1] += du[1];" if tracking else "c->u[0] = du[0]; c->u[1] = du[1];")
+    theta += "\n    " + _clamp_theta(P)
+    apply = ("c->u[0] = theta[6] + du[0]; c->u[1] = theta[7] + du[1];" if tracking
+             else "c->u[0] = du[0]; c->u[1] = du[1];")
     from heli_twin.compensation import MAX_PITCH_RAD
 
     source = f"""

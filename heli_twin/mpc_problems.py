@@ -51,7 +51,11 @@ __all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_sp
 DISTURBANCE_BOUND = np.array([2.0, 2.0, 0.5])
 TRACKED = (0, 2)  #: the outputs with set points: eps and lambda
 LAG_BOUND = U_BOUND  #: |V_f|, |V_b| box of the lag states in theta [V]
-PITCH_MARGIN = math.radians(2.0)  #: the design's pitch bound inside the rig's stops [rad]
+#: the design's pitch bound inside the rig's stops [rad]: the bound holds at the samples, and
+#: between them, under a 0.5 s hold, pitch swings further; 9 deg (the lab's 32 deg stops: 23 deg)
+#: kept pitch 0.5 deg inside the stops in the tracking runs of rigs within the realistic spreads
+#: (2 deg: 13 of 16 touched the stops)
+PITCH_MARGIN = math.radians(9.0)
 #: the states kept within their bounds between the samples too: elevation and pitch
 INTERSAMPLE_STATES = (1,)
 #: ... over the hold of the move the law applies (the next samples re-plan the later holds)
@@ -215,9 +219,10 @@ class ObserverTuning:
 #: innovation is a constant offset that a fast disturbance estimate integrates into a limit
 #: cycle of +-1 deg and more at Ts = 0.5 s); measured on the lab twin, a filter 20x slower in
 #: the rates and 300x in the disturbances holds regulation at rest within 0.3 deg and the ADS
-#: within 2.1 deg.
+#: within 2.1 deg; the elevation disturbance's walk 10x faster than the others' (0.03) follows
+#: the ADS swing (0.05 Hz) to 0.9-1.7 deg on rigs within the realistic spreads (0.003: 1.9-2.3).
 TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
-          "encoders": ObserverTuning(0.01, [0.003, 0.003, 0.003], 1e-4)}
+          "encoders": ObserverTuning(0.01, [0.03, 0.003, 0.003], 1e-4)}
 
 
 def observer(params: HeliParams, *, block: int, lag: bool = False):

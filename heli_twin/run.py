@@ -325,6 +325,9 @@ def _export(args) -> int:
     print(f"{st['regions']} regions, {st['laws']} distinct laws, tree {st['nodes']} nodes (depth "
           f"{st['depth']}), {st['data_bytes']:,d} bytes of {st['real']} data; compile with: "
           f"cc -std=c99 -O2 -c {ex.source}")
+    wc = st["worst_case"]
+    print(f"worst case of one evaluation (static bound, also in the header): {wc['rows']} half-space rows "
+          f"(tree depth {wc['depth']}), {wc['flops']:,d} flops, about {wc['bytes']:,d} bytes of tables read")
     return 0
 
 
