@@ -163,7 +163,8 @@ def _clamp_theta(P: str) -> str:
     """C statements: theta clamped into the law's box, as the Python law reads it (the law and
     u = Cu_z theta + v see the same theta)."""
     return f"""for (i = 0; i < {P}_N_THETA; ++i) {{
-      theta[i] = theta[i] < {P}_box_lo[i] ? {P}_box_lo[i] : (theta[i] > {P}_box_hi[i] ? {P}_box_hi[i] : theta[i]);
+      const {P}_real v = theta[i];
+      theta[i] = v < {P}_box_lo[i] ? {P}_box_lo[i] : (v > {P}_box_hi[i] ? {P}_box_hi[i] : v);
     }}"""
 
 

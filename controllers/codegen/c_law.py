@@ -239,7 +239,6 @@ static void {P}_law_at(int r, const {P}_real *theta, {P}_real *u)
 
 def _rows_code(P: str, p: int, real: str = "double") -> str:
     """Half-space tests: a row's slack (:func:`_slack_code`) and a node's turn."""
-    p1 = p + 1
     return _slack_code(P, p, real) + f"""
 static int {P}_left(const {P}_real *ab, const {P}_real *t)
 {{

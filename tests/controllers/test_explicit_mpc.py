@@ -59,9 +59,19 @@ def test_unconstrained_region_is_the_lqr_law(reg_empc):
     np.testing.assert_allclose(reg_empc(x), -K @ x, rtol=1e-8, atol=1e-10)
 
 
-def test_outside_the_feasible_set_is_flagged(reg_empc):
+def test_beyond_the_box_is_clamped_and_outside_the_feasible_set_is_flagged(reg_empc):
     reg_empc.reset()
-    x = np.radians([40.0, 0, 0, 0, 0, 0])  # beyond the 27.5 deg elevation bound
+    lo, hi = reg_empc.theta_box
+    x = np.radians([40.0, 0, 0, 0, 0, 0])  # beyond the 27.5 deg elevation bound: read at the box's face
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        u = reg_empc(x)
+    np.testing.assert_allclose(u, reg_empc(np.clip(x, lo, hi)), atol=1e-12)
+    assert reg_empc.outside_count == 0
+    # a state inside the box that no region holds (the hard bounds cannot be kept from it)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(lo, hi, size=(20_000, lo.size))
+    x = next(th for th in pts if reg_empc.tree.locate(th) < 0)
     with pytest.warns(RuntimeWarning, match="nearest region"):
         u = reg_empc(x)
     assert reg_empc.outside_count == 1 and np.all(np.isfinite(u))
