@@ -219,10 +219,11 @@ class ObserverTuning:
 #: innovation is a constant offset that a fast disturbance estimate integrates into a limit
 #: cycle of +-1 deg and more at Ts = 0.5 s); measured on the lab twin, a filter 20x slower in
 #: the rates and 300x in the disturbances holds regulation at rest within 0.3 deg and the ADS
-#: within 2.1 deg; the elevation disturbance's walk 10x faster than the others' (0.03) follows
-#: the ADS swing (0.05 Hz) to 0.9-1.7 deg on rigs within the realistic spreads (0.003: 1.9-2.3).
+#: within 2.1 deg.  An elevation walk 10x faster (0.03) follows the ADS swing to 0.9-1.7 deg on
+#: rigs within the realistic spreads (0.003: 1.9-2.3), but brings back the limit cycle: 26 of
+#: 100 regulation runs ended 2.2-3.8 deg off (measured, robustness campaign, seed 11).
 TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
-          "encoders": ObserverTuning(0.01, [0.03, 0.003, 0.003], 1e-4)}
+          "encoders": ObserverTuning(0.01, [0.003, 0.003, 0.003], 1e-4)}
 
 
 def observer(params: HeliParams, *, block: int, lag: bool = False):
