@@ -80,9 +80,10 @@ class MPCDesign:
     terminal_cost: str = "lqr"  #: "lqr" (Riccati of the error system) or "q" (the paper's P = Q)
     offset_free: bool = True  #: disturbance model, Kalman filter and target calculation
     lag: bool = True  #: the thrust lag in the design model when the rig has one
-    #: exact-penalty slack on the state bounds (so the law has a region at every theta of its box;
-    #: off by default: with the paper's rate bounds the soft tracking law passes 43 000 regions)
-    soft_states: bool = False
+    #: exact-penalty slack on the state bounds, so the law has a region at every theta of its box;
+    #: None: where the law stays small, the regulation laws (59 -> 181 regions on lab; the soft
+    #: tracking law with the paper's rate bounds passes 22 000 regions)
+    soft_states: bool | None = None
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
     ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
@@ -158,7 +159,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
     lag = design.lag and params.motor_tau_s > 0
-    opts = dict(offset_free=design.offset_free, lag=lag, soft_states=design.soft_states, ts=design.period_s)
+    soft = design.soft_states if design.soft_states is not None else not scenario.tracking
+    opts = dict(offset_free=design.offset_free, lag=lag, soft_states=soft, ts=design.period_s)
     if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
                     compensate=design.compensate, paper_state_bounds=design.paper_state_bounds)

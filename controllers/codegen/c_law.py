@@ -130,6 +130,7 @@ def generate(law: FirstMoveLaw, tree, prefix: str = "empc", real: str = "double"
         "item_start": (item_start, False), "item_rows": (item_rows, False),
         "region_ab": (np.hstack([law.A, law.b[:, None]]), True), "region_start": (law.offsets, False),
         "region_law": (law.law_of, False), "law": (law.laws, True),
+        "leaf_single": (tree.leaf_single, False),
     }
     if law.clamp:
         arrays.update(bound_ab=(law.bounds, True), bound_comp=(law.bound_comp, False),
@@ -361,6 +362,7 @@ static int {P}_locate(const {P}_real *theta, int *lf)
                                                      : (int){P}_node_child[2 * node + 1];
   }}
   *lf = -node - 1;
+  if ({P}_leaf_single[*lf] >= 0) return (int){P}_leaf_single[*lf]; /* one first move for the leaf */
   return {P}_leaf(*lf, theta);
 }}
 """

@@ -4,7 +4,8 @@
 One evaluation clamps theta into the box (2 p comparisons), tests the regions of the last
 leaf (the ones tested before the walk; each region until a row fails), walks down to a leaf
 (one row per node), tests that leaf's regions, and, where none holds theta, takes the nearest
-of that leaf's regions (their kept rows again), then evaluates one law (m rows of p + 1).  The
+of that leaf's regions (their kept rows again), then evaluates one law (m rows of p + 1).  A leaf
+of more than LEAF_SIZE regions that share one first move is not searched (its move is theirs).  The
 bound of a leaf is the sum of those counts with every region failing at its last row; the
 law's worst case is the largest over its leaves.  ``rows`` is what the instrumented build
 counts (``PREFIX_COUNT_ROW``), so a test can check the bound against the code.
@@ -48,6 +49,8 @@ def worst_case(tree, law, real: str = "double") -> dict:
     # the last leaf's regions, the walk, the leaf's regions, then their nearest (its kept rows again)
     rows = kept_leaf[last] + np.maximum(depth, 0) + 2 * kept_leaf
     rows = rows + np.where(items_leaf == 0, kept_leaf[last], 0)  # an empty leaf: the last leaf's nearest
+    single = np.asarray(tree.leaf_single) >= 0  # a leaf of one first move is not searched
+    rows = np.where(single, kept_leaf[last] + np.maximum(depth, 0), rows)
     worst = int(np.argmax(rows))
     n_rows = int(rows[worst])
     real_size = 8 if real == "double" else 4

@@ -12,7 +12,9 @@ against each region's half-spaces, so ``locate`` returns the same regions as
 the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
 cell (the box and the half-spaces on the way down) does not imply (:mod:`controllers.mpqp.cells`):
 the same answers from fewer rows, which lets leaves hold more regions (48) and the walk be
-shorter. Seeded uniform samples order each leaf's regions (most of its cell's samples first),
+shorter. A leaf of more regions that share one first move (the builder does not split those) is
+not searched: the walk returns its first region, whose move every region there gives, so the
+worst case of an evaluation is bounded by the leaves of 48 (:mod:`controllers.codegen.worst_case`). Seeded uniform samples order each leaf's regions (most of its cell's samples first),
 and the regions holding at least a tenth of them are tested before the walk, from a last leaf
 that no node reaches; the tree is built over the others.
 """
@@ -115,6 +117,9 @@ def _walk_leaf(theta, f, g, tol, even, odd):  # pragma: no cover
         left = _slack(f, node * (p + 1), theta, even, odd) <= 0.0
         node = g[child + 2 * node] if left else g[child + 2 * node + 1]
     lf = -node - 1
+    single = g[item_rows + g[7] + lf]
+    if single >= 0:  # a leaf of one first move: its regions all give that move
+        return single, lf
     return _leaf_hit(theta, f, g, tol, lf, leaf, items, starts, item_rows, rows, even, odd), lf
 
 
@@ -197,6 +202,21 @@ def _evaluate(theta, f, g, tol, out):  # pragma: no cover
     return code
 
 
+def _single_law_leaves(leaf_range: np.ndarray, leaf_items: np.ndarray, law: np.ndarray) -> np.ndarray:
+    """Per leaf: its first region where it holds more than LEAF_SIZE regions that share one first
+    move (within the builder's 1e-9 relative), else -1."""
+    out = np.full(leaf_range.shape[0], -1, dtype=np.int64)
+    flat = law.reshape(law.shape[0], -1)
+    for lf, (a, b) in enumerate(np.asarray(leaf_range, dtype=np.int64)[:-1]):  # not the last leaf
+        if b - a <= LEAF_SIZE:
+            continue
+        items = np.asarray(leaf_items[a:b], dtype=np.int64)
+        ref = flat[items[0]]
+        if np.all(np.abs(flat[items] - ref) <= 1e-9 * (1 + np.abs(ref))):
+            out[lf] = items[0]
+    return out
+
+
 class SearchTree:
     """Flat-array binary search tree over the regions of an ExplicitSolution."""
 
@@ -223,9 +243,13 @@ class SearchTree:
         self._reduced: SearchTree | None = self if reduced else None  #: see with_leaf_rows
         header = [p, law.shape[1], node_ab.shape[0], leaf_range.shape[0], leaf_items.size,
                   law.shape[0], region_ab.shape[0], item_rows.size]
+        #: per leaf, the region that stands for all of it when the leaf holds more than LEAF_SIZE
+        #: regions of one first move (the builder stops there; every region gives the same move,
+        #: so the leaf is not searched), else -1
+        self.leaf_single = _single_law_leaves(leaf_range, leaf_items, law)
         self._ints = np.ascontiguousarray(np.concatenate(
-            [header, child.ravel(), leaf_range.ravel(), leaf_items, offsets, item_start, item_rows]),
-            dtype=np.int64)
+            [header, child.ravel(), leaf_range.ravel(), leaf_items, offsets, item_start, item_rows,
+             self.leaf_single]), dtype=np.int64)
         self._reals = np.ascontiguousarray(np.concatenate(
             [node_ab.ravel(), region_ab.ravel(), law.ravel(), self.box.ravel()]), dtype=np.float64)
 
