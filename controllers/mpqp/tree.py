@@ -14,7 +14,8 @@ cell (the box and the half-spaces on the way down) does not imply (:mod:`control
 the same answers from fewer rows, which lets leaves hold more regions (48) and the walk be
 shorter. A leaf of more regions that share one first move (the builder does not split those) is
 not searched: the walk returns its first region, whose move every region there gives, so the
-worst case of an evaluation is bounded by the leaves of 48 (:mod:`controllers.codegen.worst_case`). Seeded uniform samples order each leaf's regions (most of its cell's samples first),
+worst case of an evaluation is bounded by the leaves of 48 (:mod:`controllers.codegen.worst_case`).
+Seeded uniform samples order each leaf's regions (most of its cell's samples first),
 and the regions holding at least a tenth of them are tested before the walk, from a last leaf
 that no node reaches; the tree is built over the others.
 """
