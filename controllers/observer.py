@@ -10,8 +10,9 @@ The filter keeps the filtered estimate a = [x^, d^] after each sample:
     a_k = Phi a_{k-1} + Gamma u_{k-1} + L y_k,   Phi = (I - L C_a) A_a,  Gamma = (I - L C_a) B_a
 
 where u_{k-1} is the input held over the last sample (the controller's zero-order hold).
-Samples are buffered and folded in at :meth:`estimate` in one product per block of the
-hold's length (``block``), which equals the sample-by-sample recursion to round-off.
+Samples are buffered and folded in one product per batch (at the end of :meth:`observe_many`,
+at :meth:`estimate`, or when a hold's length ``block`` of them is buffered), which equals the
+sample-by-sample recursion to round-off.
 """
 
 from __future__ import annotations
@@ -115,6 +116,9 @@ class KalmanObserver:
             self._buf[self._count:self._count + take] = ys[start:start + take]
             self._count += take
             start += take
+        # fold the held samples in now, as a filter running at every sample would have: the law's
+        # call then folds only its own sample
+        self._fold()
 
     def set_input(self, u) -> None:
         """The input applied from now on (relative to the model's operating point)."""

@@ -101,6 +101,7 @@ def test_a_failing_run_is_recorded_and_the_campaign_goes_on(tmp_path):
     (["--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
     (["--out", "{blocker}/x"], "cannot write the campaign's results"),
     (["--limit", "5"], "--limit is an option of the design campaign"),
+    (["--spreads", "narrow"], "unknown spreads 'narrow'; choose one of wide, realistic"),
 ])
 def test_bad_options_fail_before_any_work_with_one_line(tmp_path, argv, message):
     blocker = tmp_path / "file"
