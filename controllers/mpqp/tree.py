@@ -39,6 +39,7 @@ SCHEMA = "heli-twin.search-tree/4"
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
 LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
+SPLIT_SHARE = 0.9  #: a node splits when its best hyperplane leaves at most this share on one side
 FIRST_SHARE = 0.1  #: a region holding this share of the samples is tested before the walk
 MAX_FIRST = 4
 SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
@@ -477,7 +478,7 @@ class _Builder:
             li, ri = items[sides <= 0], items[sides >= 0]
             if best is None or max(li.size, ri.size) < best[0]:
                 best = (max(li.size, ri.size), a_b, li, ri)
-        if best is None or best[0] > 0.9 * items.size:
+        if best is None or best[0] > SPLIT_SHARE * items.size:
             return self._leaf(items, sidx)  # no hyperplane tried splits well enough
         _, a_b, li, ri = best
         left = self.samples[sidx] @ a_b[:p] - a_b[p] <= 0  # the walk's turn, near enough
