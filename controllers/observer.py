@@ -97,7 +97,7 @@ class KalmanObserver:
 
     def observe_many(self, ys) -> None:
         """Samples ``ys`` (k rows, oldest first; all outputs or the ``outputs`` columns): the same
-        as k calls of :meth:`observe`, with the rows copied into the block buffer at once."""
+        as k calls of :meth:`observe` (to round-off), folded in at once."""
         ys = np.asarray(ys, dtype=float)
         if ys.ndim != 2:
             raise ShapeError(f"observe_many takes a k x outputs array, got shape {ys.shape}")

@@ -140,5 +140,6 @@ def test_observe_many_equals_observe():
     for y in ys[3:]:
         obs[0].observe(y)
     obs[1].observe_many(ys[3:])
+    # observe_many folds its samples in as they arrive, observe by blocks: the same to round-off
     for a, b in zip(obs[0].estimate(), obs[1].estimate()):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-14)
