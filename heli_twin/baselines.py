@@ -81,8 +81,7 @@ class MPCDesign:
     offset_free: bool = True  #: disturbance model, Kalman filter and target calculation
     lag: bool = True  #: the thrust lag in the design model when the rig has one
     #: exact-penalty slack on the state bounds, so the law has a region at every theta of its box;
-    #: None: where the law stays small, the regulation laws (59 -> 181 regions on lab; the soft
-    #: tracking law with the paper's rate bounds passes 22 000 regions)
+    #: None: on (the offset-free laws; the paper's design says False)
     soft_states: bool | None = None
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
     ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
@@ -96,8 +95,9 @@ class MPCDesign:
     motor_volts: bool = True
     #: the paper's bounds on all six states; off (offset-free laws): elevation and pitch only, the
     #: rig's stops (travel's 360 deg and the rates' 45 deg/s stay as the law's parameter box).
-    #: On: without the rate bounds the 0.5 s holds swing pitch into the stops on perturbed rigs
-    paper_state_bounds: bool = True
+    #: None: the regulation laws keep the paper's (without the rate bounds a push swings pitch
+    #: into the stops), the tracking laws the stops only (soft, the law then covers its box)
+    paper_state_bounds: bool | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
@@ -159,11 +159,12 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
     lag = design.lag and params.motor_tau_s > 0
-    soft = design.soft_states if design.soft_states is not None else not scenario.tracking
+    soft = design.soft_states if design.soft_states is not None else True
+    paper = design.paper_state_bounds if design.paper_state_bounds is not None else not scenario.tracking
     opts = dict(offset_free=design.offset_free, lag=lag, soft_states=soft, ts=design.period_s)
     if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
-                    compensate=design.compensate, paper_state_bounds=design.paper_state_bounds)
+                    compensate=design.compensate, paper_state_bounds=paper)
     if design.horizon is not None:
         opts["horizon"] = design.horizon
     if scenario.tracking:
