@@ -81,7 +81,8 @@ class MPCDesign:
     offset_free: bool = True  #: disturbance model, Kalman filter and target calculation
     lag: bool = True  #: the thrust lag in the design model when the rig has one
     #: exact-penalty slack on the state bounds, so the law has a region at every theta of its box;
-    #: None: on (the offset-free laws; the paper's design says False)
+    #: None: on for the regulation laws and the stops-only tracking laws (a soft tracking law with
+    #: the paper's rate bounds passes 12 000 regions); the paper's design says False
     soft_states: bool | None = None
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
     ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
@@ -96,7 +97,8 @@ class MPCDesign:
     #: the paper's bounds on all six states; off (offset-free laws): elevation and pitch only, the
     #: rig's stops (travel's 360 deg and the rates' 45 deg/s stay as the law's parameter box).
     #: None: the regulation laws keep the paper's (without the rate bounds a push swings pitch
-    #: into the stops), the tracking laws the stops only (soft, the law then covers its box)
+    #: into the stops), the tracking laws on a rig with pitch stops bound the stops only (soft, the
+    #: law then covers its box)
     paper_state_bounds: bool | None = None
 
     def __post_init__(self) -> None:
@@ -159,8 +161,13 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     from heli_twin.mpc_problems import regulation_spec, tracking_spec
 
     lag = design.lag and params.motor_tau_s > 0
-    soft = design.soft_states if design.soft_states is not None else True
-    paper = design.paper_state_bounds if design.paper_state_bounds is not None else not scenario.tracking
+    # the defaults (None): a tracking law on a rig with pitch stops bounds the stops only, soft (its
+    # box covered); on a rig without (the paper's) the stops-only law lets pitch swing to 60 deg and
+    # the tracking run diverges, so it keeps the paper's bounds, hard; regulation laws keep the
+    # paper's bounds, soft
+    stops_only = scenario.tracking and params.pitch_limit_rad is not None
+    paper = design.paper_state_bounds if design.paper_state_bounds is not None else not stops_only
+    soft = design.soft_states if design.soft_states is not None else (not scenario.tracking or not paper)
     opts = dict(offset_free=design.offset_free, lag=lag, soft_states=soft, ts=design.period_s)
     if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
