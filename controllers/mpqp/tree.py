@@ -204,17 +204,21 @@ def _evaluate(theta, f, g, tol, out):  # pragma: no cover
     return code
 
 
+def _same_first_move(first_move: np.ndarray, items: np.ndarray) -> bool:
+    """Whether the regions ``items`` share one first move (rows of ``first_move``, within 1e-9
+    relative): the builder's reason to stop, and the walk's to skip a leaf."""
+    ref = first_move[items[0]]
+    return bool(np.all(np.abs(first_move[items] - ref) <= 1e-9 * (1 + np.abs(ref))))
+
+
 def _single_law_leaves(leaf_range: np.ndarray, leaf_items: np.ndarray, law: np.ndarray) -> np.ndarray:
     """Per leaf: its first region where it holds more than LEAF_SIZE regions that share one first
-    move (within the builder's 1e-9 relative), else -1."""
+    move, else -1."""
     out = np.full(leaf_range.shape[0], -1, dtype=np.int64)
     flat = law.reshape(law.shape[0], -1)
     for lf, (a, b) in enumerate(np.asarray(leaf_range, dtype=np.int64)[:-1]):  # not the last leaf
-        if b - a <= LEAF_SIZE:
-            continue
         items = np.asarray(leaf_items[a:b], dtype=np.int64)
-        ref = flat[items[0]]
-        if np.all(np.abs(flat[items] - ref) <= 1e-9 * (1 + np.abs(ref))):
+        if b - a > LEAF_SIZE and _same_first_move(flat, items):
             out[lf] = items[0]
     return out
 
@@ -431,8 +435,7 @@ class _Builder:
         return -len(self.leaves)
 
     def _same_law(self, items: np.ndarray) -> bool:
-        ref = self.first_move[items[0]]
-        return bool(np.all(np.abs(self.first_move[items] - ref) <= 1e-9 * (1 + np.abs(ref))))
+        return _same_first_move(self.first_move, items)
 
     def _sides(self, items: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
         """Per region of ``items``: -1 it lies in a'x <= b, +1 in a'x >= b, 0 the hyperplane cuts
