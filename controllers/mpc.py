@@ -75,87 +75,83 @@ class MPCSpec:
         return (("x", nx), ("u_prev", m), ("ref", nz - nx - m))
 
     def condense(self) -> MPQP:
+        if self.N < 1:
+            raise InvalidInputError(f"horizon N must be >= 1, got {self.N}")
+        pred = self._prediction()
+        H, F = self._cost(pred)
+        rows = _Rows()
+        self._input_rows(rows, pred)
+        self._state_rows(rows, pred)
+        self._intersample_rows(rows, pred)
+        if self.terminal is not None:
+            T, t = self.terminal
+            nz = self.Bz.shape[0]
+            rows.one_sided(T @ pred.Sv[-nz:], -T @ pred.Sz[-nz:], t, np.zeros(len(t)))
+        G, E, W, scale = rows.stacked()
+        if self.soft is not None:
+            H, F, G, W, E = self._soften(H, F, G, W, E, scale)
+        G, E, W = _prune(G, E, W)
+        return MPQP(H, F, G, W, E, self.theta_lb, self.theta_ub)
+
+    def _prediction(self) -> _Prediction:
+        """The stacked predictions z_1..z_N = Sz z0 + Sv V and z_0..z_{N-1} = S0 z0 + V0 V."""
         nz, nv, N = self.Bz.shape[0], self.Bz.shape[1], self.N
-        if N < 1:
-            raise InvalidInputError(f"horizon N must be >= 1, got {N}")
         powers = [np.eye(nz)]
         for _ in range(N):
             powers.append(self.Az @ powers[-1])
-        Sz = np.vstack(powers[1:])  # z_1..z_N
+        Sz = np.vstack(powers[1:])
         Sv = np.zeros((N * nz, N * nv))
         for k in range(1, N + 1):
             for j in range(k):
                 Sv[(k - 1) * nz:k * nz, j * nv:(j + 1) * nv] = powers[k - 1 - j] @ self.Bz
+        S0 = np.vstack([powers[0]] + powers[1:N])
+        V0 = np.vstack([np.zeros((nz, N * nv)), Sv[:(N - 1) * nz]]) if N > 1 else np.zeros((nz, N * nv))
+        return _Prediction(Sz, Sv, S0, V0, nz, nv, N)
+
+    def _cost(self, pred: _Prediction) -> tuple[np.ndarray, np.ndarray]:
+        """(H, F) of the condensed cost."""
+        nz, N = pred.nz, pred.N
         Qbar = np.zeros((N * nz, N * nz))
         for k in range(N - 1):
             Qbar[k * nz:(k + 1) * nz, k * nz:(k + 1) * nz] = self.Qz
         Qbar[(N - 1) * nz:, (N - 1) * nz:] = self.Pz
         Rbar = np.kron(np.eye(N), self.R)
-        H = 2.0 * (Sv.T @ Qbar @ Sv + Rbar)
-        F = 2.0 * Sz.T @ Qbar @ Sv
-        rows_G, rows_W, rows_E, rows_scale = [], [], [], []
-        # z_k for k = 0..N-1 as functions of (z0, V): Z_prev = S0 z0 + V0 V
-        S0 = np.vstack([powers[0]] + powers[1:N])
-        V0 = np.vstack([np.zeros((nz, N * nv)), Sv[:(N - 1) * nz]]) if N > 1 else np.zeros((nz, N * nv))
-        for k in range(N):
-            zk_z, zk_v = S0[k * nz:(k + 1) * nz], V0[k * nz:(k + 1) * nz]
-            sel = np.zeros((nv, N * nv))
-            sel[:, k * nv:(k + 1) * nv] = np.eye(nv)
-            g = self.Cu_z @ zk_v + self.Cu_v @ sel
-            e = -self.Cu_z @ zk_z
-            rows_G += [g, -g]
-            rows_E += [e, -e]
-            rows_W += [self.u_ub, -self.u_lb]
-            rows_scale += [np.zeros(2 * len(self.u_ub))]
-        for k in range(1, N + 1):
-            zk_z, zk_v = Sz[(k - 1) * nz:k * nz], Sv[(k - 1) * nz:k * nz]
-            g = self.Cx @ zk_v
-            e = -self.Cx @ zk_z
-            rows_G += [g, -g]
-            rows_E += [e, -e]
-            rows_W += [self.x_ub, -self.x_lb]
-            rows_scale += [self._soft_scale(self.x_ub), self._soft_scale(self.x_lb)]
-        rows = list(self.intersample_rows)
-        if self.intersample and not rows:
+        return 2.0 * (pred.Sv.T @ Qbar @ pred.Sv + Rbar), 2.0 * pred.Sz.T @ Qbar @ pred.Sv
+
+    def _input_rows(self, rows: _Rows, pred: _Prediction) -> None:
+        """Cu_z z_k + Cu_v v_k in [u_lb, u_ub], k = 0..N-1 (never softened)."""
+        zero = np.zeros(len(self.u_ub))
+        for k in range(pred.N):
+            zk_z, zk_v = pred.before(k)
+            rows.two_sided(self.Cu_z @ zk_v + self.Cu_v @ pred.select(k), -self.Cu_z @ zk_z,
+                           self.u_lb, self.u_ub, zero, zero)
+
+    def _state_rows(self, rows: _Rows, pred: _Prediction) -> None:
+        """Cx z_k in [x_lb, x_ub], k = 1..N."""
+        nz = pred.nz
+        for k in range(1, pred.N + 1):
+            zk_z, zk_v = pred.Sz[(k - 1) * nz:k * nz], pred.Sv[(k - 1) * nz:k * nz]
+            rows.two_sided(self.Cx @ zk_v, -self.Cx @ zk_z, self.x_lb, self.x_ub,
+                           self._soft_scale(self.x_lb), self._soft_scale(self.x_ub))
+
+    def _intersample_rows(self, rows: _Rows, pred: _Prediction) -> None:
+        """The rows ``intersample_rows`` of Cx at each sub-sample instant of the first
+        ``intersample_stages`` holds."""
+        pick = list(self.intersample_rows)
+        if self.intersample and not pick:
             raise InvalidInputError("intersample instants need intersample_rows (the rows of Cx to bound)")
+        cx = self.Cx[pick]
+        stages = pred.N if self.intersample_stages is None else min(pred.N, int(self.intersample_stages))
         for a_tau, b_tau in self.intersample:
             a_tau, b_tau = np.asarray(a_tau, dtype=float), np.asarray(b_tau, dtype=float)
             if a_tau.shape != self.Az.shape or b_tau.shape != self.Bz.shape:
                 raise InvalidInputError(f"an intersample model must have A_tau {self.Az.shape} and B_tau "
                                         f"{self.Bz.shape}, got {a_tau.shape} and {b_tau.shape}")
-            cx = self.Cx[rows]
-            stages = N if self.intersample_stages is None else min(N, int(self.intersample_stages))
             for k in range(stages):
-                zk_z, zk_v = S0[k * nz:(k + 1) * nz], V0[k * nz:(k + 1) * nz]
-                sel = np.zeros((nv, N * nv))
-                sel[:, k * nv:(k + 1) * nv] = np.eye(nv)
-                g = cx @ (a_tau @ zk_v + b_tau @ sel)
-                e = -cx @ a_tau @ zk_z
-                rows_G += [g, -g]
-                rows_E += [e, -e]
-                rows_W += [self.x_ub[rows], -self.x_lb[rows]]
-                rows_scale += [self._soft_scale(self.x_ub)[rows], self._soft_scale(self.x_lb)[rows]]
-        if self.terminal is not None:
-            T, t = self.terminal
-            zN_z, zN_v = Sz[(N - 1) * nz:], Sv[(N - 1) * nz:]
-            rows_G.append(T @ zN_v)
-            rows_E.append(-T @ zN_z)
-            rows_W.append(t)
-            rows_scale.append(np.zeros(len(t)))
-        G = np.vstack(rows_G)
-        E = np.vstack(rows_E)
-        W = np.concatenate(rows_W)
-        if self.soft is not None:
-            H, F, G, W, E = self._soften(H, F, G, W, E, np.concatenate(rows_scale))
-        # drop rows that no (U, theta) can violate (infinite bounds) and exact duplicates
-        finite = np.isfinite(W)
-        G, E, W = G[finite], E[finite], W[finite]
-        key = np.round(np.hstack([G, E, W[:, None]]), 12)
-        _, first = np.unique(key, axis=0, return_index=True)
-        first = np.sort(first)
-        nonzero = np.abs(np.hstack([G, E])).max(axis=1) > 0
-        keep = first[nonzero[first]]
-        return MPQP(H, F, G[keep], W[keep], E[keep], self.theta_lb, self.theta_ub)
+                zk_z, zk_v = pred.before(k)
+                rows.two_sided(cx @ (a_tau @ zk_v + b_tau @ pred.select(k)), -cx @ a_tau @ zk_z,
+                               self.x_lb[pick], self.x_ub[pick], self._soft_scale(self.x_lb)[pick],
+                               self._soft_scale(self.x_ub)[pick])
 
     def _soft_scale(self, bound: np.ndarray) -> np.ndarray:
         """The slack's weight in each state bound row: |bound| on the softened rows, 0 elsewhere."""
@@ -187,6 +183,66 @@ class MPCSpec:
         row[0, nu] = -1.0  # s' >= c
         return (H2, F2, np.vstack([G2, row]), np.concatenate([W2, [-c]]),
                 np.vstack([E, np.zeros((1, E.shape[1]))]))
+
+
+@dataclass(frozen=True)
+class _Prediction:
+    """Stacked predictions of a horizon (see :meth:`MPCSpec._prediction`)."""
+
+    Sz: np.ndarray
+    Sv: np.ndarray
+    S0: np.ndarray
+    V0: np.ndarray
+    nz: int
+    nv: int
+    N: int
+
+    def before(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(z0 part, V part) of z_k, k = 0..N-1."""
+        return self.S0[k * self.nz:(k + 1) * self.nz], self.V0[k * self.nz:(k + 1) * self.nz]
+
+    def select(self, k: int) -> np.ndarray:
+        """The matrix picking v_k out of V."""
+        sel = np.zeros((self.nv, self.N * self.nv))
+        sel[:, k * self.nv:(k + 1) * self.nv] = np.eye(self.nv)
+        return sel
+
+
+class _Rows:
+    """The inequality rows G V <= W + E z0 in the order they are added, with each row's slack
+    weight (0: never softened)."""
+
+    def __init__(self) -> None:
+        self.G: list[np.ndarray] = []
+        self.E: list[np.ndarray] = []
+        self.W: list[np.ndarray] = []
+        self.scale: list[np.ndarray] = []
+
+    def one_sided(self, g, e, w, scale) -> None:
+        self.G.append(g)
+        self.E.append(e)
+        self.W.append(w)
+        self.scale.append(scale)
+
+    def two_sided(self, g, e, lb, ub, scale_lb, scale_ub) -> None:
+        """g V - e z0 in [lb, ub]: the upper rows, then the lower ones."""
+        self.one_sided(g, e, ub, scale_ub)
+        self.one_sided(-g, -e, -np.asarray(lb), scale_lb)
+
+    def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return np.vstack(self.G), np.vstack(self.E), np.concatenate(self.W), np.concatenate(self.scale)
+
+
+def _prune(G, E, W):
+    """The rows that some (V, z0) can violate (finite bounds), exact duplicates once."""
+    finite = np.isfinite(W)
+    G, E, W = G[finite], E[finite], W[finite]
+    key = np.round(np.hstack([G, E, W[:, None]]), 12)
+    _, first = np.unique(key, axis=0, return_index=True)
+    first = np.sort(first)
+    nonzero = np.abs(np.hstack([G, E])).max(axis=1) > 0
+    keep = first[nonzero[first]]
+    return G[keep], E[keep], W[keep]
 
 
 def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -326,6 +382,72 @@ def steady_state_map(A, B, Bd, Cr) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return T[:n, n:], -T[:n, :n] @ Bd, T[n:, n:], -T[n:, :n] @ Bd
 
 
+@dataclass(frozen=True)
+class _ThetaLayout:
+    """Where the blocks of an offset-free law's theta = [x, (u(k-1)), (r), d] sit, and the
+    target map's input part (u_s = M_ur r + M_ud d)."""
+
+    n: int
+    m: int
+    nr: int
+    nd: int
+    delta_u: bool
+    Mur: np.ndarray
+    Mud: np.ndarray
+
+    @property
+    def iu(self) -> int:  # u(k-1)
+        return self.n
+
+    @property
+    def ir(self) -> int:  # r
+        return self.n + (self.m if self.delta_u else 0)
+
+    @property
+    def id(self) -> int:  # d
+        return self.ir + self.nr
+
+    @property
+    def nz(self) -> int:
+        return self.id + self.nd
+
+    def augmented(self, a, b, bd) -> tuple[np.ndarray, np.ndarray]:
+        """(Az, Bz) of the plant (a, b, bd) in z = theta's coordinates."""
+        n, m = self.n, self.m
+        az = np.eye(self.nz)
+        az[:n, :n] = a
+        az[:n, self.id:] = bd
+        bz = np.zeros((self.nz, m))
+        bz[:n] = b
+        if self.delta_u:
+            az[:n, self.iu:self.ir] = b
+            bz[self.iu:self.ir] = np.eye(m)
+        else:  # u = u_s(r, d) + v
+            az[:n, self.ir:self.id] = b @ self.Mur
+            az[:n, self.id:] += b @ self.Mud
+        return az, bz
+
+
+def _target_cost(lay: _ThetaLayout, A, B, Q, R, Mxr, Mxd, terminal_cost: str):
+    """(Qz, Pz): Q on x - x_s and the terminal cost of the error system, in theta's coordinates."""
+    n, m, nz = lay.n, lay.m, lay.nz
+    Mx = np.zeros((n, nz))  # z -> x - x_s
+    Mx[:, :n] = np.eye(n)
+    Mx[:, lay.ir:lay.id], Mx[:, lay.id:] = -Mxr, -Mxd
+    Qz = Mx.T @ Q @ Mx
+    if lay.delta_u:
+        Mu = np.zeros((m, nz))  # z -> u(k-1) - u_s
+        Mu[:, lay.iu:lay.ir] = np.eye(m)
+        Mu[:, lay.ir:lay.id], Mu[:, lay.id:] = -lay.Mur, -lay.Mud
+        Me = np.vstack([Mx, Mu])
+        Ae, Be, Qe = delta_u_system(A, B, Q)
+        P = dlqr(Ae, Be, Qe, R)[0] if terminal_cost == "lqr" else None
+    else:
+        Me = Mx
+        P = dlqr(A, B, Q, R)[0] if terminal_cost == "lqr" else None
+    return Qz, (Qz if P is None else Me.T @ P @ Me)
+
+
 def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_lb=None, r_ub=None,
                 x_theta_lb=None, x_theta_ub=None, delta_u: bool = True,
                 terminal_cost: str = "lqr", intersample=(), intersample_rows=(),
@@ -358,49 +480,18 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
     x_lb, x_ub, u_lb, u_ub = (np.asarray(v, dtype=float) for v in (x_lb, x_ub, u_lb, u_ub))
     th_x_lb = x_lb if x_theta_lb is None else np.asarray(x_theta_lb, dtype=float)
     th_x_ub = x_ub if x_theta_ub is None else np.asarray(x_theta_ub, dtype=float)
-    nu_prev = m if delta_u else 0
-    nz = n + nu_prev + nr + nd
+    lay = _ThetaLayout(n, m, nr, nd, delta_u, Mur, Mud)
+    nz = lay.nz
     Z = np.zeros
-    ix, iu, ir, id_ = 0, n, n + nu_prev, n + nu_prev + nr  # block offsets in theta
-
-    def augmented(a, b, bd):
-        """(Az, Bz) of the plant (a, b, bd) in z = theta's coordinates."""
-        az = np.eye(nz)
-        az[:n, :n] = a
-        az[:n, id_:] = bd
-        bz = Z((nz, m))
-        bz[:n] = b
-        if delta_u:
-            az[:n, iu:ir] = b
-            bz[iu:ir] = np.eye(m)
-        else:  # u = u_s(r, d) + v
-            az[:n, ir:id_] = b @ Mur
-            az[:n, id_:] += b @ Mud
-        return az, bz
-
-    Az, Bz = augmented(A, B, Bd)
-    subs = tuple(augmented(*(np.atleast_2d(np.asarray(M, dtype=float)) for M in model))
+    Az, Bz = lay.augmented(A, B, Bd)
+    subs = tuple(lay.augmented(*(np.atleast_2d(np.asarray(M, dtype=float)) for M in model))
                  for model in intersample)
+    Qz, Pz = _target_cost(lay, A, B, Q, R, Mxr, Mxd, terminal_cost)
     Cu_z = Z((m, nz))
     if delta_u:
-        Cu_z[:, iu:ir] = np.eye(m)
+        Cu_z[:, lay.iu:lay.ir] = np.eye(m)
     else:
-        Cu_z[:, ir:id_], Cu_z[:, id_:] = Mur, Mud
-    Mx = Z((n, nz))  # z -> x - x_s
-    Mx[:, ix:iu] = np.eye(n)
-    Mx[:, ir:id_], Mx[:, id_:] = -Mxr, -Mxd
-    Qz = Mx.T @ Q @ Mx
-    if delta_u:
-        Mu = Z((m, nz))  # z -> u(k-1) - u_s
-        Mu[:, iu:ir] = np.eye(m)
-        Mu[:, ir:id_], Mu[:, id_:] = -Mur, -Mud
-        Me = np.vstack([Mx, Mu])
-        Ae, Be, Qe = delta_u_system(A, B, Q)
-        P = dlqr(Ae, Be, Qe, R)[0] if terminal_cost == "lqr" else None
-    else:
-        Me = Mx
-        P = dlqr(A, B, Q, R)[0] if terminal_cost == "lqr" else None
-    Pz = Qz if P is None else Me.T @ P @ Me
+        Cu_z[:, lay.ir:lay.id], Cu_z[:, lay.id:] = Mur, Mud
     Cx = Z((n, nz))
     Cx[:, :n] = np.eye(n)
     parts = [("x", n)] + ([("u_prev", m)] if delta_u else []) + ([("ref", nr)] if track else []) + [("d", nd)]

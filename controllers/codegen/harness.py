@@ -24,7 +24,11 @@ from controllers.errors import CompilerError
 
 def source(prefix: str) -> str:
     """The C source of the driver for the law ``prefix``: reads parameters, prints the first moves."""
-    P = prefix
+    return _prelude(prefix) + _evaluate_all(prefix) + _timing(prefix) + _close()
+
+
+def _prelude(P: str) -> str:
+    """Includes, the counting build's counter, the clock and the sort's comparison."""
     return f"""#define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,7 +54,12 @@ static int cmp(const void *a, const void *b)
   return (x > y) - (x < y);
 }}
 
-int main(int argc, char **argv)
+"""
+
+
+def _evaluate_all(P: str) -> str:
+    """main's first part: read the parameters, evaluate each once, write regions and moves."""
+    return f"""int main(int argc, char **argv)
 {{
   FILE *f;
   long n, k, j, rep, best = 0, repeat = argc > 3 ? atol(argv[3]) : 0;
@@ -85,7 +94,12 @@ int main(int argc, char **argv)
   if (!f || fwrite(out, sizeof(double), (size_t)(n * N_OUT), f) != (size_t)(n * N_OUT))
     return 5;
   fclose(f);
-  if (repeat > 0) {{
+"""
+
+
+def _timing(P: str) -> str:
+    """With REPEAT > 0: time every call over REPEAT passes; print median, p99 and max."""
+    return f"""  if (repeat > 0) {{
     for (k = 0; k < n; ++k) {{ t0 = now_ns(); times[k] = now_ns() - t0; }}
     qsort(times, (size_t)n, sizeof(double), cmp);
     overhead = times[n / 2];
@@ -104,12 +118,16 @@ int main(int argc, char **argv)
     for (k = 0; k < n; ++k) if (fastest[k] > slowest) slowest = fastest[k];
     printf("%.1f %.1f %.1f\\n", times[best * n + n / 2], times[best * n + (long)(0.99 * (double)n)], slowest);
   }}
-  free(fastest);
+"""
+
+
+def _close() -> str:
+    return """  free(fastest);
   free(theta);
   free(out);
   free(times);
   return sink < -1e300;
-}}
+}
 """
 
 
