@@ -34,6 +34,11 @@ class UnknownNameError(InvalidInputError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class DataError(InvalidInputError):
+    """A recorded data file (a log) cannot be used: a missing channel, non-increasing time, NaN rows,
+    the wrong sample rate or units, too short or too quiet for what it is asked to show."""
+
+
 class InfeasibleProblemError(ControlError, ValueError):
     """An optimization problem has no feasible point at all."""
 

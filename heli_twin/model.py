@@ -125,8 +125,11 @@ def _apply_rig(spec: mujoco.MjSpec, p: HeliParams) -> None:
         act.ctrlrange = [-p.v_max, p.v_max]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         if modelled_lag(p):
-            # first-order lag: d(act)/dt = (ctrl - act) / tau; force = K_f * act
-            act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            # first-order lag: d(act)/dt = (ctrl - act) / tau; force = K_f * act.  FILTER, not
+            # FILTEREXACT: under RK4, MuJoCo applies the exact filter's gain to RK4's averaged
+            # act_dot, which shrinks each step's update by a factor (1 - h/2tau ...), a lag 0.5 %
+            # longer than tau (0.1005 s for 0.1 s); with FILTER, RK4 integrates the lag to 1e-10
+            act.dyntype = mujoco.mjtDyn.mjDYN_FILTER
             act.dynprm[0] = p.motor_tau_s
             act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
             act.gainprm[0] = 1.0

@@ -1,0 +1,243 @@
+"""The identification experiment (``heli-twin excite``): what the rig runs, and its rehearsal.
+
+A closed-loop experiment a real rig survives: the project's LQR with integral action
+(:data:`heli_twin.baselines.LQR_Q`, at the 500 Hz sample rate, designed on the nominal rig)
+lifts the arm off the table and holds it near hover, while designed perturbations excite
+what the fit needs:
+
+* multisines on the elevation and travel references (elevation's gravity torque and damping,
+  travel's coupling and damping);
+* random binary sequences on the collective and the differential voltage, added to the LQR's
+  output (the thrust constant through both gains, the lag through their edges, pitch).
+
+The schedule is data (:meth:`Experiment.schedule`), written as a CSV at the sample rate
+beside a standalone Python step that applies it (``excite_step.py``: the gains, the rate
+filter and the schedule; no import of this package), and :func:`rehearse` runs it on the twin
+with the rig's sensors and checks the safety bounds (:data:`SAFE`), writing the log in the
+format of :mod:`heli_twin.identify.logs`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from controllers.errors import InvalidInputError
+from heli_twin.identify.logs import RigLog
+from heli_twin.params import HeliParams
+
+DEG = math.pi / 180.0
+#: the bounds a rehearsal must keep (|eps|, |p| [rad], |V| [V]); the table is the elevation stop
+SAFE = {"eps_rad": 20 * DEG, "p_rad": 25 * DEG, "volts": 24.0}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """The perturbations of the identification experiment (times in s, angles in rad, volts in V)."""
+
+    duration_s: float = 60.0  #: excitation after the lift-off [s]
+    lift_s: float = 6.0  #: lift-off: the elevation reference ramps from rest to 0, then holds [s]
+    eps_amp_rad: float = 10 * DEG  #: peak of the elevation reference multisine
+    eps_band_hz: tuple[float, float] = (0.04, 0.6)
+    travel_amp_rad: float = 20 * DEG  #: peak of the travel reference multisine
+    travel_band_hz: tuple[float, float] = (0.02, 0.1)
+    collective_V: float = 1.5  #: amplitude of the collective random binary sequence
+    differential_V: float = 0.8  #: amplitude of the differential random binary sequence
+    hold_s: tuple[float, float] = (0.05, 0.4)  #: shortest and longest hold of a binary level
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("duration_s", "lift_s", "eps_amp_rad", "travel_amp_rad", "collective_V",
+                     "differential_V"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InvalidInputError(f"Experiment.{name} must be a finite number >= 0, got {v!r}")
+        if self.duration_s < 20:
+            raise InvalidInputError(f"Experiment.duration_s must be at least 20 s, got {self.duration_s}")
+        lo, hi = self.hold_s
+        if not 0 < lo <= hi:
+            raise InvalidInputError(f"Experiment.hold_s must be 0 < shortest <= longest, got {self.hold_s}")
+
+    @property
+    def total_s(self) -> float:
+        return self.lift_s + self.duration_s
+
+    def schedule(self, params: HeliParams) -> dict[str, np.ndarray]:
+        """The references and voltage perturbations at every sample: t [s], eps_ref, lambda_ref [rad],
+        dV_f, dV_b [V] (0 during the lift-off)."""
+        ts = params.sample_period_s
+        n = int(round(self.total_s / ts))
+        t = np.arange(n) * ts
+        rng = np.random.default_rng(self.seed)
+        active = t >= self.lift_s
+        tau = np.clip(t - self.lift_s, 0.0, None)
+        ramp = np.clip(t / max(0.5 * self.lift_s, ts), 0.0, 1.0)
+        lift = params.elevation_min_rad * (1.0 - (3 * ramp ** 2 - 2 * ramp ** 3))
+        fade = np.clip(tau / 2.0, 0.0, 1.0)  # perturbations fade in over 2 s
+        eps = lift + fade * _multisine(tau, self.eps_amp_rad, self.eps_band_hz, self.duration_s, rng)
+        lam = fade * _multisine(tau, self.travel_amp_rad, self.travel_band_hz, self.duration_s, rng)
+        coll = _binary(n, ts, self.hold_s, rng) * self.collective_V * fade * active
+        diff = _binary(n, ts, self.hold_s, rng) * self.differential_V * fade * active
+        return {"t": t, "eps_ref": eps, "lambda_ref": lam, "dV_f": coll + diff, "dV_b": coll - diff}
+
+
+def _multisine(tau: np.ndarray, peak: float, band: tuple[float, float], period_s: float, rng) -> np.ndarray:
+    """A sum of sines at the harmonics of 1/period_s inside ``band`` [Hz], random phases, scaled to
+    ``peak``."""
+    if peak == 0:
+        return np.zeros_like(tau)
+    f0 = 1.0 / period_s
+    ks = np.arange(max(1, math.ceil(band[0] / f0)), math.floor(band[1] / f0) + 1)
+    phases = rng.uniform(0, 2 * math.pi, len(ks))
+    amps = 1.0 / np.sqrt(ks)  # more motion at the low frequencies, the rates bounded at the high
+    sig = (amps[None, :] * np.sin(2 * math.pi * f0 * tau[:, None] * ks[None, :] + phases)).sum(axis=1)
+    return peak * sig / np.max(np.abs(sig))
+
+
+def _binary(n: int, ts: float, hold: tuple[float, float], rng) -> np.ndarray:
+    """A random binary sequence of +-1 with holds drawn uniformly in ``hold`` [s]."""
+    out = np.empty(n)
+    k, level = 0, 1.0
+    while k < n:
+        steps = max(1, int(round(rng.uniform(*hold) / ts)))
+        out[k:k + steps] = level
+        level = -level if rng.random() < 0.7 else level
+        k += steps
+    return out
+
+
+class ExcitationController:
+    """The LQR with integral action of the rig's design model plus the schedule's voltages."""
+
+    def __init__(self, experiment: Experiment, design: HeliParams) -> None:
+        from controllers.lqr import LQRI
+        from heli_twin.baselines import LQR_Q, LQR_R
+        from heli_twin.linear import continuous
+
+        self.plan = experiment.schedule(design)
+        self.ts = design.sample_period_s
+        ref = self.plan
+        n = len(ref["t"])
+
+        def reference(t: float) -> np.ndarray:
+            k = min(int(round(t / self.ts)), n - 1)
+            return np.array([ref["eps_ref"][k], 0.0, ref["lambda_ref"][k]])
+
+        a_c, b_c, _ = continuous(design)
+        self.lqr = LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=self.ts, reference=reference,
+                        ref_index=(0, 1, 2))
+        self.period_s = self.ts
+        self.v_op = design.v_op
+        self.input_map = None
+
+    def reset(self) -> None:
+        self.lqr.reset()
+
+    def __call__(self, y, t: float = 0.0):
+        k = min(int(round(t / self.ts)), len(self.plan["t"]) - 1)
+        u = self.lqr(y, t)
+        return (u[0] + self.plan["dV_f"][k], u[1] + self.plan["dV_b"][k])
+
+
+@dataclass
+class Rehearsal:
+    """A run of the experiment on a twin: the log the rig's sensors give, and the peaks it reached."""
+
+    log: RigLog
+    peaks: dict  #: |eps|, |p| [deg], max |V| [V], lowest elevation [deg], amplifier clips
+    safe: bool
+    states: np.ndarray  #: the true states (n x 6), for tests
+
+
+def rehearse(experiment: Experiment, rig: HeliParams, design: HeliParams | None = None) -> Rehearsal:
+    """Run ``experiment`` on the twin of ``rig`` with its sensors, the LQR designed on ``design``
+    (default the rig itself), from rest on the table."""
+    from heli_twin import loop
+    from heli_twin.scenarios import Scenario
+    from heli_twin.sensors import Sensors
+
+    design = design or rig
+    ctrl = ExcitationController(experiment, design)
+    scenario = Scenario("excite", experiment.total_s, (rig.elevation_min_rad, 0.0, 0.0, 0.0, 0.0, 0.0),
+                        description="identification experiment")
+    traj = loop.run(scenario, ctrl, plant="twin", profile=rig, controller_name="lqr+excitation")
+    angles = Sensors(rig).angles_many(traj.x)  # what the loop's sensors read, sample by sample
+    air = traj.t >= experiment.lift_s
+    x = traj.x[air]
+    peaks = {"eps_deg": float(np.degrees(np.max(np.abs(x[:, 0])))),
+             "p_deg": float(np.degrees(np.max(np.abs(x[:, 1])))),
+             "volts": float(np.max(np.abs(traj.volts))),
+             "eps_min_deg": float(np.degrees(np.min(x[:, 0]))),
+             "clips": int(traj.meta["clip_count"])}
+    safe = (peaks["eps_deg"] <= math.degrees(SAFE["eps_rad"])
+            and peaks["p_deg"] <= math.degrees(SAFE["p_rad"])
+            and peaks["volts"] <= SAFE["volts"] and peaks["clips"] == 0)
+    log = RigLog(traj.t.copy(), traj.volts.copy(), angles, "simulated", {"experiment": experiment.seed})
+    return Rehearsal(log, peaks, safe, traj.x)
+
+
+def write_schedule(experiment: Experiment, design: HeliParams, folder: Path) -> tuple[Path, Path]:
+    """The schedule as ``schedule.csv`` and the step that applies it as ``excite_step.py``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    plan = experiment.schedule(design)
+    sched = folder / "schedule.csv"
+    np.savetxt(sched, np.column_stack([plan[k] for k in ("t", "eps_ref", "lambda_ref", "dV_f", "dV_b")]),
+               delimiter=",", header="t [s],eps_ref [rad],lambda_ref [rad],dV_f [V],dV_b [V]", comments="",
+               fmt="%.10g")
+    ctrl = ExcitationController(experiment, design)
+    from heli_twin.sensors import DerivativeFilter
+
+    a_f, b_f = DerivativeFilter(design.deriv_cutoff_hz, design.deriv_zeta, design.sample_period_s).matrices
+    step = folder / "excite_step.py"
+    step.write_text(_STEP.format(k=np.array2string(ctrl.lqr.K, separator=", ", precision=17,
+                                                   max_line_width=100),
+                                 v_op=repr(design.v_op), ts=repr(design.sample_period_s),
+                                 a_f=np.array2string(a_f, separator=", ", precision=17),
+                                 b_f=np.array2string(b_f, separator=", ", precision=17),
+                                 limit=repr(ctrl.lqr.integral_limit), v_max=repr(design.v_max)))
+    return sched, step
+
+
+_STEP = '''"""The identification experiment's controller step, written by `heli-twin excite`.
+
+Call step(k, angles_rad) at every 500 Hz sample k (0 at the start of the experiment) with the
+encoder angles [eps, p, lambda] in rad; it returns the motor voltages (V_f, V_b) [V] to apply and
+log.  The LQR with integral action, the rate filter and schedule.csv beside this file: nothing
+else.  Log t, V_f, V_b (the voltages applied), eps, p, lambda for `heli-twin identify`.
+"""
+import csv
+import os
+
+import numpy as np
+
+K = np.array({k})
+V_OP = {v_op}  # quiescent voltage of the design model [V]
+TS = {ts}  # sample period [s]
+A_F = np.array({a_f})  # rate filter z <- A_F z + B_F y per angle
+B_F = np.array({b_f})
+INTEGRAL_LIMIT = {limit}
+V_MAX = {v_max}
+
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "schedule.csv")) as fh:
+    _rows = np.array([[float(v) for v in r] for r in list(csv.reader(fh))[1:]])
+_z = None
+_xi = np.zeros(2)
+
+
+def step(k, angles_rad):
+    global _z, _xi
+    y = np.asarray(angles_rad, dtype=float)
+    if _z is None:
+        _z = np.vstack([y, np.zeros(3)])
+    _z = A_F @ _z + np.outer(B_F, y)
+    row = _rows[min(k, len(_rows) - 1)]
+    err = np.concatenate([y, _z[1]]) - np.array([row[1], 0.0, row[2], 0.0, 0.0, 0.0])
+    u = -K @ np.concatenate([err, _xi])
+    _xi = np.clip(_xi + err[[0, 2]] * TS, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
+    v = np.clip(V_OP + u + row[3:5], -V_MAX, V_MAX)
+    return float(v[0]), float(v[1])
+'''

@@ -1,0 +1,345 @@
+"""``identify``: the rig's parameters from a log, by multiple shooting on the twin's own dynamics.
+
+The model is :mod:`heli_twin.identify.rigid`, the twin's rigid-body equations with its thrust
+lag, driven by the log's applied voltages; its outputs are the encoder angles.  The log's
+airborne part is cut into windows of :attr:`FitOptions.window_s`; each window starts from a
+state of its own (six unknowns, initialized from a smoothed derivative of the angles), and
+``scipy.optimize.least_squares`` fits the rig's unknowns and every window's start to the angles,
+each residual scaled by its encoder's quantization noise.  Windows keep the travel and pitch
+integrators from drifting (an open-loop run of a minute would), and the lag state at each window
+start follows exactly from the voltages before it.
+
+The unknowns (:data:`FREE`): the pod masses m_f and m_b (their difference is a pitch imbalance,
+which acts as a voltage offset between the motors), K_f, the lag tau and the three viscous
+dampings.  The lengths and the counterweight's mass are measured inputs: the motion is the
+same when every mass and K_f are scaled together, so one weighed mass (m_w by default, from
+``measured``) fixes the scale; without it, T_g and K_f carry the scale of the nominal m_w,
+while every ratio that sets the dynamics (K_f L_a / J_eps, K_f L_h / J_p, T_g / J_eps, V_op) is
+still the rig's.
+
+Uncertainty: the covariance of the unknowns is the sandwich A^-1 S A^-1 of the Jacobian at the
+optimum with the window starts projected out (Frisch-Waugh), S a Bartlett-weighted sum of the
+residual scores' autocovariances (quantization noise is not white when an angle moves slowly);
+95 % intervals are +-1.96 standard deviations; derived quantities by the delta method.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.errors import DataError, InvalidInputError
+from heli_twin.identify import rigid
+from heli_twin.identify.logs import RigLog, check
+from heli_twin.params import HeliParams
+
+FREE = ("m_f", "m_b", "k_f", "motor_tau_s", "c_elevation", "c_pitch", "c_travel")
+#: the scale of each unknown when its nominal value is 0 (a rig without lag or damping)
+FLOOR = {"motor_tau_s": 0.05, "c_elevation": 0.05, "c_pitch": 0.05, "c_travel": 0.1}
+#: derived quantities reported (name, unit, function of a HeliParams)
+DERIVED = {
+    "T_g": ("N m", lambda p: p.t_g),
+    "K_f L_a / J_eps": ("1/(V s^2)", lambda p: p.k_f * p.l_a / p.j_elevation),
+    "K_f L_h / J_p": ("1/(V s^2)", lambda p: p.k_f * p.l_h / p.j_pitch),
+    "T_g / J_eps": ("1/s^2", lambda p: p.t_g / p.j_elevation),
+    "T_g / J_lambda": ("1/s^2", lambda p: p.t_g / p.j_travel),
+    "V_op": ("V", lambda p: p.v_op),
+    "J_eps": ("kg m^2", lambda p: p.j_elevation),
+    "J_p": ("kg m^2", lambda p: p.j_pitch),
+    "J_lambda": ("kg m^2", lambda p: p.j_travel),
+    "motor offset": ("V", lambda p: p.g * (p.m_f - p.m_b) / p.k_f),
+}
+UNITS = {"m_f": "kg", "m_b": "kg", "k_f": "N/V", "motor_tau_s": "s", "c_elevation": "1/s", "c_pitch": "1/s",
+         "c_travel": "1/s"}
+Z95 = 1.959963984540054
+#: a parameter whose 95 % interval is wider than this share of its value is not excited by the log
+EXCITED_SHARE = 0.25
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How the log is cut and fitted."""
+
+    window_s: float = 1.0  #: length of a shooting window [s]
+    validation_share: float = 0.2  #: the log's last share, kept out of the fit for validation
+    settle_s: float = 2.0  #: skipped after the lift-off (the lag and the table's contact) [s]
+    smooth_samples: int = 41  #: Savitzky-Golay window of the initial states [samples]
+    max_nfev: int = 60
+
+
+@dataclass
+class Identification:
+    """What ``identify`` found: the rig, per-parameter estimates with 95 % intervals, the validation fit."""
+
+    params: HeliParams
+    nominal: HeliParams
+    estimates: dict  #: name -> {"value", "std", "low", "high", "nominal", "unit"} (unknowns and derived)
+    correlations: list  #: (name, name, rho) of the unknowns' pairs with |rho| >= 0.9
+    nrmse: dict  #: eps, p, lambda -> ||y - y_sim|| / ||y - mean y|| on the validation windows
+    fit_nrmse: dict
+    windows: dict  #: fit / validation windows, samples each
+    wall_s: float
+    cost: float
+    measured: dict = field(default_factory=dict)
+    validation: dict = field(default_factory=dict)  #: t, measured, simulated (for the plot)
+
+    def interval(self, name: str) -> tuple[float, float]:
+        e = self.estimates[name]
+        return e["low"], e["high"]
+
+
+def _sigma(params: HeliParams) -> np.ndarray:
+    """Standard deviation of each angle's measurement noise [rad] (quantization and noise)."""
+    counts = params.encoder_counts
+    q = np.zeros(3) if counts is None else (2 * math.pi / np.asarray(counts, dtype=float)) ** 2 / 12.0
+    return np.sqrt(np.maximum(q + params.sensor_noise_rad ** 2, 1e-10))
+
+
+def _airborne_start(log: RigLog, params: HeliParams, settle_s: float) -> int:
+    """First sample after the arm left the table (elevation 5 deg above the stop for 1 s) and settled."""
+    eps = log.angles[:, 0]
+    up = eps > params.elevation_min_rad + math.radians(5.0)
+    need = params.samples_per_period(round(1.0 * params.sample_rate_hz) * params.sample_period_s)
+    run = 0
+    for k, u in enumerate(up):
+        run = run + 1 if u else 0
+        if run >= need:
+            return k - need + 1 + int(round(settle_s * params.sample_rate_hz))
+    raise DataError(f"{log.source}: the arm never leaves the table (elevation stays within 5 deg of its "
+                    f"stop at {math.degrees(params.elevation_min_rad):.1f} deg): nothing to identify")
+
+
+def _windows(log: RigLog, params: HeliParams, opts: FitOptions) -> list[int]:
+    """Start samples of the usable windows (off the table and the stops)."""
+    length = int(round(opts.window_s * params.sample_rate_hz))
+    start = _airborne_start(log, params, opts.settle_s)
+    eps, pitch = log.angles[:, 0], log.angles[:, 1]
+    lo, hi = params.elevation_min_rad + math.radians(3.0), params.elevation_max_rad - math.radians(2.0)
+    plim = (params.pitch_limit_rad - math.radians(2.0)) if params.pitch_limit_rad is not None else math.inf
+    starts = []
+    for s in range(start, len(log.t) - length + 1, length):
+        e, p = eps[s:s + length], pitch[s:s + length]
+        if e.min() > lo and e.max() < hi and np.abs(p).max() < plim:
+            starts.append(s)
+    return starts
+
+
+class _Problem:
+    """The residuals of the multiple-shooting fit and their Jacobian's sparsity."""
+
+    def __init__(self, log: RigLog, nominal: HeliParams, starts: list[int], length: int,
+                 opts: FitOptions) -> None:
+        from scipy.signal import savgol_filter
+
+        self.nominal = nominal
+        self.h = nominal.sample_period_s
+        self.volts = np.ascontiguousarray(log.volts, dtype=float)
+        self.meas = log.angles
+        self.starts = np.asarray(starts, dtype=np.int64)
+        self.lengths = np.full(len(starts), length, dtype=np.int64)
+        self.length = length
+        self.sigma = _sigma(nominal)
+        self.scale = np.array([getattr(nominal, n) or FLOOR[n] for n in FREE])
+        win = self.smooth_win = min(opts.smooth_samples | 1, (len(log.t) // 2) * 2 - 1)
+        smooth = savgol_filter(log.angles, win, 3, axis=0)
+        rates = savgol_filter(log.angles, win, 3, deriv=1, delta=self.h, axis=0)
+        self.x0 = np.hstack([smooth[self.starts], rates[self.starts]])
+        idx = (self.starts[:, None] + np.arange(length)[None, :]).reshape(-1)
+        self.rows = idx
+        self.y = self.meas[idx]
+        self.out = np.empty_like(self.meas)
+        self.n_free = len(FREE)
+
+    def values(self, z: np.ndarray) -> dict:
+        return {n: float(v) for n, v in zip(FREE, z[:self.n_free] * self.scale)}
+
+    def constants(self, values: dict) -> tuple[np.ndarray, float]:
+        p = self.nominal
+        m_f, m_b = values["m_f"], values["m_b"]
+        m_t = m_f + m_b
+        ads_m, ads_c = p.ads_static_mass_kg, p.ads_center_m
+        j_e = m_t * p.l_a ** 2 + p.m_w * p.l_w ** 2 + ads_m * ads_c ** 2
+        j_p = m_t * p.l_h ** 2
+        j_l = m_t * (p.l_a ** 2 + p.l_h ** 2) + p.m_w * p.l_w ** 2 + ads_m * ads_c ** 2
+        c = np.array([p.l_a, p.l_w, p.l_h, m_t, m_f - m_b, p.m_w, ads_m, ads_c, p.g,
+                      values["c_elevation"] * j_e, values["c_pitch"] * j_p, values["c_travel"] * j_l,
+                      values["k_f"]])
+        return c, max(values["motor_tau_s"], 0.0)
+
+    def simulate(self, z: np.ndarray, starts=None, x0=None) -> np.ndarray:
+        c, tau = self.constants(self.values(z))
+        lags = rigid.lag_states(self.volts, tau, self.h, self.volts[0, 0], self.volts[0, 1])
+        starts = self.starts if starts is None else starts
+        if x0 is None:
+            x0 = z[self.n_free:].reshape(-1, 6)
+        rigid.simulate_segments(c, tau, self.h, self.volts, lags, starts,
+                                np.full(len(starts), self.length, dtype=np.int64), np.ascontiguousarray(x0),
+                                self.out)
+        return self.out
+
+    def residuals(self, z: np.ndarray) -> np.ndarray:
+        sim = self.simulate(z)
+        return ((sim[self.rows] - self.y) / self.sigma).reshape(-1)
+
+    def sparsity(self):
+        from scipy.sparse import lil_matrix
+
+        n_w = len(self.starts)
+        rows = n_w * self.length * 3
+        sp = lil_matrix((rows, self.n_free + 6 * n_w), dtype=np.int8)
+        sp[:, :self.n_free] = 1
+        per = self.length * 3
+        for w in range(n_w):
+            sp[w * per:(w + 1) * per, self.n_free + 6 * w:self.n_free + 6 * (w + 1)] = 1
+        return sp.tocsr()
+
+
+def _covariance(jac, resid: np.ndarray, n_free: int, n_w: int, length: int) -> np.ndarray:
+    """Sandwich covariance of the unknowns, the window starts projected out, HAC-weighted scores."""
+    jac = jac.toarray() if hasattr(jac, "toarray") else np.asarray(jac)
+    per = length * 3
+    g = jac[:, :n_free]
+    gs = np.empty_like(g)
+    for w in range(n_w):
+        rows = slice(w * per, (w + 1) * per)
+        jn = jac[rows, n_free + 6 * w:n_free + 6 * (w + 1)]
+        coef, *_ = np.linalg.lstsq(jn, g[rows], rcond=None)
+        gs[rows] = g[rows] - jn @ coef
+    a = gs.T @ gs
+    # per-sample scores (the three angles of one sample together), window by window
+    scores = (gs * resid[:, None]).reshape(n_w, length, 3, n_free).sum(axis=2)
+    centred = resid.reshape(n_w, length, 3)
+    # bandwidth: where the residuals' mean autocorrelation has fallen below 0.1
+    ac = [1.0]
+    var = float(np.mean(centred ** 2)) or 1.0
+    for lag in range(1, length // 4):
+        ac.append(float(np.mean(centred[:, lag:] * centred[:, :-lag])) / var)
+        if ac[-1] < 0.1:
+            break
+    band = int(min(max(2 * len(ac), 5), length // 4))
+    s = np.einsum("wti,wtj->ij", scores, scores)
+    for lag in range(1, band + 1):
+        weight = 1.0 - lag / (band + 1.0)
+        c = np.einsum("wti,wtj->ij", scores[:, lag:], scores[:, :-lag])
+        s += weight * (c + c.T)
+    a_inv = np.linalg.inv(a)
+    return a_inv @ s @ a_inv
+
+
+def _rig(nominal: HeliParams, values: dict) -> HeliParams:
+    try:
+        return nominal.replace(**values)
+    except InvalidInputError as exc:
+        raise DataError(f"the fit reached parameters that are no rig ({exc}): the log does not determine "
+                        "them; run the excitation experiment (heli-twin excite)") from None
+
+
+def _derived(nominal: HeliParams, names: tuple[str, ...], z: np.ndarray, scale: np.ndarray,
+             cov_z: np.ndarray) -> dict:
+    """Value and delta-method standard deviation of every derived quantity."""
+    base = _rig(nominal, dict(zip(names, z * scale)))
+    out = {}
+    for name, (unit, fn) in DERIVED.items():
+        v0 = fn(base)
+        grad = np.empty(len(z))
+        for i in range(len(z)):
+            dz = z.copy()
+            step = 1e-6 * max(abs(z[i]), 1.0)
+            dz[i] += step
+            grad[i] = (fn(nominal.replace(**dict(zip(names, dz * scale)))) - v0) / step
+        std = float(math.sqrt(max(grad @ cov_z @ grad, 0.0)))
+        out[name] = {"value": v0, "std": std, "low": v0 - Z95 * std, "high": v0 + Z95 * std,
+                     "nominal": fn(nominal), "unit": unit}
+    return out
+
+
+def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
+             options: FitOptions | None = None) -> Identification:
+    """The rig of ``log``: ``nominal`` (its lengths, sensors and everything not identified) with the
+    unknowns :data:`FREE` fitted; ``measured`` overrides measured inputs first (e.g. ``{"m_w": 1.92}``,
+    the weighed counterweight)."""
+    t0 = time.perf_counter()
+    opts = options or FitOptions()
+    if measured:
+        bad = set(measured) - {"m_w", "l_a", "l_w", "l_h", "ads_mass_kg"}
+        if bad:
+            raise InvalidInputError(f"measured inputs are m_w, l_a, l_w, l_h, ads_mass_kg; got {sorted(bad)}")
+        nominal = nominal.replace(**measured)
+    check(log, nominal.sample_rate_hz)
+    length = int(round(opts.window_s * nominal.sample_rate_hz))
+    starts = _windows(log, nominal, opts)
+    n_val = int(round(len(starts) * opts.validation_share))
+    fit_starts, val_starts = starts[:len(starts) - n_val], starts[len(starts) - n_val:]
+    if len(fit_starts) < 10:
+        raise DataError(f"{log.source}: only {len(fit_starts)} windows of {opts.window_s:g} s off the table "
+                        "and the stops to fit (10 are needed): the log is too short or leaves the safe range")
+    prob = _Problem(log, nominal, fit_starts, length, opts)
+    from scipy.optimize import least_squares
+
+    z0 = np.concatenate([np.array([getattr(nominal, n) for n in FREE]) / prob.scale, prob.x0.reshape(-1)])
+    z0[:prob.n_free] = np.maximum(z0[:prob.n_free], 0.2)  # a rig without lag or damping: start inside
+    lower = np.full(len(z0), -np.inf)
+    lower[:prob.n_free] = 1e-3
+    res = least_squares(prob.residuals, z0, jac_sparsity=prob.sparsity(), bounds=(lower, np.inf),
+                        method="trf", x_scale="jac", max_nfev=opts.max_nfev, xtol=1e-10, ftol=1e-10)
+    zf = res.x[:prob.n_free]
+    cov = _covariance(res.jac, res.fun, prob.n_free, len(fit_starts), length)
+    values = prob.values(res.x)
+    rig = _rig(nominal, values)
+    estimates = {}
+    for i, name in enumerate(FREE):
+        std = float(math.sqrt(max(cov[i, i], 0.0))) * prob.scale[i]
+        v = values[name]
+        estimates[name] = {"value": v, "std": std, "low": v - Z95 * std, "high": v + Z95 * std,
+                           "nominal": getattr(nominal, name), "unit": UNITS[name]}
+    estimates.update(_derived(nominal, FREE, zf, prob.scale, cov))
+    _excited(estimates, log.source)
+    sd = np.sqrt(np.diag(cov))
+    corr = cov / np.outer(sd, sd)
+    pairs = [(FREE[i], FREE[j], float(corr[i, j])) for i in range(len(FREE))
+             for j in range(i + 1, len(FREE)) if abs(corr[i, j]) >= 0.9]
+    fit_sim = prob.simulate(res.x)[prob.rows]
+    fit_nrmse = _nrmse(prob.y, fit_sim)
+    validation, nrmse = _validate(prob, res.x, val_starts, log)
+    return Identification(rig, nominal, estimates, pairs, nrmse, fit_nrmse,
+                          {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
+                          time.perf_counter() - t0, float(res.cost), dict(measured or {}), validation)
+
+
+def _excited(estimates: dict, source: str) -> None:
+    """DataError naming the unknowns whose intervals are too wide for the log to say anything."""
+    poor = [n for n in FREE if estimates[n]["high"] - estimates[n]["low"]
+            > 2 * EXCITED_SHARE * max(abs(estimates[n]["value"]), FLOOR.get(n, 0.0))]
+    if poor:
+        raise DataError(f"{source}: the log does not excite {', '.join(poor)} (their 95 % intervals are "
+                        "wider "
+                        f"than +-{EXCITED_SHARE:.0%} of the values): run the excitation experiment "
+                        "(heli-twin excite) or a longer, livelier log")
+
+
+def _nrmse(y: np.ndarray, sim: np.ndarray) -> dict:
+    out = {}
+    for j, name in enumerate(("eps", "p", "lambda")):
+        spread = float(np.linalg.norm(y[:, j] - y[:, j].mean()))
+        out[name] = float(np.linalg.norm(y[:, j] - sim[:, j])) / spread if spread > 0 else math.nan
+    return out
+
+
+def _validate(prob: _Problem, z: np.ndarray, starts: list[int], log: RigLog) -> tuple[dict, dict]:
+    """Free runs of the fitted model over the validation windows, each from its smoothed start."""
+    if not starts:
+        return {}, {n: math.nan for n in ("eps", "p", "lambda")}
+    from scipy.signal import savgol_filter
+
+    win = prob.smooth_win
+    smooth = savgol_filter(log.angles, win, 3, axis=0)
+    rates = savgol_filter(log.angles, win, 3, deriv=1, delta=prob.h, axis=0)
+    st = np.asarray(starts, dtype=np.int64)
+    x0 = np.hstack([smooth[st], rates[st]])
+    sim = prob.simulate(z, st, x0)
+    idx = (st[:, None] + np.arange(prob.length)[None, :]).reshape(-1)
+    return ({"t": log.t[idx], "measured": log.angles[idx], "simulated": sim[idx].copy(),
+             "window": prob.length}, _nrmse(log.angles[idx], sim[idx]))
