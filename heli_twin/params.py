@@ -19,8 +19,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, fields
+from pathlib import Path
 
-from controllers.errors import InvalidInputError, unknown_name
+from controllers.errors import ArtifactError, InvalidInputError, unknown_name
 
 INCH_M = 0.0254
 
@@ -246,3 +247,59 @@ LAB = HeliParams(
     encoder_counts=(4096, 4096, 8192),
 )
 PROFILES: dict[str, HeliParams] = {"paper": PAPER, "lab": LAB}
+
+
+# --- rig files (``--params rig.json``) -----------------------------------------------------
+RIG_FORMAT = "heli-twin.rig/1"
+
+
+def _digest(data: dict) -> str:
+    import hashlib
+    import json
+
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def save_rig(params: HeliParams, path, report: dict | None = None) -> Path:
+    """Write ``params`` as a rig file: the format, every field (exact), their digest and, from
+    ``identify``, its report (estimates and intervals; not read back)."""
+    import json
+
+    path = Path(path)
+    data = params.to_dict()
+    doc = {"format": RIG_FORMAT, "params": data, "sha256": _digest(data)}
+    if report is not None:
+        doc["identification"] = report
+    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    return path
+
+
+def load_rig(path, base: HeliParams | None = None) -> HeliParams:
+    """The rig of a file written by :func:`save_rig` (format and digest verified), or of a plain
+    JSON object of HeliParams fields over ``base`` (default the ``lab`` profile), for a hand-written
+    rig.  One clear error for anything else: a missing or unreadable file, an unknown key, a value
+    that is no rig (a negative mass, T_g <= 0)."""
+    import json
+
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except OSError as exc:
+        raise ArtifactError(f"cannot read the rig file {path}: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise ArtifactError(f"the rig file {path} is not JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise ArtifactError(f"the rig file {path} must hold a JSON object of HeliParams fields")
+    try:
+        if "format" in doc:
+            if doc["format"] != RIG_FORMAT:
+                raise ArtifactError(f"the rig file {path} has format {doc['format']!r}; this version reads "
+                                    f"{RIG_FORMAT!r}")
+            data = doc.get("params")
+            if not isinstance(data, dict) or doc.get("sha256") != _digest(data):
+                raise ArtifactError(f"the rig file {path} does not match its digest (edited by hand?): "
+                                    "write a plain JSON object of the fields you change instead")
+            return HeliParams.from_dict(data)
+        return HeliParams.from_dict({**(base or LAB).to_dict(), **doc})
+    except (InvalidInputError, TypeError) as exc:
+        raise InvalidInputError(f"{path} is no valid rig: {exc}") from None

@@ -46,8 +46,31 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(message)
 
 
+PARAMS_HELP = ("a rig file (heli-twin identify writes one; or a JSON object of HeliParams fields over "
+               "--profile): the twin is built from it and every law designed on it")
+
+
+def add_rig(p: argparse.ArgumentParser, default: str | None = "paper", help: str | None = None) -> None:
+    """``--profile`` and ``--params FILE``: the rig of a command (:func:`rig_of`)."""
+    p.add_argument("--profile", choices=sorted(PROFILES), default=default, help=help)
+    p.add_argument("--params", default=None, metavar="FILE", help=PARAMS_HELP)
+
+
+def rig_of(args, default: str = "paper"):
+    """The HeliParams a command runs on: ``--params FILE`` (over ``--profile``) or the profile."""
+    from heli_twin.params import HeliParams, load_rig
+
+    base = HeliParams.profile(args.profile or default)
+    return load_rig(args.params, base) if getattr(args, "params", None) else base
+
+
+def rig_label(args) -> str:
+    """How a command's rig is named in titles: the profile, or the rig file."""
+    return Path(args.params).name if getattr(args, "params", None) else args.profile
+
+
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--profile", choices=sorted(PROFILES), default="paper")
+    add_rig(p)
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
     p.add_argument("--gl", choices=BACKENDS.names(), default=None, help="offscreen OpenGL backend")
     p.add_argument("--fps", type=int, default=30, help="video frames per second (default 30)")
@@ -67,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log progress (-vv: debug)")
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND", parser_class=_Parser)
     fid = sub.add_parser("fidelity", help="physics-fidelity table of the twin")
-    fid.add_argument("--profile", choices=sorted(PROFILES), default="paper")
+    add_rig(fid)
     for name, sc in SCENARIOS.items():
         p = sub.add_parser(name, help=sc.description)
         p.add_argument("--controller", choices=CONTROLLERS.names(), default="empc")
@@ -94,14 +117,15 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--prefix", default=None, help="C name prefix and file name (default empc_LAW)")
     exp.add_argument("--reduce", choices=REDUCTIONS, default="none",
                      help="complexity reduction: clip saturated regions, merge equal-law regions")
-    exp.add_argument("--profile", choices=sorted(PROFILES), default="lab",
-                     help="rig whose sample rate and derivative filter the step uses (default lab)")
+    add_rig(exp, "lab", "the rig the law is designed on and whose sample rate and derivative filter the "
+                        "step uses (default lab)")
     part = sub.add_parser("partition", help="a 2-D slice of an explicit law's partition (PNG)")
     part.add_argument("law", choices=LAWS)
     part.add_argument("--dims", required=True, help="two parameter names, e.g. eps,lambda")
     part.add_argument("--at", action="append", metavar="NAME=VALUE",
                       help="fix a parameter of the slice (deg, deg/s or V); default the box centre")
     part.add_argument("--out", default=None, help="PNG path (default renders/partition_LAW_X_Y.png)")
+    add_rig(part, "paper", "the rig the law is designed on (default paper)")
     from heli_twin.campaigns.cli import add_parser as add_campaign
 
     add_campaign(sub)
@@ -152,16 +176,20 @@ def _writable(path: str | Path, what: str) -> Path:
     return path
 
 
-def _run_one(scenario_name: str, controller: str, plant: str, profile: str, duration, every_sample: bool):
+def _run_one(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
+             label: str | None = None):
+    """One run on the rig ``rig`` (a HeliParams), its controller designed on the same rig."""
     from heli_twin import baselines, loop
 
     sc = SCENARIOS.get(scenario_name)
-    # the design model is the profile's own (the rig's lag and damping when it has them)
-    ctrl = baselines.make(controller, sc, params=PROFILES[profile], every_sample=every_sample)
+    # the design model is the rig's own (its lag and damping when it has them)
+    ctrl = baselines.make(controller, sc, params=rig, every_sample=every_sample)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # counted in outside_count instead
-        return loop.run(sc, ctrl, plant=plant, profile=profile, duration_s=duration,
-                        controller_name=controller)
+        traj = loop.run(sc, ctrl, plant=plant, profile=rig, duration_s=duration, controller_name=controller)
+    if label is not None:
+        traj.meta["profile"] = label
+    return traj
 
 
 def _video_options(args) -> dict:
@@ -205,10 +233,10 @@ def _experiment(args) -> int:
     out, opts, ext = _prepare_outputs(args)
     plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
     json_path = _writable(args.json, "metrics") if args.json else None
-    traj = _run_one(args.command, args.controller, args.plant, args.profile, args.duration,
-                    args.every_sample)
+    traj = _run_one(args.command, args.controller, args.plant, rig_of(args), args.duration,
+                    args.every_sample, rig_label(args))
     metrics = traj.metrics()
-    plot_comparison({f"{args.controller.upper()} ({args.plant}, {args.profile})": traj}, plot_path,
+    plot_comparison({f"{args.controller.upper()} ({args.plant}, {rig_label(args)})": traj}, plot_path,
                     suptitle=args.command)
     print(format_table([metrics]))
     if json_path:
@@ -220,11 +248,11 @@ def _experiment(args) -> int:
     return 0
 
 
-def _all_job(name: str, controller: str, plant: str, profile: str, every_sample: bool, out: str,
+def _all_job(name: str, controller: str, plant: str, rig, label: str, every_sample: bool, out: str,
              opts: dict, ext: str, video: bool, poster: bool) -> tuple[dict, str]:
     """One run of ``all`` on a worker: simulate, save the trajectory, render its video."""
     t1 = time.perf_counter()
-    traj = _run_one(name, controller, plant, profile, None, every_sample)
+    traj = _run_one(name, controller, plant, rig, None, every_sample, label)
     out_dir = Path(out)
     traj.save(out_dir / f"{name}_{controller}.npz")
     msg = f"{name:12s} {controller:4s} simulated in {time.perf_counter() - t1:.1f} s"
@@ -262,7 +290,8 @@ def _all(args) -> int:
     client, cluster = connect(None, args.workers)
     results = {}
     try:
-        futures = {client.submit(_all_job, name, c, args.plant, args.profile, args.every_sample, str(out),
+        rig, label = rig_of(args), rig_label(args)
+        futures = {client.submit(_all_job, name, c, args.plant, rig, label, args.every_sample, str(out),
                                  opts, ext, not args.no_video, c == in_all[0], pure=False): (name, c)
                    for name, c in jobs}
         pairs, sides = [], []
@@ -283,7 +312,7 @@ def _all(args) -> int:
     ordered = [results[(name, c)] for name in SCENARIOS for c in in_all]
     for name in SCENARIOS:
         trajs = {c.upper(): Trajectory.load(out / f"{name}_{c}.npz") for c in in_all}
-        plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {args.profile})")
+        plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {rig_label(args)})")
     (out / "metrics.json").write_text(json.dumps(ordered, indent=2))
     print(format_table(ordered))
     print(f"plots, metrics.json and videos in {out}/ ({time.perf_counter() - t0:.0f} s)")
@@ -318,7 +347,7 @@ def _export(args) -> int:
 
     out = _writable(args.out, "C code")
     ex = deploy.export(args.law, out, prefix=args.prefix, real="float" if args.float else "double",
-                       reduce=args.reduce, rig=PROFILES[args.profile])
+                       reduce=args.reduce, rig=rig_of(args, "lab"))
     st = ex.code.stats
     for path in (ex.header, ex.source):
         print(f"{path}  {path.stat().st_size:>10,d} bytes")
@@ -339,7 +368,7 @@ def _partition(args) -> int:
     names = [n for n, _ in slices.parameters(scenario.tracking)]
     out = _writable(args.out or RENDERS / f"partition_{args.law}_{names[dims[0]]}_{names[dims[1]]}.png",
                     "plot")
-    ctrl = baselines.make("empc", scenario)
+    ctrl = baselines.make("empc", scenario, params=rig_of(args))
     path, _ = slices.plot(ctrl, dims, fixed, out, title=f"{args.law} law")
     print(f"partition slice: {path}")
     return 0
@@ -349,8 +378,8 @@ def _fidelity(args) -> int:
     from heli_twin.fidelity import format_table as fid_table
     from heli_twin.fidelity import run_all
 
-    rows = run_all(args.profile)
-    print(f"physics fidelity, profile {args.profile!r}")
+    rows = run_all(rig_of(args))
+    print(f"physics fidelity, rig {rig_label(args)!r}")
     print(fid_table(rows))
     failed = [r for r in rows if not r.passed]
     print(f"{len(rows) - len(failed)} of {len(rows)} checks pass")

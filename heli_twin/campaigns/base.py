@@ -24,6 +24,24 @@ EPS_BOUND_DEG = 27.75  #: |eps| bound of the verdict (the MPC's 27.5 deg, the ta
 PITCH_BOUND_DEG = 60.0  #: |p| bound of the verdict (the MPC's), and 0.5 deg inside the rig's stops
 
 
+def checked_rig(rig: dict | None) -> dict | None:
+    """A campaign's nominal rig as plain data (``HeliParams.to_dict``), checked now; None: the profile's."""
+    if rig is None:
+        return None
+    from heli_twin.params import HeliParams
+
+    return HeliParams.from_dict(dict(rig)).to_dict()
+
+
+def nominal_rig(options: dict):
+    """The nominal HeliParams of a campaign: its ``rig`` (from ``--params``) or its profile."""
+    from heli_twin.params import HeliParams
+
+    if options.get("rig") is not None:
+        return HeliParams.from_dict(options["rig"])
+    return HeliParams.profile(options["profile"])
+
+
 def positive_int(value, what: str) -> int:
     """``value`` as an int, or InvalidInputError naming ``what`` unless it is a whole number > 0."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:

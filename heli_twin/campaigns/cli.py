@@ -23,6 +23,8 @@ def add_parser(sub) -> None:
     p.add_argument("--resume", action="store_true", help="keep the finished cases in --out, run the rest")
     p.add_argument("--profile", choices=sorted(PROFILES), default=None,
                    help="nominal rig (default: lab for robustness, paper for design)")
+    p.add_argument("--params", default=None, metavar="FILE",
+                   help="a rig file as the nominal rig (over --profile): the campaign designs on it")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default each "
                                                                  "scenario's own)")
     p.add_argument("--scenarios", default=None, help="robustness: comma-separated scenarios (default all)")
@@ -47,6 +49,11 @@ def options(args) -> dict:
         opts["cases"] = args.cases
     if args.profile is not None:
         opts["profile"] = args.profile
+    if args.params is not None:
+        from heli_twin.params import HeliParams, load_rig
+
+        base = HeliParams.profile(args.profile or ("lab" if args.campaign == "robustness" else "paper"))
+        opts["rig"] = load_rig(args.params, base).to_dict()
     if args.campaign == "robustness":
         if args.scenarios:
             opts["scenarios"] = [s.strip() for s in args.scenarios.split(",") if s.strip()]

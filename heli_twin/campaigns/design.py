@@ -15,7 +15,15 @@ import time
 import numpy as np
 
 from controllers.errors import InvalidInputError, RegionLimitError
-from heli_twin.campaigns.base import KEY_COLUMNS, RUN_COLUMNS, error_text, positive_int, run_figures
+from heli_twin.campaigns.base import (
+    KEY_COLUMNS,
+    RUN_COLUMNS,
+    checked_rig,
+    error_text,
+    nominal_rig,
+    positive_int,
+    run_figures,
+)
 
 TS_GRID_S = (0.1, 0.2, 0.5, 1.0)  #: the sampling times of the grid [s]
 HORIZONS = (1, 2, 3)  #: the prediction horizons N
@@ -37,7 +45,7 @@ class DesignCampaign:
 
     def __init__(self, ts_s=TS_GRID_S, horizons=HORIZONS, problems=None, profile: str = "paper",
                  limit_s: float = LIMIT_S, max_regions: int = MAX_REGIONS, duration_s: float | None = None,
-                 seed: int = 0, cases: int | None = None) -> None:
+                 seed: int = 0, cases: int | None = None, rig: dict | None = None) -> None:
         from heli_twin.params import PROFILES
 
         ts_s = [float(t) for t in ts_s]
@@ -58,7 +66,7 @@ class DesignCampaign:
             n = cases  # the first cases of the grid (problem, then Ts, then N)
         self.options = {"ts_s": ts_s, "horizons": horizons, "problems": problems, "profile": profile,
                         "limit_s": float(limit_s), "max_regions": int(max_regions), "duration_s": duration_s,
-                        "seed": int(seed), "cases": n}
+                        "seed": int(seed), "cases": n, "rig": checked_rig(rig)}
 
     def cases(self) -> list[dict]:
         o = self.options
@@ -75,11 +83,10 @@ class DesignCampaign:
         from controllers.explicit import ExplicitMPC
         from heli_twin import baselines, loop, scenarios
         from heli_twin.cache import cache_dir
-        from heli_twin.params import HeliParams
 
         o = self.options
         sc = scenarios.get(PROBLEMS[case["problem"]])
-        params = HeliParams.profile(o["profile"])
+        params = nominal_rig(o)
         design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"])
         row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
                "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],

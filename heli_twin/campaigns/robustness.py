@@ -16,7 +16,9 @@ from controllers.errors import InvalidInputError
 from heli_twin.campaigns.base import (
     KEY_COLUMNS,
     RUN_COLUMNS,
+    checked_rig,
     error_text,
+    nominal_rig,
     pass_rates,
     positive_int,
     run_figures,
@@ -100,7 +102,8 @@ class RobustnessCampaign:
     columns = KEY_COLUMNS + SAMPLED + RUN_COLUMNS
 
     def __init__(self, cases: int = 100, seed: int = 0, profile: str = "lab", scenarios=None,
-                 controllers=None, duration_s: float | None = None, spreads: str = DEFAULT_SPREADS) -> None:
+                 controllers=None, duration_s: float | None = None, spreads: str = DEFAULT_SPREADS,
+                 rig: dict | None = None) -> None:
         from heli_twin import baselines
         from heli_twin import scenarios as registry
         from heli_twin.params import PROFILES
@@ -121,13 +124,12 @@ class RobustnessCampaign:
         if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
             raise InvalidInputError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
         self.options = {"cases": cases, "seed": seed, "profile": profile, "scenarios": scenarios,
-                        "controllers": controllers, "duration_s": duration_s, "spreads": spreads}
+                        "controllers": controllers, "duration_s": duration_s, "spreads": spreads,
+                        "rig": checked_rig(rig)}
 
     @property
     def nominal(self):
-        from heli_twin.params import HeliParams
-
-        return HeliParams.profile(self.options["profile"])
+        return nominal_rig(self.options)
 
     def cases(self) -> list[dict]:
         o, nominal = self.options, self.nominal
