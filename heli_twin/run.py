@@ -8,6 +8,10 @@
   partition regulation|tracking --dims NAME,NAME
                                 a 2-D slice of the law's partition (PNG)
   campaign robustness|design    what-if campaigns on Dask (results.csv/.parquet, summary, figures)
+  excite [--simulate]           the identification experiment (schedule, step) and its rehearsal
+  identify LOG                  the rig's parameters from a log: rig.json for --params
+
+Every command with --profile also takes --params rig.json: the twin and the laws of that rig.
 
 Errors are one line on stderr and exit code 2.
 """
@@ -127,8 +131,10 @@ def build_parser() -> argparse.ArgumentParser:
     part.add_argument("--out", default=None, help="PNG path (default renders/partition_LAW_X_Y.png)")
     add_rig(part, "paper", "the rig the law is designed on (default paper)")
     from heli_twin.campaigns.cli import add_parser as add_campaign
+    from heli_twin.identify.cli import add_parsers as add_identify
 
     add_campaign(sub)
+    add_identify(sub, add_rig)
     return parser
 
 
@@ -389,7 +395,8 @@ def _fidelity(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """``python -m heli_twin.run``: the exit code (2 on bad input, with one line on stderr)."""
     parser = build_parser()
-    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list", "export", "partition", "campaign"))
+    valid = ", ".join(("fidelity", *SCENARIOS, "all", "list", "export", "partition", "campaign", "excite",
+                       "identify"))
     try:
         args = parser.parse_args(argv)
     except _UsageError as exc:
@@ -416,6 +423,10 @@ def main(argv: list[str] | None = None) -> int:
             from heli_twin.campaigns import cli as campaign_cli
 
             return campaign_cli.main(args)
+        if args.command in ("excite", "identify"):
+            from heli_twin.identify import cli as identify_cli
+
+            return getattr(identify_cli, args.command)(args)
         return _experiment(args)
     except ControlError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -147,7 +147,7 @@ class _Problem:
         self.length = length
         self.sigma = _sigma(nominal)
         self.scale = np.array([getattr(nominal, n) or FLOOR[n] for n in FREE])
-        win = self.smooth_win = min(opts.smooth_samples | 1, (len(log.t) // 2) * 2 - 1)
+        win = min(opts.smooth_samples | 1, (len(log.t) // 2) * 2 - 1)
         smooth = savgol_filter(log.angles, win, 3, axis=0)
         rates = savgol_filter(log.angles, win, 3, deriv=1, delta=self.h, axis=0)
         self.x0 = np.hstack([smooth[self.starts], rates[self.starts]])
@@ -188,12 +188,13 @@ class _Problem:
         sim = self.simulate(z)
         return ((sim[self.rows] - self.y) / self.sigma).reshape(-1)
 
-    def jacobian(self, z: np.ndarray, r0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forward-difference Jacobian: (J_g, N x free) of the unknowns and (J_n, windows x rows x 6)
-        of each window's start (one run per start component: the windows are independent)."""
+    def jacobian(self, z: np.ndarray, r0: np.ndarray, free: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Forward-difference Jacobian: (J_g, N x free) of the unknowns (zero unless ``free``) and
+        (J_n, windows x rows x 6) of each window's start (one run per start component: the windows
+        are independent)."""
         n_w, per = len(self.starts), self.length * 3
-        jg = np.empty((len(r0), self.n_free))
-        for i in range(self.n_free):
+        jg = np.zeros((len(r0), self.n_free))
+        for i in range(self.n_free if free else 0):
             dz = z.copy()
             step = 1e-6 * max(abs(z[i]), 1e-2)
             dz[i] += step
@@ -209,18 +210,20 @@ class _Problem:
         return jg, jn
 
 
-def _solve(prob: _Problem, z0: np.ndarray, max_iter: int) -> tuple[np.ndarray, np.ndarray, tuple, int]:
+def _solve(prob: _Problem, z0: np.ndarray, max_iter: int, free: bool = True) -> tuple[np.ndarray, np.ndarray,
+                                                                                    tuple, int]:
     """Levenberg-Marquardt on the block structure (the unknowns shared, each window's start its own):
-    the window blocks are eliminated by their Schur complement.  Returns (z, residuals, (J_g, J_n),
-    iterations)."""
+    the window blocks are eliminated by their Schur complement; ``free=False`` fits the starts only.
+    Returns (z, residuals, (J_g, J_n), iterations)."""
     n_f, n_w, per = prob.n_free, len(prob.starts), prob.length * 3
     z = z0.copy()
     r = prob.residuals(z)
     cost = float(r @ r)
     lam = 1e-3
-    jac = prob.jacobian(z, r)
+    jac = prob.jacobian(z, r, free)
     it = 0
-    for it in range(1, max_iter + 1):
+    while it < max_iter:
+        it += 1
         jg, jn = jac
         rw = r.reshape(n_w, per)
         jgw = jg.reshape(n_w, per, n_f)
@@ -237,7 +240,7 @@ def _solve(prob: _Problem, z0: np.ndarray, max_iter: int) -> tuple[np.ndarray, n
             bd = np.einsum("wij,wjk->wik", b, dinv)  # B D^-1
             schur = da - np.einsum("wik,wjk->ij", bd, b)
             rhs = -gg + np.einsum("wik,wk->i", bd, gn)
-            dth = np.linalg.solve(schur, rhs)
+            dth = np.linalg.solve(schur, rhs) if free else np.zeros(n_f)
             dn = -np.einsum("wij,wj->wi", dinv, gn + np.einsum("wij,i->wj", b, dth))
             trial = z + np.concatenate([dth, dn.reshape(-1)])
             trial[:n_f] = np.maximum(trial[:n_f], 1e-3)
@@ -253,7 +256,7 @@ def _solve(prob: _Problem, z0: np.ndarray, max_iter: int) -> tuple[np.ndarray, n
         step = float(np.max(np.abs(dth)))
         z, r, cost = trial, rt, ct
         lam = max(lam / 3.0, 1e-9)
-        jac = prob.jacobian(z, r)
+        jac = prob.jacobian(z, r, free)
         if gain < 1e-9 or step < 1e-9:
             break
     return z, r, jac, it
@@ -359,10 +362,11 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
              for j in range(i + 1, len(FREE)) if abs(corr[i, j]) >= 0.9]
     fit_sim = prob.simulate(z)[prob.rows]
     fit_nrmse = _nrmse(prob.y, fit_sim)
-    validation, nrmse = _validate(prob, z, val_starts, log)
+    validation, nrmse = _validate(prob, z, val_starts, log, opts)
     return Identification(rig, nominal, estimates, pairs, nrmse, fit_nrmse,
                           {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
-                          time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}), validation,
+                          time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}),
+                          validation,
                           iterations)
 
 
@@ -385,18 +389,15 @@ def _nrmse(y: np.ndarray, sim: np.ndarray) -> dict:
     return out
 
 
-def _validate(prob: _Problem, z: np.ndarray, starts: list[int], log: RigLog) -> tuple[dict, dict]:
-    """Free runs of the fitted model over the validation windows, each from its smoothed start."""
+def _validate(prob: _Problem, z: np.ndarray, starts: list[int], log: RigLog,
+              opts: FitOptions) -> tuple[dict, dict]:
+    """The fitted rig on the validation windows: each window's start fitted to its angles (six numbers
+    per window, the rig's parameters frozen), then the NRMSE of the runs from those starts."""
     if not starts:
         return {}, {n: math.nan for n in ("eps", "p", "lambda")}
-    from scipy.signal import savgol_filter
-
-    win = prob.smooth_win
-    smooth = savgol_filter(log.angles, win, 3, axis=0)
-    rates = savgol_filter(log.angles, win, 3, deriv=1, delta=prob.h, axis=0)
-    st = np.asarray(starts, dtype=np.int64)
-    x0 = np.hstack([smooth[st], rates[st]])
-    sim = prob.simulate(z, st, x0)
-    idx = (st[:, None] + np.arange(prob.length)[None, :]).reshape(-1)
-    return ({"t": log.t[idx], "measured": log.angles[idx], "simulated": sim[idx].copy(),
-             "window": prob.length}, _nrmse(log.angles[idx], sim[idx]))
+    val = _Problem(log, prob.nominal, starts, prob.length, opts)
+    zv = np.concatenate([z[:prob.n_free], val.x0.reshape(-1)])
+    zv, _, _, _ = _solve(val, zv, opts.max_iter, free=False)
+    sim = val.simulate(zv)[val.rows]
+    return ({"t": log.t[val.rows], "measured": val.y, "simulated": sim.copy(), "window": prob.length},
+            _nrmse(val.y, sim))
