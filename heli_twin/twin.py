@@ -325,7 +325,7 @@ class HeliPlant:
         ``mjd_transitionFD`` does not support RK4, so one semi-implicit Euler step
         (implicit damping off) of length h is finite-differenced (centred) at hover with
         the motors at V_op.  Its Jacobian is exactly v' = v + h a(q, v, act, u),
-        q' = q + h v', act' = act + (u - act)(1 - e^{-h/tau}), from which the
+        q' = q + h v', act' = act + h (u - act) / tau, from which the
         continuous Jacobian of a = qacc and of the thrust lag follows algebraically.
         States are in the paper's order; with motor lag the thrust states [V_f, V_b] follow.
         """
@@ -354,7 +354,7 @@ class HeliPlant:
         if na:
             a_c[3:6, 6:] = jac_act[sel]
             decay = np.diag(a1[2 * nv:, 2 * nv:])
-            rate = -np.log(decay) / h  # 1 / tau
+            rate = (1.0 - decay) / h  # 1 / tau (Euler on the FILTER lag: act' = act + h (u - act) / tau)
             a_c[6:, 6:] = -np.diag(rate)
             b_c[6:] = np.diag(rate)[:, :2] if na == 2 else np.diag(rate)
         return a_c, b_c

@@ -34,6 +34,12 @@ def add_parser(sub) -> None:
                    help="robustness: how far the sampled rigs lie from nominal: wide (default; masses "
                         "+-10 %%, lengths +-2 %%, K_f +-10 %%, lag 0-0.15 s) or realistic (what a careful "
                         "lab's calibration leaves: +-1 %%, +-0.5 %%, +-5 %%, 0.05-0.15 s)")
+    p.add_argument("--calibrate", action="store_true",
+                   help="robustness: also design on the rig identified from each case's own excitation log "
+                        "(heli-twin excite and identify on the case's twin)")
+    p.add_argument("--oracle", action="store_true",
+                   help="robustness: also design on each case's true rig (what perfect identification could "
+                        "reach)")
     p.add_argument("--limit", type=float, default=None, help="design: seconds a law's solve may take")
     p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
 
@@ -61,9 +67,11 @@ def options(args) -> dict:
             opts["controllers"] = [s.strip() for s in args.controllers.split(",") if s.strip()]
         if args.spreads is not None:
             opts["spreads"] = args.spreads
-    elif args.scenarios or args.controllers or args.spreads:
-        raise InvalidInputError("--scenarios, --controllers and --spreads are options of the robustness "
-                                "campaign")
+        if args.calibrate or args.oracle:
+            opts["designs"] = ["nominal"] + ["calibrated"] * args.calibrate + ["oracle"] * args.oracle
+    elif args.scenarios or args.controllers or args.spreads or args.calibrate or args.oracle:
+        raise InvalidInputError("--scenarios, --controllers, --spreads, --calibrate and --oracle are options "
+                                "of the robustness campaign")
     if args.limit is not None:
         if args.campaign != "design":
             raise InvalidInputError("--limit is an option of the design campaign")

@@ -50,6 +50,12 @@ SAMPLED = ["m_f_kg", "m_b_kg", "m_w_kg", "l_a_m", "l_w_m", "l_h_m", "k_f_n_per_v
            "encoder_elevation_counts", "encoder_pitch_counts", "encoder_travel_counts", "sensor_noise_deg",
            "noise_seed", "x0_eps_offset_deg", "x0_lambda_offset_deg", "push_scale"]
 CONTROLLERS = ("empc", "pid", "lqr", "mpc")
+#: what the controllers of a case are designed on: the nominal rig, the rig identified from the
+#: case's own excitation log (heli_twin.identify), or the case's true rig (what perfect
+#: identification could reach)
+DESIGNS = ("nominal", "calibrated", "oracle")
+IDENTIFIED = ["id_t_g_err_pct", "id_gain_eps_err_pct", "id_gain_p_err_pct", "id_tau_err_pct", "id_wall_s",
+              "id_error", "id_poorly_excited"]
 
 
 def sample(seed: int, case: int, nominal, spreads: str = DEFAULT_SPREADS) -> dict:
@@ -83,6 +89,37 @@ def plant_params(nominal, case: dict):
         sensor_noise_rad=math.radians(case["sensor_noise_deg"]), noise_seed=case["noise_seed"])
 
 
+def calibrate(nominal, rig, case: int):
+    """(the rig identified from the case's excitation log, its accuracy as row columns): the
+    experiment rehearsed on the case's twin with its sensors, the LQR designed on ``nominal``; the
+    lengths and the counterweight measured (the lab's ruler and scale), the rest fitted."""
+    import time
+
+    from heli_twin.identify.experiment import Experiment, rehearse
+    from heli_twin.identify.fit import identify
+
+    t0 = time.perf_counter()
+    try:
+        reh = rehearse(Experiment(seed=int(case)), rig, design=nominal)
+        start = nominal.replace(encoder_counts=rig.encoder_counts, sensor_noise_rad=rig.sensor_noise_rad)
+        ident = identify(reh.log, start, measured={"m_w": rig.m_w, "l_a": rig.l_a, "l_w": rig.l_w,
+                                                   "l_h": rig.l_h}, strict=False)
+    except Exception as exc:  # recorded in the rows, and the campaign goes on
+        return None, {"id_error": error_text(exc), "id_wall_s": time.perf_counter() - t0}
+    est = ident.estimates
+
+    def err(name, true):
+        return float(100.0 * (est[name]["value"] / true - 1.0))
+
+    p = ident.params
+    return p, {"id_t_g_err_pct": err("T_g", rig.t_g),
+               "id_gain_eps_err_pct": err("K_f L_a / J_eps", rig.k_f * rig.l_a / rig.j_elevation),
+               "id_gain_p_err_pct": err("K_f L_h / J_p", rig.k_f * rig.l_h / rig.j_pitch),
+               "id_tau_err_pct": err("motor_tau_s", rig.motor_tau_s) if rig.motor_tau_s > 0 else
+               100.0 * p.motor_tau_s, "id_wall_s": time.perf_counter() - t0,
+               "id_error": "", "id_poorly_excited": ",".join(ident.poorly_excited)}
+
+
 def scenario_for(sc, case: dict, elevation_min_rad: float):
     """The scenario as the case runs it: initial state spread, push scaled."""
     x0 = list(sc.x0)
@@ -99,11 +136,11 @@ class RobustnessCampaign:
     """``cases`` sampled plants x ``scenarios`` x ``controllers`` on the twin, designs nominal."""
 
     name = "robustness"
-    columns = KEY_COLUMNS + SAMPLED + RUN_COLUMNS
+    columns = KEY_COLUMNS + ["design"] + SAMPLED + IDENTIFIED + RUN_COLUMNS
 
     def __init__(self, cases: int = 100, seed: int = 0, profile: str = "lab", scenarios=None,
                  controllers=None, duration_s: float | None = None, spreads: str = DEFAULT_SPREADS,
-                 rig: dict | None = None) -> None:
+                 rig: dict | None = None, designs=("nominal",)) -> None:
         from heli_twin import baselines
         from heli_twin import scenarios as registry
         from heli_twin.params import PROFILES
@@ -119,13 +156,16 @@ class RobustnessCampaign:
             registry.get(s)
         for c in controllers:
             baselines.CONTROLLERS.get(c)
+        designs = list(designs)
+        if not designs or any(d not in DESIGNS for d in designs):
+            raise InvalidInputError(f"designs must be some of {', '.join(DESIGNS)}, got {designs}")
         if spreads not in SPREADS:
             raise InvalidInputError(f"unknown spreads {spreads!r}; choose one of {', '.join(SPREADS)}")
         if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
             raise InvalidInputError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
         self.options = {"cases": cases, "seed": seed, "profile": profile, "scenarios": scenarios,
                         "controllers": controllers, "duration_s": duration_s, "spreads": spreads,
-                        "rig": checked_rig(rig)}
+                        "rig": checked_rig(rig), "designs": designs}
 
     @property
     def nominal(self):
@@ -157,10 +197,21 @@ class RobustnessCampaign:
             return [{**row, "status": "invalid_plant", "error": str(exc), "passed": None}
                     for row in self._skeletons(case)]
         rows = []
+        designs = {"nominal": nominal, "oracle": rig}
+        calibration = {}
+        if "calibrated" in o["designs"]:
+            designs["calibrated"], calibration = calibrate(nominal, rig, case["case"])
         for row in self._skeletons(case):
+            row.update(calibration)
+            design = designs[row["design"]]
+            if design is None:
+                row.update(status="error", error=f"identification failed: {calibration['id_error']}",
+                           passed=False)
+                rows.append(row)
+                continue
             try:
                 sc = scenarios.get(row["scenario"])
-                ctrl = baselines.make(row["controller"], sc, params=nominal)
+                ctrl = baselines.make(row["controller"], sc, params=design)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # outside-partition warnings: counted in the row
                     run_sc = scenario_for(sc, case, rig.elevation_min_rad)
@@ -175,26 +226,40 @@ class RobustnessCampaign:
     def _skeletons(self, case: dict) -> list[dict]:
         """The case's rows before any run: its keys and sampled parameters, one per scenario x
         controller."""
-        runs = [(s, c) for s in self.options["scenarios"] for c in self.options["controllers"]]
+        o = self.options
+        runs = [(d, s, c) for d in o["designs"] for s in o["scenarios"] for c in o["controllers"]]
         sampled = {k: case[k] for k in SAMPLED}
         return [{"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
-                 "scenario": s, "controller": c, **sampled} for i, (s, c) in enumerate(runs)]
+                 "scenario": s, "controller": c, "design": d, **sampled} for i, (d, s, c) in enumerate(runs)]
 
     def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
         return [{**row, "status": "error", "error": error_text(exc), "passed": False}
                 for row in self._skeletons(case)]
 
     def summary(self, rows: list[dict]) -> dict:
+        rows = [{**r, "controller": _label(r, self.options["designs"])} for r in rows]
         by_scenario = {}
         for s in self.options["scenarios"]:
             by_scenario[s] = pass_rates([r for r in rows if r["scenario"] == s])
         medians = {}
-        for c in self.options["controllers"]:
+        for c in sorted({r["controller"] for r in rows}):
             mine = [r for r in rows if r["controller"] == c and r["status"] == "ok"]
             keys = ("eps_iae_deg_s", "lam_iae_deg_s", "eps_final_err_deg", "lam_final_err_deg")
             medians[c] = {k: float(np.median([r[k] for r in mine])) if mine else None for k in keys}
         invalid = sorted({r["case"] for r in rows if r["status"] == "invalid_plant"})
+        identified = {}
+        cal = {r["case"]: r for r in rows if r.get("design") == "calibrated"}
+        if cal:
+            for k in IDENTIFIED[:4]:
+                vals = [abs(r[k]) for r in cal.values() if isinstance(r.get(k), (int, float)) and
+                        not (isinstance(r.get(k), float) and math.isnan(r[k]))]
+                identified[k] = {"median": float(np.median(vals)) if vals else None,
+                                 "max": float(np.max(vals)) if vals else None}
+            identified["failed"] = sum(1 for r in cal.values() if r.get("id_error"))
+            walls = [r["id_wall_s"] for r in cal.values() if isinstance(r.get("id_wall_s"), (int, float))]
+            identified["wall_s_median"] = float(np.median(walls)) if walls else None
         return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
+                "designs": self.options["designs"], "identification": identified,
                 "invalid_plant_cases": len(invalid),
                 "spreads": self.options["spreads"],
                 "ranges": {**dataclasses.asdict(SPREADS[self.options["spreads"]]),
@@ -223,7 +288,13 @@ class RobustnessCampaign:
         return "\n".join(lines)
 
     def plots(self, rows: list[dict], folder) -> list:
+        rows = [r for r in rows if r.get("design", "nominal") == self.options["designs"][0]]
         from heli_twin.campaigns.plots import robustness_figure
 
         return [robustness_figure(rows, self.options["scenarios"], self.options["controllers"],
                                   folder / "robustness.png")]
+
+
+def _label(row: dict, designs) -> str:
+    """The controller's name in the summary: with its design when the campaign compares several."""
+    return f"{row['controller']}/{row.get('design', 'nominal')}" if len(designs) > 1 else row["controller"]

@@ -16,7 +16,7 @@ def add_parsers(sub, add_rig) -> None:
     ex.add_argument("--simulate", action="store_true",
                     help="run it on the twin (of --params, else the profile) with the rig's sensors and "
                          "write log.csv")
-    ex.add_argument("--duration", type=float, default=60.0, help="seconds of excitation after the lift-off")
+    ex.add_argument("--duration", type=float, default=90.0, help="seconds of excitation after the lift-off")
     ex.add_argument("--seed", type=int, default=0, help="seed of the multisine phases and binary sequences")
     ex.add_argument("--out", default="excite", help="output folder (default excite/)")
     idp = sub.add_parser("identify", help="the rig's parameters from a log: writes rig.json")

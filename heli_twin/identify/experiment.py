@@ -38,12 +38,12 @@ SAFE = {"eps_rad": 20 * DEG, "p_rad": 25 * DEG, "volts": 24.0}
 class Experiment:
     """The perturbations of the identification experiment (times in s, angles in rad, volts in V)."""
 
-    duration_s: float = 60.0  #: excitation after the lift-off [s]
+    duration_s: float = 90.0  #: excitation after the lift-off [s]
     lift_s: float = 6.0  #: lift-off: the elevation reference ramps from rest to 0, then holds [s]
     eps_amp_rad: float = 10 * DEG  #: peak of the elevation reference multisine
     eps_band_hz: tuple[float, float] = (0.04, 0.6)
-    travel_amp_rad: float = 20 * DEG  #: peak of the travel reference multisine
-    travel_band_hz: tuple[float, float] = (0.02, 0.1)
+    travel_amp_rad: float = 15 * DEG  #: peak of the travel reference multisine
+    travel_band_hz: tuple[float, float] = (0.02, 0.06)
     collective_V: float = 1.5  #: amplitude of the collective random binary sequence
     differential_V: float = 0.8  #: amplitude of the differential random binary sequence
     hold_s: tuple[float, float] = (0.05, 0.4)  #: shortest and longest hold of a binary level

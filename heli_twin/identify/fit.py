@@ -21,8 +21,9 @@ while every ratio that sets the dynamics (K_f L_a / J_eps, K_f L_h / J_p, T_g / 
 still the rig's.
 
 Uncertainty: the covariance of the unknowns is the sandwich A^-1 S A^-1 of the Jacobian at the
-optimum with the window starts projected out (Frisch-Waugh), S a Bartlett-weighted sum of the
-residual scores' autocovariances (quantization noise is not white when an angle moves slowly);
+optimum with the window starts projected out (Frisch-Waugh), S the windows' scores as clusters
+(quantization noise is not white when an angle moves slowly: its correlations inside a window are
+kept, whatever their lag);
 95 % intervals are +-1.96 standard deviations; derived quantities by the delta method.
 """
 
@@ -89,6 +90,7 @@ class Identification:
     measured: dict = field(default_factory=dict)
     validation: dict = field(default_factory=dict)  #: t, measured, simulated (for the plot)
     iterations: int = 0
+    poorly_excited: list = field(default_factory=list)  #: unknowns with intervals wider than EXCITED_SHARE
 
     def interval(self, name: str) -> tuple[float, float]:
         e = self.estimates[name]
@@ -236,17 +238,22 @@ def _solve(prob: _Problem, z0: np.ndarray, max_iter: int, free: bool = True) -> 
         for _ in range(12):
             da = a + lam * np.diag(np.diag(a))
             dd = d + lam * np.einsum("wii->wi", d)[:, :, None] * np.eye(6)[None]
-            dinv = np.linalg.inv(dd)
-            bd = np.einsum("wij,wjk->wik", b, dinv)  # B D^-1
-            schur = da - np.einsum("wik,wjk->ij", bd, b)
-            rhs = -gg + np.einsum("wik,wk->i", bd, gn)
-            dth = np.linalg.solve(schur, rhs) if free else np.zeros(n_f)
+            try:
+                dinv = np.linalg.inv(dd)
+                bd = np.einsum("wij,wjk->wik", b, dinv)  # B D^-1
+                schur = da - np.einsum("wik,wjk->ij", bd, b)
+                rhs = -gg + np.einsum("wik,wk->i", bd, gn)
+                dth = np.linalg.solve(schur, rhs) if free else np.zeros(n_f)
+            except np.linalg.LinAlgError:  # a direction the log does not see: damp harder
+                lam *= 4.0
+                continue
             dn = -np.einsum("wij,wj->wi", dinv, gn + np.einsum("wij,i->wj", b, dth))
             trial = z + np.concatenate([dth, dn.reshape(-1)])
-            trial[:n_f] = np.maximum(trial[:n_f], 1e-3)
-            rt = prob.residuals(trial)
-            ct = float(rt @ rt)
-            if ct < cost:
+            trial[:n_f] = np.clip(trial[:n_f], 1e-3, 1e3)
+            with np.errstate(all="ignore"):
+                rt = prob.residuals(trial)
+                ct = float(rt @ rt)
+            if math.isfinite(ct) and ct < cost:
                 improved = True
                 break
             lam *= 4.0
@@ -273,23 +280,11 @@ def _covariance(jac: tuple, resid: np.ndarray, n_free: int, n_w: int, length: in
         coef, *_ = np.linalg.lstsq(jn, g[rows], rcond=None)
         gs[rows] = g[rows] - jn @ coef
     a = gs.T @ gs
-    # per-sample scores (the three angles of one sample together), window by window
-    scores = (gs * resid[:, None]).reshape(n_w, length, 3, n_free).sum(axis=2)
-    centred = resid.reshape(n_w, length, 3)
-    # bandwidth: where the residuals' mean autocorrelation has fallen below 0.1
-    ac = [1.0]
-    var = float(np.mean(centred ** 2)) or 1.0
-    for lag in range(1, length // 4):
-        ac.append(float(np.mean(centred[:, lag:] * centred[:, :-lag])) / var)
-        if ac[-1] < 0.1:
-            break
-    band = int(min(max(2 * len(ac), 5), length // 4))
-    s = np.einsum("wti,wtj->ij", scores, scores)
-    for lag in range(1, band + 1):
-        weight = 1.0 - lag / (band + 1.0)
-        c = np.einsum("wti,wtj->ij", scores[:, lag:], scores[:, :-lag])
-        s += weight * (c + c.T)
-    a_inv = np.linalg.inv(a)
+    # the windows as clusters: each window's score (its residuals' pull on the unknowns) sums every
+    # correlation inside it, whatever its lag; the windows are independent stretches of the log
+    scores = (gs * resid[:, None]).reshape(n_w, per, n_free).sum(axis=1)
+    s = scores.T @ scores * (n_w / (n_w - 1.0))
+    a_inv = np.linalg.pinv(a)  # a direction the log does not see gets no information, not an error
     return a_inv @ s @ a_inv
 
 
@@ -321,10 +316,11 @@ def _derived(nominal: HeliParams, names: tuple[str, ...], z: np.ndarray, scale: 
 
 
 def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
-             options: FitOptions | None = None) -> Identification:
+             options: FitOptions | None = None, strict: bool = True) -> Identification:
     """The rig of ``log``: ``nominal`` (its lengths, sensors and everything not identified) with the
     unknowns :data:`FREE` fitted; ``measured`` overrides measured inputs first (e.g. ``{"m_w": 1.92}``,
-    the weighed counterweight)."""
+    the weighed counterweight).  ``strict``: a DataError when an unknown's 95 % interval is wider
+    than +-:data:`EXCITED_SHARE` of its value (else the result's ``poorly_excited`` names them)."""
     t0 = time.perf_counter()
     opts = options or FitOptions()
     if measured:
@@ -355,7 +351,7 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         estimates[name] = {"value": v, "std": std, "low": v - Z95 * std, "high": v + Z95 * std,
                            "nominal": getattr(nominal, name), "unit": UNITS[name]}
     estimates.update(_derived(nominal, FREE, zf, prob.scale, cov))
-    _excited(estimates, log.source)
+    poor = _excited(estimates, log.source, strict)
     sd = np.sqrt(np.diag(cov))
     corr = cov / np.outer(sd, sd)
     pairs = [(FREE[i], FREE[j], float(corr[i, j])) for i in range(len(FREE))
@@ -366,19 +362,20 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
     return Identification(rig, nominal, estimates, pairs, nrmse, fit_nrmse,
                           {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
                           time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}),
-                          validation,
-                          iterations)
+                          validation, iterations, poor)
 
 
-def _excited(estimates: dict, source: str) -> None:
-    """DataError naming the unknowns whose intervals are too wide for the log to say anything."""
+def _excited(estimates: dict, source: str, strict: bool = True) -> list[str]:
+    """The unknowns whose intervals are too wide for the log to say much (a DataError naming them
+    when ``strict``)."""
     poor = [n for n in FREE if estimates[n]["high"] - estimates[n]["low"]
             > 2 * EXCITED_SHARE * max(abs(estimates[n]["value"]), FLOOR.get(n, 0.0))]
-    if poor:
+    if poor and strict:
         raise DataError(f"{source}: the log does not excite {', '.join(poor)} (their 95 % intervals are "
                         "wider "
                         f"than +-{EXCITED_SHARE:.0%} of the values): run the excitation experiment "
                         "(heli-twin excite) or a longer, livelier log")
+    return poor
 
 
 def _nrmse(y: np.ndarray, sim: np.ndarray) -> dict:

@@ -1,0 +1,90 @@
+"""identify on rigs whose truth we know: rigs drawn at random around ``lab`` (none of them the rig
+the code was written on), the excitation rehearsed on each rig's twin with the lab's encoders,
+then the fit."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.errors import DataError
+from heli_twin.identify.experiment import SAFE, Experiment, rehearse
+from heli_twin.identify.fit import DERIVED, FREE, identify
+from heli_twin.params import HeliParams
+
+LAB = HeliParams.profile("lab")
+RIGS = 10
+WITHIN_1PCT = ("T_g", "K_f L_a / J_eps", "K_f L_h / J_p")
+WITHIN_5PCT = ("motor_tau_s", "c_elevation", "c_pitch", "c_travel")
+
+
+def _rig(seed: int) -> HeliParams:
+    """Masses and K_f +-10 %, lag 0.03-0.15 s, dampings +-50 % (redrawn while T_g < 30 % of nominal)."""
+    rng = np.random.default_rng(seed)
+
+    def u(a):
+        return 1 + rng.uniform(-a, a)
+
+    while True:
+        masses = {"m_f": LAB.m_f * u(0.1), "m_b": LAB.m_b * u(0.1), "m_w": LAB.m_w * u(0.1)}
+        if LAB.g * ((masses["m_f"] + masses["m_b"]) * LAB.l_a - masses["m_w"] * LAB.l_w) > 0.3 * LAB.t_g:
+            break
+    return LAB.replace(**masses, k_f=LAB.k_f * u(0.1), motor_tau_s=rng.uniform(0.03, 0.15),
+                       c_elevation=LAB.c_elevation * u(0.5), c_pitch=LAB.c_pitch * u(0.5),
+                       c_travel=LAB.c_travel * u(0.5))
+
+
+def _truth(rig: HeliParams, name: str) -> float:
+    return getattr(rig, name) if name in FREE else DERIVED[name][1](rig)
+
+
+@pytest.fixture(scope="module")
+def fits():
+    out = []
+    for k in range(RIGS):
+        rig = _rig(7000 + k)
+        reh = rehearse(Experiment(seed=k), rig, design=LAB)  # the LQR designed on nominal, as on a real rig
+        out.append((rig, reh, identify(reh.log, LAB, measured={"m_w": rig.m_w})))
+    return out
+
+
+def test_identified_values_are_within_the_targets(fits):
+    for rig, reh, ident in fits:
+        assert reh.safe, reh.peaks
+        for name in WITHIN_1PCT:
+            assert ident.estimates[name]["value"] == pytest.approx(_truth(rig, name), rel=0.01), name
+        for name in WITHIN_5PCT:
+            assert ident.estimates[name]["value"] == pytest.approx(_truth(rig, name), rel=0.05), name
+        assert ident.params.m_w == rig.m_w  # the weighed input, as given
+        assert max(ident.nrmse.values()) < 0.05  # validation windows the fit did not see
+
+
+def test_true_values_fall_in_the_intervals_for_90_percent_of_the_rigs(fits):
+    for name in (*FREE, *DERIVED):
+        inside = sum(ident.estimates[name]["low"] <= _truth(rig, name) <= ident.estimates[name]["high"]
+                     for rig, _, ident in fits)
+        assert inside >= math.ceil(0.9 * RIGS), f"{name}: {inside} of {RIGS}"
+
+
+def test_the_rehearsal_keeps_the_safe_bounds_and_the_fit_is_fast(fits):
+    for _, reh, ident in fits:
+        assert reh.peaks["eps_deg"] <= math.degrees(SAFE["eps_rad"])
+        assert reh.peaks["p_deg"] <= math.degrees(SAFE["p_rad"])
+        assert reh.peaks["volts"] <= SAFE["volts"] and reh.peaks["clips"] == 0
+        assert ident.iterations < 30  # converged before the iteration limit
+
+
+def test_a_quiet_log_names_what_it_does_not_excite():
+    quiet = Experiment(eps_amp_rad=0.0, travel_amp_rad=0.0, collective_V=0.0, differential_V=0.0, duration_s=30)
+    reh = rehearse(quiet, LAB)
+    with pytest.raises(DataError, match="does not excite") as err:
+        identify(reh.log, LAB)
+    assert "motor_tau_s" in str(err.value)
+
+
+def test_a_log_that_never_leaves_the_table_is_refused():
+    reh = rehearse(Experiment(duration_s=20), LAB)
+    log = reh.log.window(0, len(reh.log.t))
+    log.angles = np.tile([LAB.elevation_min_rad, 0.0, 0.0], (len(log.t), 1))
+    with pytest.raises(DataError, match="never leaves the table"):
+        identify(log, LAB)
