@@ -20,6 +20,7 @@ FOLDERS = {
     "controllers/codegen": "the explicit law as C (tree, leaves, laws) and its checks",
     "heli_twin": "the twin, its parameters, experiments, plots, videos and the CLI",
     "heli_twin/campaigns": "what-if campaigns on Dask (sampled rigs, design grids)",
+    "heli_twin/identify": "the twin made the user's rig: excitation, logs, the fit (rig.json)",
 }
 
 

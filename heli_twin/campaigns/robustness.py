@@ -260,6 +260,7 @@ class RobustnessCampaign:
             identified["wall_s_median"] = float(np.median(walls)) if walls else None
         return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
                 "designs": self.options["designs"], "identification": identified,
+                "calibrated_of_oracle": _kept(rows),
                 "invalid_plant_cases": len(invalid),
                 "spreads": self.options["spreads"],
                 "ranges": {**dataclasses.asdict(SPREADS[self.options["spreads"]]),
@@ -270,7 +271,7 @@ class RobustnessCampaign:
 
     def table(self, summary: dict) -> str:
         scen = self.options["scenarios"]
-        head = (f"{'controller':10s} {'passed':>10s} " + " ".join(f"{s:>14s}" for s in scen)
+        head = (f"{'controller':16s} {'passed':>10s} " + " ".join(f"{s:>14s}" for s in scen)
                 + f" | {'settled':>7s} {'bounds':>7s} {'<=24 V':>7s}")
         lines = [head, "-" * len(head)]
         for c, d in summary["pass_rate"].items():
@@ -280,8 +281,10 @@ class RobustnessCampaign:
                 cells.append(f"{e['passed']:>5d}/{e['runs']:<4d}{100 * e['pass_rate']:3.0f}%" if e else "")
             crit = " ".join(f"{100 * d[k] / max(d['runs'], 1):6.0f}%"
                             for k in ("settled", "in_bounds", "volts_ok"))
-            lines.append(f"{c:10s} {d['passed']:>4d}/{d['runs']:<4d}  " + " ".join(f"{x:>14s}" for x in cells)
+            lines.append(f"{c:16s} {d['passed']:>4d}/{d['runs']:<4d}  " + " ".join(f"{x:>14s}" for x in cells)
                          + f" | {crit}")
+        if len(summary.get("designs", ())) > 1:
+            lines += ["", _side_by_side(summary)]
         n_invalid = summary.get("invalid_plant_cases", 0)
         if n_invalid:
             lines.append(f"({n_invalid} sampled plants are no rig, T_g <= 0: left out)")
@@ -298,3 +301,39 @@ class RobustnessCampaign:
 def _label(row: dict, designs) -> str:
     """The controller's name in the summary: with its design when the campaign compares several."""
     return f"{row['controller']}/{row.get('design', 'nominal')}" if len(designs) > 1 else row["controller"]
+
+
+def _kept(rows: list[dict]) -> dict:
+    """Per controller: of the runs (case, scenario) its oracle design passes, how many its calibrated
+    design passes too."""
+    passed = {(r["controller"], r["case"], r["scenario"]): bool(r.get("passed")) for r in rows}
+    out = {}
+    for (label, case, scen), ok in passed.items():
+        name, _, design = label.partition("/")
+        if design != "oracle" or not ok:
+            continue
+        d = out.setdefault(name, {"oracle_passed": 0, "calibrated_passed": 0})
+        d["oracle_passed"] += 1
+        d["calibrated_passed"] += passed.get((f"{name}/calibrated", case, scen), False)
+    for d in out.values():
+        d["share"] = d["calibrated_passed"] / d["oracle_passed"] if d["oracle_passed"] else None
+    return out
+
+
+def _side_by_side(summary: dict) -> str:
+    """Pass rates of each controller per design, in columns, and the calibrated share of the oracle's."""
+    designs = summary["designs"]
+    rates = summary["pass_rate"]
+    names = sorted({label.partition("/")[0] for label in rates})
+    head = f"{'controller':10s} " + " ".join(f"{d:>16s}" for d in designs) + "   calibrated/oracle"
+    lines = [head, "-" * len(head)]
+    for n in names:
+        cells = []
+        for d in designs:
+            e = rates.get(f"{n}/{d}")
+            cells.append(f"{e['passed']:>4d}/{e['runs']:<4d}({100 * e['pass_rate']:3.0f}%)" if e else "")
+        kept = summary.get("calibrated_of_oracle", {}).get(n)
+        share = (f"{kept['calibrated_passed']}/{kept['oracle_passed']} ({100 * kept['share']:.0f}%)"
+                 if kept and kept["share"] is not None else "")
+        lines.append(f"{n:10s} " + " ".join(f"{c:>16s}" for c in cells) + f"   {share}")
+    return "\n".join(lines)

@@ -108,19 +108,19 @@ def _airborne_start(log: RigLog, params: HeliParams, settle_s: float) -> int:
     """First sample after the arm left the table (elevation 5 deg above the stop for 1 s) and settled."""
     eps = log.angles[:, 0]
     up = eps > params.elevation_min_rad + math.radians(5.0)
-    need = params.samples_per_period(round(1.0 * params.sample_rate_hz) * params.sample_period_s)
+    need = params.samples_per_period(1.0, "one second")
     run = 0
     for k, u in enumerate(up):
         run = run + 1 if u else 0
         if run >= need:
-            return k - need + 1 + int(round(settle_s * params.sample_rate_hz))
+            return k - need + 1 + params.samples_per_period(settle_s, "FitOptions.settle_s")
     raise DataError(f"{log.source}: the arm never leaves the table (elevation stays within 5 deg of its "
                     f"stop at {math.degrees(params.elevation_min_rad):.1f} deg): nothing to identify")
 
 
 def _windows(log: RigLog, params: HeliParams, opts: FitOptions) -> list[int]:
     """Start samples of the usable windows (off the table and the stops)."""
-    length = int(round(opts.window_s * params.sample_rate_hz))
+    length = params.samples_per_period(opts.window_s, "FitOptions.window_s")
     start = _airborne_start(log, params, opts.settle_s)
     eps, pitch = log.angles[:, 0], log.angles[:, 1]
     lo, hi = params.elevation_min_rad + math.radians(3.0), params.elevation_max_rad - math.radians(2.0)
@@ -328,8 +328,8 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         if bad:
             raise InvalidInputError(f"measured inputs are m_w, l_a, l_w, l_h, ads_mass_kg; got {sorted(bad)}")
         nominal = nominal.replace(**measured)
-    check(log, nominal.sample_rate_hz)
-    length = int(round(opts.window_s * nominal.sample_rate_hz))
+    check(log, nominal.sample_period_s)
+    length = nominal.samples_per_period(opts.window_s, "FitOptions.window_s")
     starts = _windows(log, nominal, opts)
     n_val = int(round(len(starts) * opts.validation_share))
     fit_starts, val_starts = starts[:len(starts) - n_val], starts[len(starts) - n_val:]
@@ -337,7 +337,7 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         raise DataError(f"{log.source}: only {len(fit_starts)} windows of {opts.window_s:g} s off the table "
                         "and the stops to fit (10 are needed): the log is too short or leaves the safe range")
     prob = _Problem(log, nominal, fit_starts, length, opts)
-    z0 = np.concatenate([np.array([getattr(nominal, n) for n in FREE]) / prob.scale, prob.x0.reshape(-1)])
+    z0 = np.concatenate([_first_guess(nominal, log, starts, length) / prob.scale, prob.x0.reshape(-1)])
     z0[:prob.n_free] = np.maximum(z0[:prob.n_free], 0.2)  # a rig without lag or damping: start inside
     z, resid, jac, iterations = _solve(prob, z0, opts.max_iter)
     zf = z[:prob.n_free]
@@ -363,6 +363,22 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
                           {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
                           time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}),
                           validation, iterations, poor)
+
+
+def _first_guess(nominal: HeliParams, log: RigLog, starts: list[int], length: int) -> np.ndarray:
+    """The unknowns the fit starts from: the nominal rig's, with the pods' mass set so that its T_g
+    is the one the log's mean voltage holds up (T_g = 2 K_f L_a mean(V) cos eps on average; a rig
+    far heavier or lighter than nominal would otherwise start the fit far from its optimum)."""
+    p = nominal
+    idx = (np.asarray(starts)[:, None] + np.arange(length)[None, :]).reshape(-1)
+    hold = float(np.mean(log.volts[idx].sum(axis=1) * np.cos(log.angles[idx, 1])))  # 2 mean(V) cos p
+    t_g = p.k_f * p.l_a * hold / max(float(np.mean(np.cos(log.angles[idx, 0]))), 0.5)
+    m_t = (t_g / p.g + p.m_w * p.l_w - p.ads_static_mass_kg * p.ads_center_m) / p.l_a
+    guess = {n: getattr(p, n) for n in FREE}
+    if m_t > 0:
+        share = p.m_f / p.m_t
+        guess["m_f"], guess["m_b"] = m_t * share, m_t * (1 - share)
+    return np.array([guess[n] for n in FREE])
 
 
 def _excited(estimates: dict, source: str, strict: bool = True) -> list[str]:

@@ -203,8 +203,8 @@ def _radians(log: RigLog, declared: dict) -> None:
                                 "--angle-unit deg)")
 
 
-def check(log: RigLog, sample_rate_hz: float) -> None:
-    """Refuse a log that cannot be identified from on a rig sampled at ``sample_rate_hz``."""
+def check(log: RigLog, sample_period_s: float) -> None:
+    """Refuse a log that cannot be identified from on a rig sampled every ``sample_period_s`` [s]."""
     t = log.t
     if len(t) < 2:
         raise DataError(f"{log.source}: the log has {len(t)} samples")
@@ -213,11 +213,11 @@ def check(log: RigLog, sample_rate_hz: float) -> None:
         k = int(np.flatnonzero(steps <= 0)[0])
         raise DataError(f"{log.source}: time does not increase at row {k + 3} (t = {t[k]:.6g} then "
                         f"{t[k + 1]:.6g} s)")
-    period = 1.0 / sample_rate_hz
+    period = float(sample_period_s)
     median = float(np.median(steps))
     if abs(median - period) > RATE_TOLERANCE * period:
         raise DataError(f"{log.source}: samples every {median * 1e3:.4g} ms ({1 / median:.4g} Hz); "
-                        f"the rig samples at {sample_rate_hz:g} Hz: resample the log or give the rig's "
+                        f"the rig samples at {1 / period:g} Hz: resample the log or give the rig's "
                         "own rate")
     gaps = np.flatnonzero(np.abs(steps - period) > 0.5 * period)
     if len(gaps):

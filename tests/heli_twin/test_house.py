@@ -46,7 +46,8 @@ def test_registry_refuses_duplicates_and_lists_valid_names():
 def test_cli_choices_come_from_the_registries():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    assert set(SCENARIOS.names()) | {"fidelity", "all", "list", "export", "partition", "campaign"} \
+    assert set(SCENARIOS.names()) | {"fidelity", "all", "list", "export", "partition", "campaign",
+                                     "excite", "identify"} \
         == set(sub.choices)
     from heli_twin.campaigns import CAMPAIGNS
 

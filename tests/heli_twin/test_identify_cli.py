@@ -40,7 +40,8 @@ def test_identify_recovers_the_rig_file_it_was_simulated_from(identified, capsys
     assert rig.k_f == pytest.approx(true.k_f, rel=0.01)
     assert rig.motor_tau_s == pytest.approx(true.motor_tau_s, rel=0.05)
     doc = json.loads(rig_path.read_text())
-    assert doc["identification"]["estimates"]["T_g"]["low"] < true.t_g < doc["identification"]["estimates"]["T_g"]["high"]
+    t_g = doc["identification"]["estimates"]["T_g"]
+    assert t_g["low"] < true.t_g < t_g["high"]
     assert (folder / "fit.png").stat().st_size > 10_000
     assert HeliParams.from_dict(rig.to_dict()) == rig  # the rig round-trips exactly
 

@@ -75,7 +75,8 @@ def test_the_rehearsal_keeps_the_safe_bounds_and_the_fit_is_fast(fits):
 
 
 def test_a_quiet_log_names_what_it_does_not_excite():
-    quiet = Experiment(eps_amp_rad=0.0, travel_amp_rad=0.0, collective_V=0.0, differential_V=0.0, duration_s=30)
+    quiet = Experiment(eps_amp_rad=0.0, travel_amp_rad=0.0, collective_V=0.0, differential_V=0.0,
+                       duration_s=30)
     reh = rehearse(quiet, LAB)
     with pytest.raises(DataError, match="does not excite") as err:
         identify(reh.log, LAB)

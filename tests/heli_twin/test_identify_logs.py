@@ -27,7 +27,7 @@ def test_csv_round_trips_in_radians_and_degrees(tmp_path):
         np.testing.assert_allclose(back.angles, log.angles, rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(back.volts, log.volts, rtol=1e-9)
         assert back.meta["angle_units"]["eps"] == ("deg" if degrees else "rad")
-        check(back, RATE)
+        check(back, 1 / RATE)
 
 
 def test_csv_accepts_the_long_names_and_extra_columns(tmp_path):
@@ -69,7 +69,8 @@ def test_nan_rows_are_counted_with_their_times_never_dropped(tmp_path):
     log.angles[[100, 101, 5000], 1] = np.nan
     log.volts[7000, 0] = np.inf
     path = write_csv(log, tmp_path / "nan.csv")
-    with pytest.raises(DataError, match=r"4 rows hold NaN or inf \(at t = 0\.200, 0\.202, 10\.000, 14\.000 s\)"):
+    times = r"\(at t = 0\.200, 0\.202, 10\.000, 14\.000 s\)"
+    with pytest.raises(DataError, match=r"4 rows hold NaN or inf " + times):
         read_log(path)
 
 
@@ -87,16 +88,16 @@ def test_time_rate_and_length_are_checked():
     bad.t = bad.t.copy()
     bad.t[300] = bad.t[299]
     with pytest.raises(DataError, match="time does not increase"):
-        check(bad, RATE)
+        check(bad, 1 / RATE)
     with pytest.raises(DataError, match="the rig samples at 500 Hz"):
-        check(_log(rate=1000.0), RATE)
+        check(_log(rate=1000.0), 1 / RATE)
     with pytest.raises(DataError, match="at least 20 s"):
-        check(_log(seconds=10.0), RATE)
+        check(_log(seconds=10.0), 1 / RATE)
     gap = _log()
     gap.t = np.concatenate([gap.t[:1000], gap.t[1100:]])
     gap.volts, gap.angles = gap.volts[:len(gap.t)], gap.angles[:len(gap.t)]
     with pytest.raises(DataError, match="1 gaps or jumps"):
-        check(gap, RATE)
+        check(gap, 1 / RATE)
 
 
 def test_unknown_units_and_suffixes(tmp_path):
