@@ -327,7 +327,7 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         bad = set(measured) - {"m_w", "l_a", "l_w", "l_h", "ads_mass_kg"}
         if bad:
             raise InvalidInputError(f"measured inputs are m_w, l_a, l_w, l_h, ads_mass_kg; got {sorted(bad)}")
-        nominal = nominal.replace(**measured)
+        nominal = _with_measured(nominal, measured)
     check(log, nominal.sample_period_s)
     length = nominal.samples_per_period(opts.window_s, "FitOptions.window_s")
     starts = _windows(log, nominal, opts)
@@ -337,7 +337,7 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         raise DataError(f"{log.source}: only {len(fit_starts)} windows of {opts.window_s:g} s off the table "
                         "and the stops to fit (10 are needed): the log is too short or leaves the safe range")
     prob = _Problem(log, nominal, fit_starts, length, opts)
-    z0 = np.concatenate([_first_guess(nominal, log, starts, length) / prob.scale, prob.x0.reshape(-1)])
+    z0 = np.concatenate([_first_guess(nominal, log, fit_starts, length) / prob.scale, prob.x0.reshape(-1)])
     z0[:prob.n_free] = np.maximum(z0[:prob.n_free], 0.2)  # a rig without lag or damping: start inside
     z, resid, jac, iterations = _solve(prob, z0, opts.max_iter)
     zf = z[:prob.n_free]
@@ -363,6 +363,21 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
                           {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
                           time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}),
                           validation, iterations, poor)
+
+
+def _with_measured(nominal: HeliParams, measured: dict) -> HeliParams:
+    """``nominal`` with the measured inputs, the pods' masses (unknowns, only the fit's start) moved
+    so that T_g stays the nominal's: a weighed counterweight heavier than nominal would otherwise
+    make the start no rig at all (T_g <= 0)."""
+    p = nominal.replace(**measured) if "m_w" not in measured else nominal
+    if "m_w" in measured:
+        m_w = float(measured["m_w"])
+        trial = {k: v for k, v in measured.items() if k != "m_w"}
+        l_a, l_w = trial.get("l_a", p.l_a), trial.get("l_w", p.l_w)
+        m_t = (nominal.t_g / p.g + m_w * l_w - p.ads_static_mass_kg * p.ads_center_m) / l_a
+        share = p.m_f / p.m_t
+        p = p.replace(**trial, m_w=m_w, m_f=m_t * share, m_b=m_t * (1 - share))
+    return p
 
 
 def _first_guess(nominal: HeliParams, log: RigLog, starts: list[int], length: int) -> np.ndarray:

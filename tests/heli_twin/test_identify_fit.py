@@ -89,3 +89,15 @@ def test_a_log_that_never_leaves_the_table_is_refused():
     log.angles = np.tile([LAB.elevation_min_rad, 0.0, 0.0], (len(log.t), 1))
     with pytest.raises(DataError, match="never leaves the table"):
         identify(log, LAB)
+
+
+def test_a_weighed_counterweight_heavier_than_the_nominal_pods_hold_still_starts_a_fit():
+    """m_w = 2.1 kg with lab's pods is no rig (T_g < 0); the fit's start moves the pods instead."""
+    from heli_twin.identify.fit import _with_measured
+
+    with pytest.raises(Exception, match="heavier one"):
+        LAB.replace(m_w=2.1)
+    start = _with_measured(LAB, {"m_w": 2.1, "l_a": 0.65})
+    assert start.m_w == 2.1 and start.l_a == 0.65
+    assert start.t_g == pytest.approx(LAB.t_g, rel=1e-12)
+    assert start.m_f / start.m_b == pytest.approx(LAB.m_f / LAB.m_b)
