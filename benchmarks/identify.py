@@ -1,5 +1,6 @@
-"""``identify``: a 60 s, 500 Hz excitation log of a random rig identified on one core, beside the time
-of simulating that log once on the twin (the same run), and the accuracy over random rigs."""
+"""``identify``: 60 s, 500 Hz excitation logs of random rigs identified on one core, beside the time
+of simulating each log once on the twin (the same run); then the accuracy and the intervals'
+coverage of the default experiment over more random rigs."""
 
 from __future__ import annotations
 
@@ -29,30 +30,32 @@ def _rig(rng) -> HeliParams:
 
 def main() -> None:
     rng = np.random.default_rng(20261218)
-    worst: dict = {}
-    inside: dict = {}
     ratios = []
-    for k in range(RIGS):
+    for k in range(5):  # the speed: a 60 s log, the lift-off included
         rig = _rig(rng)
-        experiment = Experiment(duration_s=60.0 - 6.0, seed=100 + k)  # a 60 s log, the lift-off included
         t0 = time.perf_counter()
-        reh = rehearse(experiment, rig, design=LAB)
+        reh = rehearse(Experiment(duration_s=60.0 - 6.0, seed=100 + k), rig, design=LAB)
         sim_s = time.perf_counter() - t0
         t0 = time.perf_counter()
-        ident = identify(reh.log, LAB, measured={"m_w": rig.m_w})
+        identify(reh.log, LAB, measured={"m_w": rig.m_w})
         fit_s = time.perf_counter() - t0
         ratios.append(fit_s / sim_s)
+        print(f"rig {k}: {reh.log.duration_s:4.1f} s log identified in {fit_s:5.2f} s = "
+              f"{fit_s / sim_s:4.2f}x simulating it once on the twin ({sim_s:.2f} s, same run)", flush=True)
+    print(f"a 60 s log: identified in a median {np.median(ratios):.2f}x the twin's simulation of it")
+    worst: dict = {}
+    inside: dict = {}
+    for k in range(RIGS):  # the accuracy: the default experiment on more rigs
+        rig = _rig(rng)
+        reh = rehearse(Experiment(seed=200 + k), rig, design=LAB)
+        ident = identify(reh.log, LAB, measured={"m_w": rig.m_w})
         for name in (*FREE, *DERIVED):
             true = getattr(rig, name) if name in FREE else DERIVED[name][1](rig)
             e = ident.estimates[name]
             err = abs(e["value"] / true - 1) if true else abs(e["value"] - true)
             worst[name] = max(worst.get(name, 0.0), err)
             inside[name] = inside.get(name, 0) + (e["low"] <= true <= e["high"])
-        print(f"rig {k:2d}: {reh.log.duration_s:5.1f} s log identified in {fit_s:5.2f} s = "
-              f"{fit_s / sim_s:4.2f}x simulating it once on the twin ({sim_s:.2f} s, same run); T_g err "
-              f"{100 * abs(ident.estimates['T_g']['value'] / rig.t_g - 1):.3f} %", flush=True)
-    print(f"identify over {RIGS} random rigs: median {np.median(ratios):.2f}x the twin's simulation of the "
-          "log")
+    print(f"the default experiment ({Experiment().total_s:g} s log) on {RIGS} more random rigs:")
     for name in (*FREE, *DERIVED):
         unit = "%" if name != "motor offset" else "V"
         scale = 100 if unit == "%" else 1
