@@ -297,7 +297,7 @@ def _rig(nominal: HeliParams, values: dict) -> HeliParams:
 
 
 def _derived(nominal: HeliParams, names: tuple[str, ...], z: np.ndarray, scale: np.ndarray,
-             cov_z: np.ndarray) -> dict:
+             cov_z: np.ndarray, reference: HeliParams) -> dict:
     """Value and delta-method standard deviation of every derived quantity."""
     base = _rig(nominal, dict(zip(names, z * scale)))
     out = {}
@@ -311,7 +311,7 @@ def _derived(nominal: HeliParams, names: tuple[str, ...], z: np.ndarray, scale: 
             grad[i] = (fn(nominal.replace(**dict(zip(names, dz * scale)))) - v0) / step
         std = float(math.sqrt(max(grad @ cov_z @ grad, 0.0)))
         out[name] = {"value": v0, "std": std, "low": v0 - Z95 * std, "high": v0 + Z95 * std,
-                     "nominal": fn(nominal), "unit": unit}
+                     "nominal": fn(reference), "unit": unit}
     return out
 
 
@@ -327,6 +327,8 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         bad = set(measured) - {"m_w", "l_a", "l_w", "l_h", "ads_mass_kg"}
         if bad:
             raise InvalidInputError(f"measured inputs are m_w, l_a, l_w, l_h, ads_mass_kg; got {sorted(bad)}")
+    reference = nominal  # what the report compares with: the rig the user named
+    if measured:
         nominal = _with_measured(nominal, measured)
     check(log, nominal.sample_period_s)
     length = nominal.samples_per_period(opts.window_s, "FitOptions.window_s")
@@ -349,8 +351,8 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         std = float(math.sqrt(max(cov[i, i], 0.0))) * prob.scale[i]
         v = values[name]
         estimates[name] = {"value": v, "std": std, "low": v - Z95 * std, "high": v + Z95 * std,
-                           "nominal": getattr(nominal, name), "unit": UNITS[name]}
-    estimates.update(_derived(nominal, FREE, zf, prob.scale, cov))
+                           "nominal": getattr(reference, name), "unit": UNITS[name]}
+    estimates.update(_derived(nominal, FREE, zf, prob.scale, cov, reference))
     poor = _excited(estimates, log.source, strict)
     sd = np.sqrt(np.diag(cov))
     corr = cov / np.outer(sd, sd)
@@ -359,7 +361,7 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
     fit_sim = prob.simulate(z)[prob.rows]
     fit_nrmse = _nrmse(prob.y, fit_sim)
     validation, nrmse = _validate(prob, z, val_starts, log, opts)
-    return Identification(rig, nominal, estimates, pairs, nrmse, fit_nrmse,
+    return Identification(rig, reference, estimates, pairs, nrmse, fit_nrmse,
                           {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
                           time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}),
                           validation, iterations, poor)

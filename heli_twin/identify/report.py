@@ -28,7 +28,7 @@ def _row(name: str, e: dict) -> str:
 
 def text(ident: Identification) -> str:
     """The report as a table: per parameter the estimate, its 95 % interval, the nominal value."""
-    lines = ["identified (95 % intervals; nominal is the design rig the fit started from)"]
+    lines = ["identified (95 % intervals; nominal: the rig given by --profile or --params)"]
     lines += [_row(n, ident.estimates[n]) for n in FREE]
     lines.append("derived")
     lines += [_row(n, ident.estimates[n]) for n in DERIVED]
