@@ -8,7 +8,8 @@ what the fit needs:
 * multisines on the elevation and travel references (elevation's gravity torque and damping,
   travel's coupling and damping);
 * random binary sequences on the collective and the differential voltage, added to the LQR's
-  output (the thrust constant through both gains, the lag through their edges, pitch).
+  output (the thrust constant through both gains, the lag through their edges, pitch), each
+  dropped while it would push the measured pitch or elevation past its guard (:func:`guard`).
 
 The schedule is data (:meth:`Experiment.schedule`), written as a CSV at the sample rate
 beside a standalone Python step that applies it (``excite_step.py``: the gains, the rate
@@ -32,6 +33,8 @@ from heli_twin.params import HeliParams
 DEG = math.pi / 180.0
 #: the bounds a rehearsal must keep (|eps|, |p| [rad], |V| [V]); the table is the elevation stop
 SAFE = {"eps_rad": 20 * DEG, "p_rad": 25 * DEG, "volts": 24.0}
+GUARD_P_RAD = 12 * DEG  #: beyond this pitch the differential perturbation stops pushing further
+GUARD_EPS_RAD = 12 * DEG  #: beyond this elevation the collective perturbation stops pushing further
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,7 @@ class Experiment:
     travel_band_hz: tuple[float, float] = (0.02, 0.06)
     collective_V: float = 1.5  #: amplitude of the collective random binary sequence
     differential_V: float = 0.8  #: amplitude of the differential random binary sequence
-    hold_s: tuple[float, float] = (0.05, 0.4)  #: shortest and longest hold of a binary level
+    hold_s: tuple[float, float] = (0.05, 1.0)  #: shortest and longest hold of a binary level
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -139,7 +142,21 @@ class ExcitationController:
     def __call__(self, y, t: float = 0.0):
         k = min(int(round(t / self.ts)), len(self.plan["t"]) - 1)
         u = self.lqr(y, t)
-        return (u[0] + self.plan["dV_f"][k], u[1] + self.plan["dV_b"][k])
+        d_f, d_b = guard(y[0], y[1], self.plan["dV_f"][k], self.plan["dV_b"][k])
+        return (u[0] + d_f, u[1] + d_b)
+
+
+def guard(eps_rad: float, p_rad: float, dv_f: float, dv_b: float) -> tuple[float, float]:
+    """The schedule's perturbation at measured (eps, p), less what would push the rig past the
+    guards: the differential part is dropped while it pushes |p| beyond :data:`GUARD_P_RAD`, the
+    collective part while it pushes |eps| beyond :data:`GUARD_EPS_RAD` (the log records the voltages
+    applied, so the fit sees what the rig got)."""
+    coll, diff = 0.5 * (dv_f + dv_b), 0.5 * (dv_f - dv_b)
+    if abs(p_rad) > GUARD_P_RAD and diff * p_rad > 0:
+        diff = 0.0
+    if abs(eps_rad) > GUARD_EPS_RAD and coll * eps_rad > 0:
+        coll = 0.0
+    return coll + diff, coll - diff
 
 
 @dataclass
@@ -198,7 +215,8 @@ def write_schedule(experiment: Experiment, design: HeliParams, folder: Path) -> 
                                  v_op=repr(design.v_op), ts=repr(design.sample_period_s),
                                  a_f=np.array2string(a_f, separator=", ", precision=17),
                                  b_f=np.array2string(b_f, separator=", ", precision=17),
-                                 limit=repr(ctrl.lqr.integral_limit), v_max=repr(design.v_max)))
+                                 limit=repr(ctrl.lqr.integral_limit), v_max=repr(design.v_max),
+                                 guard_p=repr(GUARD_P_RAD), guard_eps=repr(GUARD_EPS_RAD)))
     return sched, step
 
 
@@ -221,6 +239,8 @@ A_F = np.array({a_f})  # rate filter z <- A_F z + B_F y per angle
 B_F = np.array({b_f})
 INTEGRAL_LIMIT = {limit}
 V_MAX = {v_max}
+GUARD_P = {guard_p}  # [rad]
+GUARD_EPS = {guard_eps}  # [rad]
 
 with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "schedule.csv")) as fh:
     _rows = np.array([[float(v) for v in r] for r in list(csv.reader(fh))[1:]])
@@ -235,9 +255,14 @@ def step(k, angles_rad):
         _z = np.vstack([y, np.zeros(3)])
     _z = A_F @ _z + np.outer(B_F, y)
     row = _rows[min(k, len(_rows) - 1)]
+    coll, diff = 0.5 * (row[3] + row[4]), 0.5 * (row[3] - row[4])
+    if abs(y[1]) > GUARD_P and diff * y[1] > 0:  # the guards: no perturbation pushes past them
+        diff = 0.0
+    if abs(y[0]) > GUARD_EPS and coll * y[0] > 0:
+        coll = 0.0
     err = np.concatenate([y, _z[1]]) - np.array([row[1], 0.0, row[2], 0.0, 0.0, 0.0])
     u = -K @ np.concatenate([err, _xi])
     _xi = np.clip(_xi + err[[0, 2]] * TS, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
-    v = np.clip(V_OP + u + row[3:5], -V_MAX, V_MAX)
+    v = np.clip(V_OP + u + np.array([coll + diff, coll - diff]), -V_MAX, V_MAX)
     return float(v[0]), float(v[1])
 '''
