@@ -274,6 +274,13 @@ def save_rig(params: HeliParams, path, report: dict | None = None) -> Path:
     return path
 
 
+def rig_of(profile: str, path=None) -> HeliParams:
+    """The rig a command means: the rig file ``path`` over profile ``profile`` (``--params`` over
+    ``--profile``), or the profile itself."""
+    base = HeliParams.profile(profile)
+    return load_rig(path, base) if path else base
+
+
 def load_rig(path, base: HeliParams | None = None) -> HeliParams:
     """The rig of a file written by :func:`save_rig` (format and digest verified), or of a plain
     JSON object of HeliParams fields over ``base`` (default the ``lab`` profile), for a hand-written

@@ -62,10 +62,9 @@ def add_rig(p: argparse.ArgumentParser, default: str | None = "paper", help: str
 
 def rig_of(args, default: str = "paper"):
     """The HeliParams a command runs on: ``--params FILE`` (over ``--profile``) or the profile."""
-    from heli_twin.params import HeliParams, load_rig
+    from heli_twin import params
 
-    base = HeliParams.profile(args.profile or default)
-    return load_rig(args.params, base) if getattr(args, "params", None) else base
+    return params.rig_of(args.profile or default, getattr(args, "params", None))
 
 
 def rig_label(args) -> str:

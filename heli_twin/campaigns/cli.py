@@ -56,10 +56,10 @@ def options(args) -> dict:
     if args.profile is not None:
         opts["profile"] = args.profile
     if args.params is not None:
-        from heli_twin.params import HeliParams, load_rig
+        from heli_twin.params import rig_of
 
-        base = HeliParams.profile(args.profile or ("lab" if args.campaign == "robustness" else "paper"))
-        opts["rig"] = load_rig(args.params, base).to_dict()
+        opts["rig"] = rig_of(args.profile or ("lab" if args.campaign == "robustness" else "paper"),
+                             args.params).to_dict()
     if args.campaign == "robustness":
         if args.scenarios:
             opts["scenarios"] = [s.strip() for s in args.scenarios.split(",") if s.strip()]

@@ -96,7 +96,7 @@ def calibrate(nominal, rig, case: int):
     import time
 
     from heli_twin.identify.experiment import Experiment, rehearse
-    from heli_twin.identify.fit import identify
+    from heli_twin.identify.fit import DERIVED, identify
 
     t0 = time.perf_counter()
     try:
@@ -108,13 +108,12 @@ def calibrate(nominal, rig, case: int):
         return None, {"id_error": error_text(exc), "id_wall_s": time.perf_counter() - t0}
     est = ident.estimates
 
-    def err(name, true):
-        return float(100.0 * (est[name]["value"] / true - 1.0))
+    def err(name):
+        return float(100.0 * (est[name]["value"] / DERIVED[name][1](rig) - 1.0))
 
     p = ident.params
-    return p, {"id_t_g_err_pct": err("T_g", rig.t_g),
-               "id_gain_eps_err_pct": err("K_f L_a / J_eps", rig.k_f * rig.l_a / rig.j_elevation),
-               "id_gain_p_err_pct": err("K_f L_h / J_p", rig.k_f * rig.l_h / rig.j_pitch),
+    return p, {"id_t_g_err_pct": err("T_g"), "id_gain_eps_err_pct": err("K_f L_a / J_eps"),
+               "id_gain_p_err_pct": err("K_f L_h / J_p"),
                "id_tau_err_pct": err("motor_tau_s", rig.motor_tau_s) if rig.motor_tau_s > 0 else
                100.0 * p.motor_tau_s, "id_wall_s": time.perf_counter() - t0,
                "id_error": "", "id_poorly_excited": ",".join(ident.poorly_excited)}

@@ -35,11 +35,9 @@ def add_parsers(sub, add_rig) -> None:
 
 
 def _nominal_and_rig(args):
-    from heli_twin.params import HeliParams, load_rig
+    from heli_twin.params import HeliParams, rig_of
 
-    nominal = HeliParams.profile(args.profile or "lab")
-    rig = load_rig(args.params, nominal) if args.params else nominal
-    return nominal, rig
+    return HeliParams.profile(args.profile or "lab"), rig_of(args.profile or "lab", args.params)
 
 
 def excite(args) -> int:

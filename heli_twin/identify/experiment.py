@@ -200,12 +200,12 @@ def write_schedule(experiment: Experiment, design: HeliParams, folder: Path) -> 
     """The schedule as ``schedule.csv`` and the step that applies it as ``excite_step.py``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    plan = experiment.schedule(design)
+    ctrl = ExcitationController(experiment, design)
+    plan = ctrl.plan
     sched = folder / "schedule.csv"
     np.savetxt(sched, np.column_stack([plan[k] for k in ("t", "eps_ref", "lambda_ref", "dV_f", "dV_b")]),
                delimiter=",", header="t [s],eps_ref [rad],lambda_ref [rad],dV_f [V],dV_b [V]", comments="",
                fmt="%.10g")
-    ctrl = ExcitationController(experiment, design)
     from heli_twin.sensors import DerivativeFilter
 
     a_f, b_f = DerivativeFilter(design.deriv_cutoff_hz, design.deriv_zeta, design.sample_period_s).matrices

@@ -145,7 +145,6 @@ class _Problem:
         self.volts = np.ascontiguousarray(log.volts, dtype=float)
         self.meas = log.angles
         self.starts = np.asarray(starts, dtype=np.int64)
-        self.lengths = np.full(len(starts), length, dtype=np.int64)
         self.length = length
         self.sigma = _sigma(nominal)
         self.scale = np.array([getattr(nominal, n) or FLOOR[n] for n in FREE])
@@ -162,21 +161,10 @@ class _Problem:
     def values(self, z: np.ndarray) -> dict:
         return {n: float(v) for n, v in zip(FREE, z[:self.n_free] * self.scale)}
 
-    def constants(self, values: dict) -> tuple[np.ndarray, float]:
-        p = self.nominal
-        m_f, m_b = values["m_f"], values["m_b"]
-        m_t = m_f + m_b
-        ads_m, ads_c = p.ads_static_mass_kg, p.ads_center_m
-        j_e = m_t * p.l_a ** 2 + p.m_w * p.l_w ** 2 + ads_m * ads_c ** 2
-        j_p = m_t * p.l_h ** 2
-        j_l = m_t * (p.l_a ** 2 + p.l_h ** 2) + p.m_w * p.l_w ** 2 + ads_m * ads_c ** 2
-        c = np.array([p.l_a, p.l_w, p.l_h, m_t, m_f - m_b, p.m_w, ads_m, ads_c, p.g,
-                      values["c_elevation"] * j_e, values["c_pitch"] * j_p, values["c_travel"] * j_l,
-                      values["k_f"]])
-        return c, max(values["motor_tau_s"], 0.0)
-
     def simulate(self, z: np.ndarray, starts=None, x0=None) -> np.ndarray:
-        c, tau = self.constants(self.values(z))
+        """The angles of every window from its start; InvalidInputError when ``z`` is no rig."""
+        values = self.values(z)
+        c, tau = rigid.constants(self.nominal.replace(**values)), max(values["motor_tau_s"], 0.0)
         lags = rigid.lag_states(self.volts, tau, self.h, self.volts[0, 0], self.volts[0, 1])
         starts = self.starts if starts is None else starts
         if x0 is None:
@@ -187,7 +175,12 @@ class _Problem:
         return self.out
 
     def residuals(self, z: np.ndarray) -> np.ndarray:
-        sim = self.simulate(z)
+        """Scaled residuals of every window's angles (inf where ``z`` is no rig, T_g <= 0: a step
+        there is refused)."""
+        try:
+            sim = self.simulate(z)
+        except InvalidInputError:
+            return np.full(self.y.size, np.inf)
         return ((sim[self.rows] - self.y) / self.sigma).reshape(-1)
 
     def jacobian(self, z: np.ndarray, r0: np.ndarray, free: bool = True) -> tuple[np.ndarray, np.ndarray]:
