@@ -1,7 +1,7 @@
 # Two commands: `make run` (set-up + main job) and `make test` (set-up + tests).
 # Set-up is idempotent: a .venv in the repo, the package with its extras, and Debian's
-# libosmesa6 for offscreen rendering and a C compiler (gcc) where they are missing and apt-get
-# is available.
+# libosmesa6 for offscreen rendering, a C compiler (gcc), and Chromium with its driver for the
+# page tests, where they are missing and apt-get is available.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -9,10 +9,11 @@ STAMP := $(VENV)/.installed-dev
 PEERS := $(VENV)/.installed-peers
 GLSTAMP := $(VENV)/.gl-checked
 CCSTAMP := $(VENV)/.cc-checked
+BROWSERSTAMP := $(VENV)/.browser-checked
 
 .PHONY: setup run test test-portable bench lint models clean claims
 
-setup: $(STAMP) $(GLSTAMP) $(CCSTAMP)
+setup: $(STAMP) $(GLSTAMP) $(CCSTAMP) $(BROWSERSTAMP)
 
 # LOCK=requirements/ci.txt (what .ci/run passes): the exact versions the suite was last green with
 LOCK ?=
@@ -30,6 +31,11 @@ $(GLSTAMP):
 $(CCSTAMP):
 	@bash scripts/ensure_cc.sh
 	@touch $@
+
+# only once found: a machine without the browser tries again at the next set-up
+$(BROWSERSTAMP):
+	@bash scripts/ensure_browser.sh
+	@command -v chromium >/dev/null 2>&1 && command -v chromedriver >/dev/null 2>&1 && touch $@ || true
 
 run: setup
 	@$(PY) -m heli_twin.run all

@@ -81,6 +81,10 @@ class RenderError(ControlError, RuntimeError):
     """Offscreen rendering is unavailable or failed (missing OpenGL library, ...)."""
 
 
+class BrowserError(ControlError, RuntimeError):
+    """A page cannot be checked in a browser: Chromium, ChromeDriver or selenium is missing."""
+
+
 def unknown_name(kind: str, name: object, valid) -> UnknownNameError:
     """Build the error for an unknown ``name`` of ``kind``, listing the valid ones."""
     choices = ", ".join(sorted(str(v) for v in valid))

@@ -44,6 +44,20 @@ def _ok(v, target) -> bool:
     return v is not None and v <= target
 
 
+def verdicts(metrics: list[dict], profile: str) -> list[dict]:
+    """The claims rows that one run of ``all`` measures (``metrics`` as its metrics.json holds),
+    against ``profile``'s targets (the paper's, or the lab's for every other rig): per row its
+    measure, scenario, target and, per controller, (value, target held)."""
+    runs = {(m["scenario"], m["controller"]): m for m in metrics}
+    out = []
+    for row, t_paper, t_lab, scenario, read in TARGETS:
+        target = t_paper if profile == "paper" else t_lab
+        values = {c: (read(m), _ok(read(m), target)) for (s, c), m in runs.items() if s == scenario}
+        if values:
+            out.append({"measure": row, "scenario": scenario, "target": target, "values": values})
+    return out
+
+
 def table(paper: list[dict], lab: list[dict]) -> str:
     """The claims table (Markdown) from the metrics of ``all`` on the paper and lab profiles."""
     runs = {"paper": paper, "lab": lab}

@@ -2,7 +2,8 @@
 
   fidelity                      physics-fidelity table (twin vs analytic model)
   SCENARIO [options]            one experiment: plot, metrics, video
-  all                           every scenario with the controllers marked for it, on the twin
+  all                           every scenario with the controllers marked for it, on the twin,
+                                and renders/index.html, the page that shows them
   list [--markdown]             the registered scenarios, controllers, plants and GL backends
   export regulation|tracking    the explicit law and its controller step as C99 (NAME.h, NAME.c)
   partition regulation|tracking --dims NAME,NAME
@@ -108,6 +109,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="also write <scenario>_empc_vs_pid.mp4 with both controllers side by side")
     allp.add_argument("--workers", type=int, default=None,
                       help="Dask worker processes for the runs and videos (default one per core)")
+    allp.add_argument("--scenarios", default=None, metavar="A,B",
+                      help="only these scenarios (default every one)")
+    allp.add_argument("--duration", type=float, default=None,
+                      help="simulated seconds of every run (default each scenario's own)")
     _common(allp)
     lst = sub.add_parser("list", help="the registered scenarios, controllers, plants and GL backends")
     lst.add_argument("--markdown", action="store_true", help="as the README's Markdown tables")
@@ -184,6 +189,12 @@ def _writable(path: str | Path, what: str) -> Path:
 def _run_one(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
              label: str | None = None):
     """One run on the rig ``rig`` (a HeliParams), its controller designed on the same rig."""
+    return _run_with(scenario_name, controller, plant, rig, duration, every_sample, label)[0]
+
+
+def _run_with(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
+              label: str | None = None):
+    """(the trajectory, the controller) of one run (:func:`_run_one`)."""
     from heli_twin import baselines, loop
 
     sc = SCENARIOS.get(scenario_name)
@@ -194,7 +205,7 @@ def _run_one(scenario_name: str, controller: str, plant: str, rig, duration, eve
         traj = loop.run(sc, ctrl, plant=plant, profile=rig, duration_s=duration, controller_name=controller)
     if label is not None:
         traj.meta["profile"] = label
-    return traj
+    return traj, ctrl
 
 
 def _video_options(args) -> dict:
@@ -215,7 +226,8 @@ def _video(traj, path: Path, opts: dict, poster: Path | None = None, other=None)
 
     frame = None
     if poster is not None:
-        frame = int(traj.scenario.poster_time_s * opts["fps"])
+        at = traj.scenario.poster_time_s
+        frame = int((at if at < traj.duration_s else traj.duration_s / 2) * opts["fps"])
     return render.video(traj, path, poster=poster, poster_frame=frame, side_by_side=other, **opts)
 
 
@@ -233,8 +245,7 @@ def _prepare_outputs(args) -> tuple[Path, dict, str]:
 def _experiment(args) -> int:
     from heli_twin.plots import plot_comparison
 
-    if args.duration is not None and (not math.isfinite(args.duration) or args.duration <= 0):
-        raise InvalidInputError(f"--duration must be a positive number of seconds, got {args.duration}")
+    _duration(args.duration)
     out, opts, ext = _prepare_outputs(args)
     plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
     json_path = _writable(args.json, "metrics") if args.json else None
@@ -253,19 +264,43 @@ def _experiment(args) -> int:
     return 0
 
 
+#: the partition slice of each EMPC law on the page of ``all``
+PAGE_SLICE = "p,lambda"  # pitch steers travel: the slice with the most regions of the laws
+
+
+def _law_info(ctrl, name: str, out_dir: Path) -> dict | None:
+    """An explicit law's region count, offline solve time, digest and partition slice (PNG in
+    ``out_dir/partitions``), for the page; None for a controller with no partition."""
+    from heli_twin import slices
+
+    if getattr(ctrl, "solution", None) is None:
+        return None
+    dims, fixed = slices.parse_slice(ctrl.tracking, PAGE_SLICE, None)
+    path, _ = slices.plot(ctrl, dims, fixed, out_dir / "partitions" / f"{name}.png", title=f"{name} law")
+    return {"regions": int(ctrl.n_regions), "offline_s": ctrl.solution.info.get("solve_time_s"),
+            "from_cache": bool(ctrl.from_cache), "digest": ctrl.problem.digest[:16],
+            "slice": f"partitions/{path.name}", "dims": PAGE_SLICE.replace(",", ", ")}
+
+
 def _all_job(name: str, controller: str, plant: str, rig, label: str, every_sample: bool, out: str,
-             opts: dict, ext: str, video: bool, poster: bool) -> tuple[dict, str]:
-    """One run of ``all`` on a worker: simulate, save the trajectory, render its video."""
+             opts: dict, ext: str, video: bool, poster: bool,
+             duration: float | None = None) -> tuple[dict, str, dict | None]:
+    """One run of ``all`` on a worker: simulate, save the trajectory, render its video and poster
+    (``poster``: also the README's ``posters/NAME.png``); (metrics, message, law for the page)."""
+    import shutil
+
     t1 = time.perf_counter()
-    traj = _run_one(name, controller, plant, rig, None, every_sample, label)
+    traj, ctrl = _run_with(name, controller, plant, rig, duration, every_sample, label)
     out_dir = Path(out)
     traj.save(out_dir / f"{name}_{controller}.npz")
     msg = f"{name:12s} {controller:4s} simulated in {time.perf_counter() - t1:.1f} s"
     if video:
-        path = _video(traj, out_dir / f"{name}_{controller}{ext}", opts,
-                      out_dir / "posters" / f"{name}.png" if poster else None)
+        own = out_dir / "posters" / "runs" / f"{name}_{controller}.png"
+        path = _video(traj, out_dir / f"{name}_{controller}{ext}", opts, own)
+        if poster and own.exists():
+            shutil.copyfile(own, out_dir / "posters" / f"{name}.png")
         msg += f", video {path}"
-    return traj.metrics(), msg
+    return traj.metrics(), msg, _law_info(ctrl, name, out_dir)
 
 
 def _side_by_side_job(name: str, first: str, second: str, out: str, opts: dict, ext: str) -> str:
@@ -286,25 +321,30 @@ def _all(args) -> int:
     from heli_twin.trajectory import Trajectory
 
     out, opts, ext = _prepare_outputs(args)
+    names = _scenario_list(args.scenarios)
+    duration = _duration(args.duration)
     t0 = time.perf_counter()
     in_all = [n for n, e in CONTROLLERS.items() if e.in_all]
     # the runs whose laws take longest to build go first, so the other workers render meanwhile;
     # a law is solved by the first run that needs it and read from the cache by the others
-    jobs = sorted(((name, c) for name in SCENARIOS for c in in_all),
+    jobs = sorted(((name, c) for name in names for c in in_all),
                   key=lambda j: not (CONTROLLERS.get(j[1]).mpc and SCENARIOS.get(j[0]).tracking))
     client, cluster = connect(None, args.workers)
-    results = {}
+    results, laws = {}, {}
     try:
         rig, label = rig_of(args), rig_label(args)
         futures = {client.submit(_all_job, name, c, args.plant, rig, label, args.every_sample, str(out),
-                                 opts, ext, not args.no_video, c == in_all[0], pure=False): (name, c)
+                                 opts, ext, not args.no_video, c == in_all[0], duration,
+                                 pure=False): (name, c)
                    for name, c in jobs}
         pairs, sides = [], []
         if args.side_by_side and not args.no_video and len(in_all) >= 2:
-            pairs = [(name, *in_all[:2]) for name in SCENARIOS]
+            pairs = [(name, *in_all[:2]) for name in names]
         for fut in as_completed(futures):
-            metrics, msg = fut.result()
+            metrics, msg, law = fut.result()
             results[futures[fut]] = metrics
+            if law is not None:
+                laws[futures[fut][0]] = law
             print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)
             for pair in [p for p in pairs if (p[0], p[1]) in results and (p[0], p[2]) in results]:
                 pairs.remove(pair)  # both runs saved: their side-by-side video is a task of its own
@@ -314,14 +354,48 @@ def _all(args) -> int:
     finally:
         client.close()
         cluster.close()
-    ordered = [results[(name, c)] for name in SCENARIOS for c in in_all]
-    for name in SCENARIOS:
+    ordered = [results[(name, c)] for name in names for c in in_all]
+    for name in names:
         trajs = {c.upper(): Trajectory.load(out / f"{name}_{c}.npz") for c in in_all}
         plot_comparison(trajs, out / f"{name}.png", suptitle=f"{name} ({args.plant}, {rig_label(args)})")
     (out / "metrics.json").write_text(json.dumps(ordered, indent=2))
     print(format_table(ordered))
+    page = _all_page(args, out, ordered, in_all, names, laws, None if args.no_video else ext)
     print(f"plots, metrics.json and videos in {out}/ ({time.perf_counter() - t0:.0f} s)")
+    print(f"page: {page.resolve()}")
     return 0
+
+
+def _all_page(args, out: Path, ordered: list[dict], in_all: list[str], names: list[str], laws: dict,
+              ext: str | None) -> Path:
+    """run.json (provenance and laws) and index.html of a run of ``all``."""
+    from heli_twin import claims, page
+
+    info = page.provenance(rig_label(args), args.params, profile=args.profile, plant=args.plant,
+                           duration_s=args.duration)
+    (out / "run.json").write_text(json.dumps({**info, "laws": laws}, indent=2))
+    return page.run_page(out, ordered, scenarios={n: SCENARIOS.get(n).description for n in names},
+                         controllers=in_all, verdicts=claims.verdicts(ordered, args.profile), laws=laws,
+                         info=info, video_ext=ext)
+
+
+def _scenario_list(text: str | None) -> list[str]:
+    """The scenarios of ``all --scenarios a,b`` (every one by default), checked."""
+    if not text:
+        return list(SCENARIOS)
+    names = [w.strip() for w in text.split(",") if w.strip()]
+    for n in names:
+        SCENARIOS.get(n)  # an unknown name: one line that lists the valid ones
+    if len(set(names)) != len(names) or not names:
+        raise InvalidInputError(f"--scenarios must name each scenario once, got {text!r}")
+    return [n for n in SCENARIOS if n in names]
+
+
+def _duration(value: float | None) -> float | None:
+    """A ``--duration`` in simulated seconds, checked (None: the scenario's own)."""
+    if value is not None and (not math.isfinite(value) or value <= 0):
+        raise InvalidInputError(f"--duration must be a positive number of seconds, got {value}")
+    return value
 
 
 def format_table(results: list[dict]) -> str:

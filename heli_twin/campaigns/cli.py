@@ -92,4 +92,5 @@ def main(args) -> int:
     print(f"{summary['ran_now']} cases run now, {summary['from_disk']} from disk, on {summary['workers']} "
           f"workers in {summary['campaign_wall_s']:.0f} s; {out / CSV_NAME}, {out / PARQUET_NAME}, "
           f"{out / SUMMARY_NAME} and the figures in {out}/")
+    print(f"page: {Path(summary['page']).resolve()}")
     return 0

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from controllers.errors import CampaignError
-from heli_twin.campaigns.store import ResultStore
+from heli_twin.campaigns.store import CSV_NAME, ResultStore
 
 log = logging.getLogger(__name__)
 
@@ -67,6 +67,18 @@ def _progress(total: int, enabled: bool | None):
     return tqdm(total=total, unit="case", desc="campaign", file=sys.stderr)
 
 
+def _page(campaign, summary: dict, figures: list, out: Path) -> Path:
+    """The campaign's index.html: summary, figures and every row of results.csv."""
+    from heli_twin import page
+
+    rig = str(campaign.options.get("profile") or "paper")
+    if campaign.options.get("rig") is not None:
+        rig += " (nominal rig from a --params file)"
+    info = page.provenance(rig, None, campaign=campaign.name)
+    return page.campaign_page(out, name=campaign.name, table_text=campaign.table(summary), summary=summary,
+                              figures=figures, info=info, results_csv=CSV_NAME)
+
+
 def execute(campaign, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
             resume: bool = False, progress: bool | None = None, client=None) -> dict:
     """Run ``campaign``'s cases (those not on disk when ``resume``) and write its outputs into
@@ -112,7 +124,8 @@ def execute(campaign, out: str | Path, *, workers: int | None = None, scheduler:
                        ran_now=len(todo), from_disk=len(done), workers=n_workers,
                        campaign_wall_s=time.perf_counter() - t0)
         store.write_summary(summary)
-        campaign.plots(rows, Path(out))
+        figures = campaign.plots(rows, Path(out))
+        summary["page"] = str(_page(campaign, summary, figures, Path(out)))
         return summary
     finally:
         if own:

@@ -46,8 +46,9 @@ def robustness_figure(rows: list[dict], scenarios, controllers, path: Path) -> P
             ax.set_ylabel("pass rate [%]")
     n = len({r["case"] for r in rows})
     bad = len({r["case"] for r in rows if r.get("status") == "invalid_plant"})
-    fig.suptitle(f"robustness: {n} sampled plants ({bad} no rig, left out), designs nominal "
-                 "(pass: settles, in bounds, no clipping)")
+    # two lines: on a figure of two scenarios one line is wider than the figure
+    fig.suptitle(f"robustness: {n} sampled plants ({bad} no rig, left out), designs nominal\n"
+                 "(pass: settles, in bounds, no clipping)", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
