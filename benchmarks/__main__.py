@@ -16,8 +16,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render", "campaign",
             "identify")  #: the default run (< 15 min)
-#: by name only: the tracking N=3 and Ts=0.05 N=5 laws (~9 min); 100 random mpQPs beside PPOPT (~25 min)
-EXTRA = ("mpqp_large", "mpqp_random")
+#: by name only: the tracking N=3 and Ts=0.05 N=5 laws (~9 min); 100 random mpQPs beside PPOPT (~25 min);
+#: preview and move blocking on both profiles (~30 min on a cold cache, the search trees of the large laws)
+EXTRA = ("mpqp_large", "mpqp_random", "preview")
 
 
 def main(argv: list[str] | None = None) -> int:

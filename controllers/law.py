@@ -2,7 +2,9 @@
 
 theta is assembled from the blocks of the spec's layout: ``x`` the state (measured, or the
 observer's estimate), ``u_prev`` u(k-1) (Delta-u form), ``ref`` the reference at t, ``d``
-the observer's disturbance estimate.  The applied input is u = Cu_z theta + v_0 (v_0 the
+the observer's disturbance estimate; with a reference preview, ``preview`` the reference at
+t + k Ts for k = 1..L, or ``ramp`` the least-squares line (r_0, slope per stage) through the
+reference at t + k Ts, k = 1..N (Ts the law's period).  The applied input is u = Cu_z theta + v_0 (v_0 the
 first move: Delta u in the Delta-u form, u - u_s in the offset-free u form, u itself in the
 paper's regulation).  A controller is any object with ``reset()`` and ``__call__(y, t) -> u``;
 one with an observer also has ``observe(y)``, which the loop calls at every sample.
@@ -42,8 +44,16 @@ class MPCLaw:
         sizes = dict(self.layout)
         self.tracking = "u_prev" in sizes  #: the Delta-u form (u(k-1) in theta)
         self.nx = sizes["x"]
-        self.ny = sizes.get("ref", 0)
         self.nd = sizes.get("d", 0)
+        #: previewed stages (0: the reference at t held over the horizon)
+        self.preview_steps = 0
+        self.ny = sizes.get("ref", 0)
+        if "preview" in sizes or "ramp" in sizes:
+            self.ny = self.m  # offset-free tracking: as many set points as inputs
+            self.preview_steps = sizes["preview"] // self.ny if "preview" in sizes else spec.N
+            if period_s is None:
+                raise InvalidInputError("a law with a reference preview needs period_s (the stages' spacing "
+                                        "in seconds)")
         if self.ny and reference is None:
             raise InvalidInputError("a tracking MPC needs reference=callable(t) -> y_ref")
         if self.nd and observer is None:
@@ -60,6 +70,11 @@ class MPCLaw:
             offset += size
         #: the law's parameter box: theta is clamped to it (O(p)) before the law reads it
         self.theta_box = (np.asarray(spec.theta_lb, dtype=float), np.asarray(spec.theta_ub, dtype=float))
+        self._cu = np.asarray(spec.Cu_theta, dtype=float)  # u = Cu theta + v_0
+        if "ramp" in sizes:
+            from controllers.mpc import ramp_weights
+
+            self._ramp = np.vstack(ramp_weights(spec.N))  # (r_0, slope) = W @ [r_1..r_N]
         self._u_prev = np.zeros(self.m)
         if observer is not None:
             self.observe = observer.observe  # the loop feeds every sample straight to the filter
@@ -88,20 +103,32 @@ class MPCLaw:
             elif name == "u_prev":
                 blocks.append(self._u_prev)
             elif name == "ref":
-                assert self.reference is not None  # checked at construction
-                ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
-                if ref.size != self.ny:
-                    raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
-                blocks.append(ref)
+                blocks.append(self._reference(t))
+            elif name == "preview":
+                blocks.append(self.preview(t).reshape(-1))
+            elif name == "ramp":
+                blocks.append((self._ramp @ self.preview(t)).reshape(-1))
             elif name == "d":
                 blocks.append(d)
         theta = np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0], dtype=float)
         lo, hi = self.theta_box
         return np.minimum(np.maximum(theta, lo, out=theta), hi, out=theta)
 
+    def _reference(self, t: float) -> np.ndarray:
+        assert self.reference is not None  # checked at construction
+        ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
+        if ref.size != self.ny:
+            raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
+        return ref
+
+    def preview(self, t: float) -> np.ndarray:
+        """The reference at the coming stages, t + k period_s for k = 1..preview_steps (rows)."""
+        assert self.period_s is not None  # checked at construction
+        return np.array([self._reference(t + k * self.period_s) for k in range(1, self.preview_steps + 1)])
+
     def _apply(self, first_move: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """The input u = Cu_z theta + v_0; keeps u(k-1) and tells the observer."""
-        u = self.spec.Cu_z @ theta + first_move
+        u = self._cu @ theta + first_move
         self._u_prev = u
         if self.observer is not None:
             self.observer.set_input(u)

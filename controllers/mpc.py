@@ -9,6 +9,11 @@ is affine in (z_k, v_k), z(k + tau) = A_tau z_k + B_tau v_k (the zero-order-hold
 at tau), and the chosen rows of Cx hold there too, for k = 0..N-1.
 Substituting Z = Sz z_0 + Sv V gives the mpQP in theta = z_0:
     H = 2 (Sv' Qbar Sv + Rbar),  F = 2 Sz' Qbar Sv.
+Two options change the substitution.  Move blocking (``blocks``): the moves are held over
+blocks of stages, V = T V_b, and the mpQP's decisions are V_b (in the Delta-u form a block
+holds u: its Delta u acts at the block's first stage and is zero in the others).  A theta map
+(``theta_map``): z_0 = M theta, for parameters that enter z_0 in more than one place (the
+reference preview's window, see :func:`offset_free`).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from controllers.errors import InvalidInputError
+from controllers.errors import InvalidInputError, ShapeError
 from controllers.mpqp import MPQP
 
 TERMINAL_COSTS = ("lqr", "q")
@@ -62,6 +67,11 @@ class MPCSpec:
     intersample_stages: int | None = None
     #: the rows of Cx whose bounds the slack of ``soft`` relaxes (None: all); the others stay hard
     soft_rows: tuple[int, ...] | None = None
+    #: move blocking: the number of stages each move is held over (their sum is N); None: every
+    #: stage its own move
+    blocks: tuple[int, ...] | None = None
+    #: z_0 = theta_map @ theta (nz x p); None: theta is z_0
+    theta_map: np.ndarray | None = None
 
     @property
     def layout(self) -> tuple[tuple[str, int], ...]:
@@ -73,6 +83,29 @@ class MPCSpec:
             return (("x", nz),)
         nx = int(np.count_nonzero(self.Cx.any(axis=0)))
         return (("x", nx), ("u_prev", m), ("ref", nz - nx - m))
+
+    @property
+    def delta_u(self) -> bool:
+        """Whether the decisions are input increments (u(k-1) in theta), not inputs."""
+        return "u_prev" in dict(self.layout)
+
+    @property
+    def Cu_theta(self) -> np.ndarray:
+        """Cu_z in theta's coordinates: the applied input is Cu_theta theta + v_0."""
+        return self.Cu_z if self.theta_map is None else self.Cu_z @ self.theta_map
+
+    def block_map(self) -> np.ndarray:
+        """T of V = T V_b (N nv x blocks nv): each block's move over its stages (the Delta-u form:
+        at its first stage only); the identity without ``blocks``."""
+        nv, N = self.Bz.shape[1], self.N
+        blocks = check_blocks(self.blocks, N)
+        T = np.zeros((N * nv, len(blocks) * nv))
+        start = 0
+        for j, size in enumerate(blocks):
+            for k in range(start, start + (1 if self.delta_u else size)):
+                T[k * nv:(k + 1) * nv, j * nv:(j + 1) * nv] = np.eye(nv)
+            start += size
+        return T
 
     def condense(self) -> MPQP:
         if self.N < 1:
@@ -88,6 +121,9 @@ class MPCSpec:
             nz = self.Bz.shape[0]
             rows.one_sided(T @ pred.Sv[-nz:], -T @ pred.Sz[-nz:], t, np.zeros(len(t)))
         G, E, W, scale = rows.stacked()
+        if self.blocks is not None:
+            Tb = self.block_map()
+            H, F, G = Tb.T @ H @ Tb, F @ Tb, G @ Tb
         if self.soft is not None:
             H, F, G, W, E = self._soften(H, F, G, W, E, scale)
         G, E, W = _prune(G, E, W)
@@ -106,6 +142,12 @@ class MPCSpec:
                 Sv[(k - 1) * nz:k * nz, j * nv:(j + 1) * nv] = powers[k - 1 - j] @ self.Bz
         S0 = np.vstack([powers[0]] + powers[1:N])
         V0 = np.vstack([np.zeros((nz, N * nv)), Sv[:(N - 1) * nz]]) if N > 1 else np.zeros((nz, N * nv))
+        if self.theta_map is not None:  # z_0 = M theta: the parameter parts in theta's coordinates
+            M = np.asarray(self.theta_map, dtype=float)
+            if M.shape != (nz, len(self.theta_lb)):
+                raise ShapeError(f"theta_map must be {nz} x {len(self.theta_lb)} (z_0 = M theta), got "
+                                 f"{M.shape}")
+            Sz, S0 = Sz @ M, S0 @ M
         return _Prediction(Sz, Sv, S0, V0, nz, nv, N)
 
     def _cost(self, pred: _Prediction) -> tuple[np.ndarray, np.ndarray]:
@@ -231,6 +273,25 @@ class _Rows:
 
     def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return np.vstack(self.G), np.vstack(self.E), np.concatenate(self.W), np.concatenate(self.scale)
+
+
+def check_blocks(blocks, N: int) -> tuple[int, ...]:
+    """``blocks`` (stages per held move, summing to the horizon ``N``) as a tuple; (1,) * N for
+    None; InvalidInputError for anything else."""
+    if blocks is None:
+        return (1,) * int(N)
+    try:
+        out = tuple(int(b) for b in blocks)
+        ok = all(float(b) == int(b) for b in blocks)
+    except (TypeError, ValueError):
+        out, ok = (), False
+    if not ok or not out or min(out) < 1:
+        raise InvalidInputError(f"blocks must be whole numbers of stages >= 1, e.g. (1, 2, 3), got "
+                                f"{blocks!r}")
+    if sum(out) != N:
+        raise InvalidInputError(f"blocks {out} hold the moves over {sum(out)} stages, but the horizon is "
+                                f"N = {N}: they must sum to N")
+    return out
 
 
 def _prune(G, E, W):
@@ -394,18 +455,38 @@ class _ThetaLayout:
     delta_u: bool
     Mur: np.ndarray
     Mud: np.ndarray
+    #: the reference block in z: "hold" r (the set point over the horizon), "window" [w_0..w_L]
+    #: (w_0 the set point of the stage, shifted by one at each stage, the last one held), "ramp"
+    #: [r_0, slope] (the set point moves by the slope at each stage)
+    form: str = "hold"
+    slots: int = 1  #: entries of nr in z's reference block
 
     @property
     def iu(self) -> int:  # u(k-1)
         return self.n
 
     @property
-    def ir(self) -> int:  # r
+    def ir(self) -> int:  # r (its first slot: the set point of the stage)
         return self.n + (self.m if self.delta_u else 0)
 
     @property
-    def id(self) -> int:  # d
+    def ir1(self) -> int:  # the end of the first slot
         return self.ir + self.nr
+
+    @property
+    def id(self) -> int:  # d
+        return self.ir + self.nr * self.slots
+
+    def reference_dynamics(self) -> np.ndarray:
+        """How z's reference block moves from one stage to the next."""
+        nr, k = self.nr, self.slots
+        a: np.ndarray = np.eye(nr * k)
+        if self.form == "window":
+            a = np.kron(np.eye(k, k, 1), np.eye(nr))
+            a[-nr:, -nr:] = np.eye(nr)
+        elif self.form == "ramp":
+            a[:nr, nr:] = np.eye(nr)
+        return a
 
     @property
     def nz(self) -> int:
@@ -417,13 +498,14 @@ class _ThetaLayout:
         az = np.eye(self.nz)
         az[:n, :n] = a
         az[:n, self.id:] = bd
+        az[self.ir:self.id, self.ir:self.id] = self.reference_dynamics()
         bz = np.zeros((self.nz, m))
         bz[:n] = b
         if self.delta_u:
             az[:n, self.iu:self.ir] = b
             bz[self.iu:self.ir] = np.eye(m)
         else:  # u = u_s(r, d) + v
-            az[:n, self.ir:self.id] = b @ self.Mur
+            az[:n, self.ir:self.ir1] = b @ self.Mur
             az[:n, self.id:] += b @ self.Mud
         return az, bz
 
@@ -431,14 +513,14 @@ class _ThetaLayout:
 def _target_cost(lay: _ThetaLayout, A, B, Q, R, Mxr, Mxd, terminal_cost: str):
     """(Qz, Pz): Q on x - x_s and the terminal cost of the error system, in theta's coordinates."""
     n, m, nz = lay.n, lay.m, lay.nz
-    Mx = np.zeros((n, nz))  # z -> x - x_s
+    Mx = np.zeros((n, nz))  # z -> x - x_s (the target of the stage's set point)
     Mx[:, :n] = np.eye(n)
-    Mx[:, lay.ir:lay.id], Mx[:, lay.id:] = -Mxr, -Mxd
+    Mx[:, lay.ir:lay.ir1], Mx[:, lay.id:] = -Mxr, -Mxd
     Qz = Mx.T @ Q @ Mx
     if lay.delta_u:
         Mu = np.zeros((m, nz))  # z -> u(k-1) - u_s
         Mu[:, lay.iu:lay.ir] = np.eye(m)
-        Mu[:, lay.ir:lay.id], Mu[:, lay.id:] = -lay.Mur, -lay.Mud
+        Mu[:, lay.ir:lay.ir1], Mu[:, lay.id:] = -lay.Mur, -lay.Mud
         Me = np.vstack([Mx, Mu])
         Ae, Be, Qe = delta_u_system(A, B, Q)
         P = dlqr(Ae, Be, Qe, R)[0] if terminal_cost == "lqr" else None
@@ -448,10 +530,38 @@ def _target_cost(lay: _ThetaLayout, A, B, Q, R, Mxr, Mxd, terminal_cost: str):
     return Qz, (Qz if P is None else Me.T @ P @ Me)
 
 
+PREVIEWS = ("window", "ramp")
+
+
+def ramp_weights(N: int) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha, beta): the least-squares line r_k ~ r_0 + k s through the set points r_1..r_N of a
+    horizon has r_0 = alpha . r and s = beta . r (N = 1: s = 0, r_0 = r_1)."""
+    k = np.arange(1, N + 1, dtype=float)
+    if N == 1:
+        return np.ones(1), np.zeros(1)
+    w = (k - k.mean()) / np.sum((k - k.mean()) ** 2)
+    return 1.0 / N - k.mean() * w, w
+
+
+def _preview_box(form: str, steps: int, r_lb: np.ndarray, r_ub: np.ndarray):
+    """(theta lb, theta ub) of the reference block: the set point's box, once per previewed
+    sample (window), or the exact box of (r_0, slope) over set points within it (ramp)."""
+    if form == "window":
+        return np.tile(r_lb, steps), np.tile(r_ub, steps)
+    if form == "ramp":
+        lo, hi = [], []
+        for w in ramp_weights(steps):
+            lo.append(np.sum(np.where(w[:, None] > 0, w[:, None] * r_lb, w[:, None] * r_ub), axis=0))
+            hi.append(np.sum(np.where(w[:, None] > 0, w[:, None] * r_ub, w[:, None] * r_lb), axis=0))
+        return np.concatenate(lo), np.concatenate(hi)
+    return r_lb, r_ub
+
+
 def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_lb=None, r_ub=None,
                 x_theta_lb=None, x_theta_ub=None, delta_u: bool = True,
                 terminal_cost: str = "lqr", intersample=(), intersample_rows=(),
-                intersample_stages: int | None = None) -> MPCSpec:
+                intersample_stages: int | None = None, preview: str | None = None,
+                preview_steps: int | None = None, blocks=None) -> MPCSpec:
     """Offset-free MPC on the model x+ = A x + B u + B_d d with a constant disturbance d.
 
     theta = [x, u(k-1) (Delta-u form), r (when r_lb/r_ub are given), d]: the state and the
@@ -465,6 +575,13 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
     is u_s + v, i.e. Cu_z theta + v); of the Delta-u form, Delta u.  ``intersample``: the
     plant's (A_tau, B_tau, B_d,tau) at sub-sample instants of a hold, where the states
     ``intersample_rows`` keep their bounds too (see :class:`MPCSpec`).
+
+    Reference preview (``preview``, tracking only): the set points of the coming stages are
+    parameters, each stage's cost is measured against its own.  ``"window"``: theta's block
+    ``preview`` is r_1..r_L (L = ``preview_steps``, default N; r_k the set point k stages
+    ahead, the last one held beyond L); ``"ramp"``: the block ``ramp`` is (r_0, s), the
+    least-squares line r_k ~ r_0 + k s through r_1..r_N (:func:`ramp_weights`): 2 nr parameters
+    whatever the horizon.  ``blocks``: move blocking (:class:`MPCSpec`).
     """
     A, B, Bd, Cr, Q, R = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, Cr, Q, R))
     _check_terminal(terminal_cost)
@@ -477,10 +594,12 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
     nr = Cr.shape[0] if track else 0
     if not track:
         Mxr, Mur = Mxr[:, :0], Mur[:, :0]
+    form, steps = _preview_form(preview, preview_steps, int(N), track)
     x_lb, x_ub, u_lb, u_ub = (np.asarray(v, dtype=float) for v in (x_lb, x_ub, u_lb, u_ub))
     th_x_lb = x_lb if x_theta_lb is None else np.asarray(x_theta_lb, dtype=float)
     th_x_ub = x_ub if x_theta_ub is None else np.asarray(x_theta_ub, dtype=float)
-    lay = _ThetaLayout(n, m, nr, nd, delta_u, Mur, Mud)
+    slots = {"hold": 1, "window": steps + 1, "ramp": 2}[form]
+    lay = _ThetaLayout(n, m, nr, nd, delta_u, Mur, Mud, form, slots)
     nz = lay.nz
     Z = np.zeros
     Az, Bz = lay.augmented(A, B, Bd)
@@ -491,16 +610,51 @@ def offset_free(A, B, Bd, Cr, Q, R, N, x_lb, x_ub, u_lb, u_ub, d_lb, d_ub, *, r_
     if delta_u:
         Cu_z[:, lay.iu:lay.ir] = np.eye(m)
     else:
-        Cu_z[:, lay.ir:lay.id], Cu_z[:, lay.id:] = Mur, Mud
+        Cu_z[:, lay.ir:lay.ir1], Cu_z[:, lay.id:] = Mur, Mud
     Cx = Z((n, nz))
     Cx[:, :n] = np.eye(n)
-    parts = [("x", n)] + ([("u_prev", m)] if delta_u else []) + ([("ref", nr)] if track else []) + [("d", nd)]
-    lb = [th_x_lb] + ([u_lb] if delta_u else []) + ([np.asarray(r_lb, float)] if track else []) + \
-        [np.asarray(d_lb, float)]
-    ub = [th_x_ub] + ([u_ub] if delta_u else []) + ([np.asarray(r_ub, float)] if track else []) + \
-        [np.asarray(d_ub, float)]
+    ref_part: list = []
+    r_box: tuple = ()
+    if track:
+        r_box = _preview_box(form, steps, np.asarray(r_lb, float), np.asarray(r_ub, float))
+        ref_part = [({"hold": "ref", "window": "preview", "ramp": "ramp"}[form], len(r_box[0]))]
+    parts = [("x", n)] + ([("u_prev", m)] if delta_u else []) + ref_part + [("d", nd)]
+    lb = [th_x_lb] + ([u_lb] if delta_u else []) + list(r_box[:1]) + [np.asarray(d_lb, float)]
+    ub = [th_x_ub] + ([u_ub] if delta_u else []) + list(r_box[1:]) + [np.asarray(d_ub, float)]
+    theta_lb = np.concatenate(lb)
+    theta_map = None
+    if form == "window":  # z's window [w_0, w_1..w_L] from theta's r_1..r_L: w_0 = r_1 (the stage
+        # cost reads w_k at stage k only, so w_0 is never read; a copy keeps theta free of it)
+        theta_map = np.zeros((nz, len(theta_lb)))
+        theta_map[:lay.ir, :lay.ir] = np.eye(lay.ir)
+        theta_map[lay.ir:lay.ir1, lay.ir:lay.ir + nr] = np.eye(nr)
+        theta_map[lay.ir1:, lay.ir:] = np.eye(nz - lay.ir1)
     return MPCSpec(Az=Az, Bz=Bz, Qz=_sym(Qz), Pz=_sym(Pz), R=R, N=int(N), Cu_z=Cu_z, Cu_v=np.eye(m),
                    u_lb=u_lb, u_ub=u_ub, Cx=Cx, x_lb=x_lb, x_ub=x_ub,
-                   theta_lb=np.concatenate(lb), theta_ub=np.concatenate(ub), parts=tuple(parts),
+                   theta_lb=theta_lb, theta_ub=np.concatenate(ub), parts=tuple(parts),
                    intersample=subs, intersample_rows=tuple(int(i) for i in intersample_rows),
-                   intersample_stages=intersample_stages)
+                   intersample_stages=intersample_stages, theta_map=theta_map,
+                   blocks=None if blocks is None else check_blocks(blocks, int(N)))
+
+
+def _preview_form(preview, steps, N: int, track: bool) -> tuple[str, int]:
+    """("hold" | "window" | "ramp", the previewed stages), checked."""
+    if preview is None:
+        if steps is not None:
+            raise InvalidInputError("preview_steps needs a preview (preview='window')")
+        return "hold", 0
+    if preview not in PREVIEWS:
+        raise InvalidInputError(f"preview must be one of {PREVIEWS} or None, got {preview!r}")
+    if not track:
+        raise InvalidInputError("a reference preview needs set points: it is an option of the tracking "
+                                "laws (r_lb and r_ub given), not of regulation")
+    if preview == "ramp":
+        if steps is not None:
+            raise InvalidInputError("preview_steps is for preview='window'; the ramp is fitted over the "
+                                    "horizon")
+        return "ramp", N
+    steps = N if steps is None else steps
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= N:
+        raise InvalidInputError(f"preview_steps must be a whole number of stages in 1..N = {N}, got "
+                                f"{steps!r}")
+    return "window", steps

@@ -73,6 +73,10 @@ def design_params(scenario: Scenario, params: HeliParams | None = None) -> HeliP
     return params
 
 
+#: the reference previews of the tracking laws (controllers.mpc.PREVIEWS)
+PREVIEWS = ("window", "ramp")
+
+
 @dataclass(frozen=True)
 class MPCDesign:
     """The design choices of the MPC laws (``empc`` and ``mpc``)."""
@@ -100,6 +104,13 @@ class MPCDesign:
     #: into the stops), the tracking laws on a rig with pitch stops bound the stops only (soft, the
     #: law then covers its box)
     paper_state_bounds: bool | None = None
+    #: reference preview of the tracking laws (offset-free): None (the set point held over the
+    #: horizon, as the paper), "window" (the set points of the coming stages) or "ramp" (their
+    #: least-squares line: 4 parameters whatever the horizon); see controllers.mpc.offset_free
+    preview: str | None = None
+    #: move blocking: stages each move is held over, summing to the horizon (None: one per stage);
+    #: with horizon None the horizon is their sum
+    blocks: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
@@ -111,6 +122,25 @@ class MPCDesign:
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidInputError(f"MPCDesign.intersample must be a whole number of instants >= 0, got "
                                     f"{self.intersample!r}")
+        if self.preview is not None and self.preview not in PREVIEWS:
+            raise InvalidInputError(f"MPCDesign.preview must be one of {PREVIEWS} or None, got "
+                                    f"{self.preview!r}")
+        if self.preview is not None and not self.offset_free:
+            raise InvalidInputError("a reference preview is an option of the offset-free laws; the paper's "
+                                    "design holds the set point over the horizon")
+        if self.blocks is not None:
+            from controllers.mpc import check_blocks  # here: importing the module stays light
+
+            blocks = tuple(self.blocks) if isinstance(self.blocks, (tuple, list)) else self.blocks
+            object.__setattr__(self, "blocks", check_blocks(blocks, self.horizon or sum_or_zero(blocks)))
+
+    def horizon_of(self, tracking: bool) -> int:
+        """The prediction horizon N of the tracking or regulation law of this design."""
+        if self.horizon is not None:
+            return self.horizon
+        if self.blocks is not None:
+            return sum(self.blocks)
+        return 2 if tracking else 1
 
     @property
     def period_s(self) -> float:
@@ -128,6 +158,14 @@ class MPCDesign:
         """The offset-free laws with the paper's bounds at the samples only, hard (the default
         before the rig's own bounds): for comparisons."""
         return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False)
+
+
+def sum_or_zero(values) -> int:
+    """sum(values) for a sequence of numbers, else 0 (check_blocks then says what is wrong)."""
+    try:
+        return int(sum(values))
+    except (TypeError, ValueError):
+        return 0
 
 
 DEFAULT_DESIGN = MPCDesign()
@@ -172,10 +210,13 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
                     compensate=design.compensate, paper_state_bounds=paper)
-    if design.horizon is not None:
-        opts["horizon"] = design.horizon
+    opts["horizon"] = design.horizon_of(scenario.tracking)
+    opts["blocks"] = design.blocks
     if scenario.tracking:
-        return tracking_spec(params, terminal_cost=design.terminal_cost, **opts)
+        return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview, **opts)
+    if design.preview is not None:
+        raise InvalidInputError(f"a reference preview is an option of the tracking laws; {scenario.name!r} "
+                                f"is a regulation scenario (its set point never moves)")
     return regulation_spec(params, terminal_cost="lqr", **opts)
 
 
@@ -190,9 +231,9 @@ def law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: M
         block = params.samples_per_period(period_s, "the law's period")
         obs = observer(params, lag=sizes["x"] > 6, block=block)
     ref = None
-    if "ref" in sizes:
+    if "ref" in sizes or "preview" in sizes or "ramp" in sizes:
         ref = scenario.reference
-        if sizes["ref"] == len(TRACKED):
+        if sizes.get("ref", len(TRACKED)) == len(TRACKED):  # the offset-free laws' eps and lambda
             ref = lambda t, r=scenario.reference: r(t)[list(TRACKED)]  # noqa: E731
     return spec, ref, obs
 

@@ -65,13 +65,15 @@ def first_move_law(controller, reduce: str = "none") -> tuple[FirstMoveLaw, obje
 
 
 def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: str = "double",
-           reduce: str = "none", rig: HeliParams | None = None, design: HeliParams | None = None) -> Export:
+           reduce: str = "none", rig: HeliParams | None = None, design: HeliParams | None = None,
+           mpc_design=None) -> Export:
     """Write ``PREFIX.h`` and ``PREFIX.c`` for the ``regulation`` or ``tracking`` law.
 
     The law is the one the closed loop runs on ``rig`` (default ``lab``: the real rig's lag and
     encoders), designed on ``design`` (default the rig's own parameters, as ``run`` designs);
     the controller step uses the rig's sample rate (and, for a law without observer, its
-    derivative filter) and the design model's quiescent voltage.
+    derivative filter) and the design model's quiescent voltage.  ``mpc_design``: the law's
+    design choices (a :class:`heli_twin.baselines.MPCDesign`; default the project's).
     """
     from heli_twin import baselines
 
@@ -82,7 +84,7 @@ def export(name: str, out_dir: str | Path, *, prefix: str | None = None, real: s
     scenario = SCENARIOS.get(name)
     rig = rig or HeliParams.profile("lab")
     model = baselines.design_params(scenario, design or rig)
-    ctrl = baselines.make("empc", scenario, params=model)
+    ctrl = baselines.make("empc", scenario, params=model, design=mpc_design)
     law, tree = first_move_law(ctrl, reduce)
     code = generate(law, tree, prefix=prefix, real=real)
     extra_h, extra_c = step_code(prefix, real, rig, ctrl, model.v_op)
@@ -143,8 +145,9 @@ def _volts(P: str, compensate: bool) -> str:
 
 
 def _observer_theta(P: str, layout, n_state: int) -> str:
-    """C statements filling theta from the estimate c->a, u(k-1), the reference and d^, clamped
-    into the law's box."""
+    """C statements filling theta from the estimate c->a, u(k-1), the reference (with a preview:
+    the reference of the coming stages, or their least-squares line with the weights ``ramp``)
+    and d^, clamped into the law's box."""
     parts, off = [], 0
     for name, size in layout:
         if name == "x":
@@ -153,6 +156,16 @@ def _observer_theta(P: str, layout, n_state: int) -> str:
             parts.append(f"theta[{off}] = c->u[0];\n    theta[{off + 1}] = c->u[1];")
         elif name == "ref":
             parts.append(f"theta[{off}] = ref[0];\n    theta[{off + 1}] = ref[2];")
+        elif name == "preview":  # eps and lambda of each previewed stage
+            parts.append(f"for (i = 0; i < {size // 2}; ++i) {{\n      theta[{off} + 2 * i] = ref[3 * i];\n"
+                         f"      theta[{off} + 2 * i + 1] = ref[3 * i + 2];\n    }}")
+        elif name == "ramp":  # (r_0, slope) = the least-squares line through the horizon's set points
+            parts.append(f"for (j = 0; j < 2; ++j) {{\n      theta[{off} + j] = theta[{off + 2} + j] = 0;\n"
+                         f"      for (i = 0; i < {P}_N_PREVIEW; ++i) {{\n"
+                         f"        theta[{off} + j] += {P}_ramp[i] * ref[3 * i + 2 * j];\n"
+                         f"        theta[{off + 2} + j] += {P}_ramp[{P}_N_PREVIEW + i] * "
+                         f"ref[3 * i + 2 * j];\n"
+                         f"      }}\n    }}")
         elif name == "d":
             parts.append(f"for (i = 0; i < {size}; ++i) theta[{off} + i] = c->a[{n_state} + i];")
         off += size
@@ -180,8 +193,16 @@ def _observer_header(P: str, params: HeliParams, ctrl, v_op: float) -> str:
     """The step's declarations: the caller-owned state (the estimate and the held input)."""
     obs = ctrl.observer
     na = obs.n + obs.nd
-    reads = "eps and lambda are read" if "ref" in dict(ctrl.layout) else "unused, may be NULL"
-    return _common_header(P, params, _every(ctrl, params), v_op) + f"""\
+    sizes = dict(ctrl.layout)
+    reads = "eps and lambda are read" if "ref" in sizes else "unused, may be NULL"
+    ref_decl = "const {P}_real ref[3]"
+    if ctrl.preview_steps:
+        reads = (f"{P}_N_PREVIEW rows, the reference at t + k Ts for k = 1..{P}_N_PREVIEW, Ts the law's "
+                 "period; eps and lambda are read, at the samples where the law is evaluated")
+        ref_decl = f"const {P}_real ref[3 * {P}_N_PREVIEW]"
+    preview = (f"#define {P}_N_PREVIEW {ctrl.preview_steps} /* previewed stages of the reference */\n"
+               if ctrl.preview_steps else "")
+    return _common_header(P, params, _every(ctrl, params), v_op) + preview + f"""\
 #define {P}_N_EST {na} /* observer [x^, d^]: {obs.n} states, {obs.nd} disturbances */
 
 typedef struct {{
@@ -199,7 +220,7 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3]);
    {reads}) in, motor voltages [V_f, V_b] out.
    Returns the region of the last law evaluation (-1: theta in no region, the nearest
    region's law was applied). */
-int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2]);
+int {P}_step({P}_ctrl *c, const {P}_real angles[3], {ref_decl.format(P=P)}, {P}_real volts[2]);
 """
 
 
@@ -230,7 +251,13 @@ def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
     obs = ctrl.observer
     na = obs.n + obs.nd
     theta = _observer_theta(P, ctrl.layout, obs.n)
-    cu = np.asarray(ctrl.spec.Cu_z)
+    cu = np.asarray(ctrl.spec.Cu_theta)
+    ramp = ""
+    if "ramp" in dict(ctrl.layout):
+        from controllers.mpc import ramp_weights
+
+        ramp = _array(f"{P}_ramp", f"{P}_real", np.concatenate(ramp_weights(ctrl.spec.N)), real)
+    ref_decl = f"const {P}_real ref[3 * {P}_N_PREVIEW]" if ctrl.preview_steps else f"const {P}_real ref[3]"
     return f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
 #include <math.h>
@@ -239,6 +266,7 @@ def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
 {_array(f"{P}_gamma", f"{P}_real", obs.Gamma.ravel(), real)}
 {_array(f"{P}_gain", f"{P}_real", obs.L.ravel(), real)}
 {_array(f"{P}_cu", f"{P}_real", cu.ravel(), real)}
+{ramp}
 
 void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
 {{
@@ -251,7 +279,7 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
   c->region = 0;
 }}
 
-int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_real volts[2])
+int {P}_step({P}_ctrl *c, const {P}_real angles[3], {ref_decl}, {P}_real volts[2])
 {{
   int i, j;
   double extra = 0.0;
@@ -268,7 +296,7 @@ int {P}_step({P}_ctrl *c, const {P}_real angles[3], const {P}_real ref[3], {P}_r
   }}
   ++c->k;
   {_volts(P, compensate)}
-  {"(void)ref;" if "ref" not in dict(ctrl.layout) else ""}
+  {"(void)ref;" if not ctrl.ny else ""}
   return c->region;
 }}
 """

@@ -138,6 +138,9 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
             "every_sample": ctrl_every == 1, "clip_count": hold.clip,
             "sim_time_s": duration, "wall_time_s": wall, "events": events,
             "outside_count": outside_count_of(controller),
+            # how far ahead the law sees the reference [s] (the metrics judge each segment up to then)
+            "preview_s": getattr(controller, "preview_steps", 0) * (getattr(controller, "period_s", None)
+                                                                   or ctrl_every * ts),
             "mujoco_warnings": sim.mujoco_warnings() if hasattr(sim, "mujoco_warnings") else {}}
     log.info("%s/%s on %s: %.1f s simulated in %.2f s", scenario.name, meta["controller"], meta["plant"],
              duration, wall)

@@ -8,12 +8,18 @@
 * max_offset_deg: largest |y - ref| after the disturbance starts, or, without a disturbance,
   after the response first reaches the 2 % band of each segment;
 * iae: integral of |y - ref| dt (rad s);
+* rms_error_deg: the root mean square of y - ref over the run;
 * steps: per reference step, ``settle_2deg_s`` (time until |y - ref| stays within 2 deg up to the
   next step; None if it never does) and ``overshoot_deg`` (excursion beyond that step);
 * late_offset_deg: largest |y - ref| from 5 s after the disturbance starts to the end (None
   without a disturbance);
 plus peak |u| (V, relative to V_op), amplifier clip count, constraint violations (samples
 outside the MPC state bounds) and controller time per call (median, p99; us).
+
+A law with a reference preview of P seconds (``meta["preview_s"]``) sees a reference change P
+seconds before it comes and starts to move toward it on purpose: each segment's settling,
+offset and overshoot are judged up to P seconds before its end (the moment the law learns of the
+next change; without a preview, the end itself).
 """
 
 from __future__ import annotations
@@ -38,16 +44,23 @@ def _segments(ref: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts, ends))
 
 
-def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start: float | None) -> dict:
+def _judged(r: np.ndarray, dt: float, preview_s: float) -> list[tuple[int, int]]:
+    """The segments of ``r``, each cut ``preview_s`` before its end (at least one sample kept)."""
+    cut = int(round(preview_s / dt)) if dt > 0 and preview_s > 0 else 0
+    return [(s, max(s + 1, e - cut)) for s, e in _segments(r)]
+
+
+def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start: float | None,
+                 preview_s: float = 0.0) -> dict:
     """Overshoot, settling and offset of one axis: time ``t`` [s], output ``y`` and reference ``r``
-    (rad), the disturbance start [s] or None."""
+    (rad), the disturbance start [s] or None, the controller's reference preview [s]."""
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     err = y - r
     overshoot = 0.0
     settle = 0.0
     offset = 0.0
     k_dist = len(t) if disturbance_start is None else int(np.searchsorted(t, disturbance_start))
-    for s, e in _segments(r):
+    for s, e in _judged(r, dt, preview_s):
         step = r[s] - y[s]
         band = max(BAND * abs(step), MIN_BAND)
         e_os = min(e, k_dist)  # overshoot of the step response, before any disturbance
@@ -75,14 +88,15 @@ def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start:
             "max_offset_deg": math.degrees(offset),
             "late_offset_deg": late,
             "iae": float(np.abs(err).sum() * dt),
-            "steps": _steps(t, y, r, k_dist)}
+            "rms_error_deg": math.degrees(float(np.sqrt(np.mean(err ** 2)))) if len(err) else 0.0,
+            "steps": _steps(t, y, r, k_dist, _judged(r, dt, preview_s))}
 
 
-def _steps(t: np.ndarray, y: np.ndarray, r: np.ndarray, k_dist: int) -> list[dict]:
+def _steps(t: np.ndarray, y: np.ndarray, r: np.ndarray, k_dist: int, segments) -> list[dict]:
     """Per reference change (the first segment from x0 counts when it starts off the reference):
     the 2-degree settling time and the overshoot beyond the step, before any disturbance."""
     out = []
-    for s, e in _segments(r):
+    for s, e in segments:
         step = r[s] - y[s]
         if abs(step) <= STEP_BAND or s >= k_dist:
             continue
@@ -112,7 +126,8 @@ def compute(traj, bounds=None) -> dict:
     dist = _disturbance_start(traj)
     axes = {}
     for i, name in enumerate(AXES):
-        axes[name] = axis_metrics(traj.t, traj.x[:, i], traj.ref[:, i], dist)
+        axes[name] = axis_metrics(traj.t, traj.x[:, i], traj.ref[:, i], dist,
+                                  float(traj.meta.get("preview_s", 0.0)))
     ct = traj.ctrl_time_ns / 1e3
     viol = int(np.sum(np.any(np.abs(traj.x) > bounds[None, :] + 1e-9, axis=1)))
     meta = traj.meta

@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from controllers.errors import InvalidInputError
-from controllers.mpc import MPCSpec, offset_free, regulation, tracking
+from controllers.mpc import MPCSpec, check_blocks, offset_free, regulation, tracking
 from heli_twin.linear import LinearModel, continuous, continuous_with_lag, zoh
 from heli_twin.params import HeliParams
 from heli_twin.weights import TS, U_BOUND, X_BOUND, Q, R
@@ -138,7 +138,8 @@ def _intersample(params: HeliParams, ts: float, lag: bool, count: int) -> tuple:
 
 def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool, intersample: int = 0,
                  motor_volts: bool = False, compensate: bool = False,
-                 paper_state_bounds: bool = True) -> MPCSpec:
+                 paper_state_bounds: bool = True, preview: str | None = None,
+                 preview_steps: int | None = None, blocks=None) -> MPCSpec:
     a, b, bd = _discrete(params, ts, lag)
     n = a.shape[0]
     cr = np.zeros((len(TRACKED), n))
@@ -154,44 +155,61 @@ def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool, intersa
     return offset_free(a, b, bd, cr, q, R, horizon, x_lb, x_ub, u_lb, u_ub, -d_box, d_box,
                        x_theta_lb=box_lb, x_theta_ub=box_ub, delta_u=delta_u, terminal_cost=terminal_cost,
                        intersample=subs, intersample_rows=INTERSAMPLE_STATES if subs else (),
-                       intersample_stages=INTERSAMPLE_STAGES, **ref)
+                       intersample_stages=INTERSAMPLE_STAGES, preview=preview, preview_steps=preview_steps,
+                       blocks=blocks, **ref)
 
 
 def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 1,
                     terminal_cost: str = "lqr", terminal_set: bool = False, *, offset_free: bool = False,
                     lag: bool = False, soft_states: bool = False, intersample: int = 0,
                     motor_volts: bool = False, compensate: bool = False,
-                 paper_state_bounds: bool = True) -> MPCSpec:
+                    paper_state_bounds: bool = True, blocks=None) -> MPCSpec:
     """The regulation problem; ``offset_free``: theta = [x, d] (with ``lag``, x has the lag states);
     ``soft_states``: the state bounds as an exact penalty (:data:`SOFT`); ``intersample``,
-    ``motor_volts``, ``compensate``: the rig's own bounds (module docstring; offset-free laws)."""
+    ``motor_volts``, ``compensate``: the rig's own bounds (module docstring; offset-free laws);
+    ``blocks``: move blocking, stages per held move summing to ``horizon``."""
     params = params or HeliParams.profile("paper")
     rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
                paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
-        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, **rig), soft_states)
+        spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, **rig)
+        return _soft(spec, soft_states)
     _paper_bounds_only(rig)
     lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
-    return _soft(regulation(lin.a, lin.b, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
-                            terminal_cost=terminal_cost, terminal_set=terminal_set), soft_states)
+    spec = regulation(lin.a, lin.b, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
+                      terminal_cost=terminal_cost, terminal_set=terminal_set)
+    return _soft(_blocked(spec, blocks), soft_states)
 
 
 def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 2,
                   terminal_cost: str = "lqr", *, offset_free: bool = False, lag: bool = False,
                   soft_states: bool = False, intersample: int = 0, motor_volts: bool = False,
-                  compensate: bool = False, paper_state_bounds: bool = True) -> MPCSpec:
-    """The tracking problem; ``offset_free``: theta = [x, u(k-1), (eps_ref, lambda_ref), d]."""
+                  compensate: bool = False, paper_state_bounds: bool = True, preview: str | None = None,
+                  preview_steps: int | None = None, blocks=None) -> MPCSpec:
+    """The tracking problem; ``offset_free``: theta = [x, u(k-1), (eps_ref, lambda_ref), d];
+    ``preview``: "window" (the set points of the next ``preview_steps`` stages, default all)
+    or "ramp" (their least-squares line) instead of the set point held (offset-free laws);
+    ``blocks``: move blocking."""
     params = params or HeliParams.profile("paper")
     rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
                paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
-        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True, **rig), soft_states)
+        return _soft(_offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True, preview=preview,
+                                  preview_steps=preview_steps, blocks=blocks, **rig), soft_states)
     _paper_bounds_only(rig)
+    if preview is not None:
+        raise InvalidInputError("a reference preview is an option of the offset-free tracking laws "
+                                "(offset_free=True); the paper's law holds the set point over the horizon")
     lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
-    return _soft(tracking(lin.a, lin.b, lin.c, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
-                          -X_BOUND[:3], X_BOUND[:3], terminal_cost=terminal_cost), soft_states)
+    spec = tracking(lin.a, lin.b, lin.c, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
+                    -X_BOUND[:3], X_BOUND[:3], terminal_cost=terminal_cost)
+    return _soft(_blocked(spec, blocks), soft_states)
+
+
+def _blocked(spec: MPCSpec, blocks) -> MPCSpec:
+    return spec if blocks is None else dataclasses.replace(spec, blocks=check_blocks(blocks, spec.N))
 
 
 def _paper_bounds_only(rig: dict) -> None:

@@ -30,6 +30,7 @@ import warnings
 from pathlib import Path
 
 from controllers.errors import ControlError, InvalidInputError
+from heli_twin import design_cli
 from heli_twin.baselines import CONTROLLERS
 from heli_twin.gl import BACKENDS
 from heli_twin.params import PROFILES
@@ -85,6 +86,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--every-sample", action="store_true",
                    help="evaluate the MPC law at the 500 Hz sample rate instead of holding it 0.5 s")
     p.add_argument("--out", default=str(RENDERS), help="output folder (default renders/)")
+    design_cli.add_arguments(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -127,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="complexity reduction: clip saturated regions, merge equal-law regions")
     add_rig(exp, "lab", "the rig the law is designed on and whose sample rate and derivative filter the "
                         "step uses (default lab)")
+    design_cli.add_arguments(exp)
     part = sub.add_parser("partition", help="a 2-D slice of an explicit law's partition (PNG)")
     part.add_argument("law", choices=LAWS)
     part.add_argument("--dims", required=True, help="two parameter names, e.g. eps,lambda")
@@ -187,19 +190,20 @@ def _writable(path: str | Path, what: str) -> Path:
 
 
 def _run_one(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
-             label: str | None = None):
-    """One run on the rig ``rig`` (a HeliParams), its controller designed on the same rig."""
-    return _run_with(scenario_name, controller, plant, rig, duration, every_sample, label)[0]
+             label: str | None = None, design=None):
+    """One run on the rig ``rig`` (a HeliParams), its controller designed on the same rig (the MPC
+    laws with ``design``, an MPCDesign; default the project's)."""
+    return _run_with(scenario_name, controller, plant, rig, duration, every_sample, label, design)[0]
 
 
 def _run_with(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
-              label: str | None = None):
+              label: str | None = None, design=None):
     """(the trajectory, the controller) of one run (:func:`_run_one`)."""
     from heli_twin import baselines, loop
 
     sc = SCENARIOS.get(scenario_name)
     # the design model is the rig's own (its lag and damping when it has them)
-    ctrl = baselines.make(controller, sc, params=rig, every_sample=every_sample)
+    ctrl = baselines.make(controller, sc, params=rig, every_sample=every_sample, design=design)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # counted in outside_count instead
         traj = loop.run(sc, ctrl, plant=plant, profile=rig, duration_s=duration, controller_name=controller)
@@ -246,11 +250,12 @@ def _experiment(args) -> int:
     from heli_twin.plots import plot_comparison
 
     _duration(args.duration)
+    design = _checked_design(args, [args.command], rig_of(args), single=True)[args.command]
     out, opts, ext = _prepare_outputs(args)
     plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
     json_path = _writable(args.json, "metrics") if args.json else None
     traj = _run_one(args.command, args.controller, args.plant, rig_of(args), args.duration,
-                    args.every_sample, rig_label(args))
+                    args.every_sample, rig_label(args), design)
     metrics = traj.metrics()
     plot_comparison({f"{args.controller.upper()} ({args.plant}, {rig_label(args)})": traj}, plot_path,
                     suptitle=args.command)
@@ -282,15 +287,31 @@ def _law_info(ctrl, name: str, out_dir: Path) -> dict | None:
             "slice": f"partitions/{path.name}", "dims": PAGE_SLICE.replace(",", ", ")}
 
 
+def _checked_design(args, names: list[str], rig, single: bool = False) -> dict:
+    """Per scenario, the MPCDesign of its laws from the design flags, checked (the law's spec is
+    built, not solved) before any simulation; ``single``: a preview on a regulation scenario is
+    an error (in ``all`` it applies to the tracking laws only)."""
+    from heli_twin import baselines
+
+    design = design_cli.design_of(args)
+    out = {}
+    for name in names:
+        sc = SCENARIOS.get(name)
+        out[name] = design if single else design_cli.for_scenario(design, sc.tracking)
+        if design != baselines.DEFAULT_DESIGN:
+            baselines.mpc_spec(sc, baselines.design_params(sc, rig), out[name])
+    return out
+
+
 def _all_job(name: str, controller: str, plant: str, rig, label: str, every_sample: bool, out: str,
              opts: dict, ext: str, video: bool, poster: bool,
-             duration: float | None = None) -> tuple[dict, str, dict | None]:
+             duration: float | None = None, design=None) -> tuple[dict, str, dict | None]:
     """One run of ``all`` on a worker: simulate, save the trajectory, render its video and poster
     (``poster``: also the README's ``posters/NAME.png``); (metrics, message, law for the page)."""
     import shutil
 
     t1 = time.perf_counter()
-    traj, ctrl = _run_with(name, controller, plant, rig, duration, every_sample, label)
+    traj, ctrl = _run_with(name, controller, plant, rig, duration, every_sample, label, design)
     out_dir = Path(out)
     traj.save(out_dir / f"{name}_{controller}.npz")
     msg = f"{name:12s} {controller:4s} simulated in {time.perf_counter() - t1:.1f} s"
@@ -323,6 +344,7 @@ def _all(args) -> int:
     out, opts, ext = _prepare_outputs(args)
     names = _scenario_list(args.scenarios)
     duration = _duration(args.duration)
+    designs = _checked_design(args, names, rig_of(args))
     t0 = time.perf_counter()
     in_all = [n for n, e in CONTROLLERS.items() if e.in_all]
     # the runs whose laws take longest to build go first, so the other workers render meanwhile;
@@ -334,7 +356,7 @@ def _all(args) -> int:
     try:
         rig, label = rig_of(args), rig_label(args)
         futures = {client.submit(_all_job, name, c, args.plant, rig, label, args.every_sample, str(out),
-                                 opts, ext, not args.no_video, c == in_all[0], duration,
+                                 opts, ext, not args.no_video, c == in_all[0], duration, designs[name],
                                  pure=False): (name, c)
                    for name, c in jobs}
         pairs, sides = [], []
@@ -425,8 +447,10 @@ def _export(args) -> int:
     from heli_twin import deploy
 
     out = _writable(args.out, "C code")
+    rig = rig_of(args, "lab")
+    design = _checked_design(args, [args.law], rig, single=True)[args.law]
     ex = deploy.export(args.law, out, prefix=args.prefix, real="float" if args.float else "double",
-                       reduce=args.reduce, rig=rig_of(args, "lab"))
+                       reduce=args.reduce, rig=rig, mpc_design=design)
     st = ex.code.stats
     for path in (ex.header, ex.source):
         print(f"{path}  {path.stat().st_size:>10,d} bytes")

@@ -41,6 +41,15 @@ def add_parser(sub) -> None:
                    help="robustness: also design on each case's true rig (what perfect identification could "
                         "reach)")
     p.add_argument("--limit", type=float, default=None, help="design: seconds a law's solve may take")
+    p.add_argument("--horizons", default=None, help="design: comma-separated horizons N (default 1,2,3)")
+    p.add_argument("--ts", default=None,
+                   help="design: comma-separated sampling times [s] (default 0.1,0.2,0.5,1)")
+    p.add_argument("--blockings", default=None,
+                   help="design: comma-separated move blockings: none, first (blocks 1 and N-1), or a "
+                        "pattern like 1+2+3 (default none)")
+    p.add_argument("--previews", default=None,
+                   help="design: comma-separated reference previews of the tracking laws: none, window, ramp "
+                        "(default none)")
     p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
 
 
@@ -76,6 +85,19 @@ def options(args) -> dict:
         if args.campaign != "design":
             raise InvalidInputError("--limit is an option of the design campaign")
         opts["limit_s"] = args.limit
+    grid = {"horizons": (args.horizons, int), "ts_s": (args.ts, float), "blockings": (args.blockings, str),
+            "previews": (args.previews, str)}
+    for key, (text, kind) in grid.items():
+        if text is None:
+            continue
+        if args.campaign != "design":
+            raise InvalidInputError("--horizons, --ts, --blockings and --previews are options of the design "
+                                    "campaign")
+        try:
+            opts[key] = [kind(w.strip()) for w in text.split(",") if w.strip()]
+        except ValueError:
+            flag = key.replace("_s", "")
+            raise InvalidInputError(f"--{flag} must be a comma-separated list, got {text!r}") from None
     return opts
 
 

@@ -1,10 +1,14 @@
 """The paper's Ts / N trade-off (Remark 16), measured: a grid of explicit laws, their size and
 offline cost, their evaluation time, and their closed loop on the twin.
 
-One case per (problem, Ts, N): the law of the default design (offset-free, LQR terminal cost)
-is solved within ``limit_s`` seconds and ``max_regions`` regions, or recorded as
-``status = "limit"`` with the reason; then its search tree is built, timed over sampled
+One case per (problem, Ts, N, blocking, preview): the law of the default design (offset-free,
+LQR terminal cost) is solved within ``limit_s`` seconds and ``max_regions`` regions, or recorded
+as ``status = "limit"`` with the reason; then its search tree is built, timed over sampled
 parameters, and the scenario of its problem runs on the twin with the law held Ts.
+
+Blockings: ``none`` (a move per stage), ``first`` (the first move its own, the rest of the
+horizon one held move: blocks (1, N - 1)), or a pattern such as ``1+2+3`` (the cases of the horizon
+it sums to).  Previews (tracking only): ``none``, ``window``, ``ramp`` (MPCDesign.preview).
 """
 
 from __future__ import annotations
@@ -33,8 +37,33 @@ MAX_REGIONS = 25_000  #: ... and one with more regions (its search tree would ta
 TREE_POINTS = 2000  #: sampled parameters the tree evaluation is timed over
 TREE_MAX_REGIONS = 6000  #: larger laws run with the sequential search (their trees take minutes)
 
-DESIGN = ["problem", "ts_s", "horizon", "regions", "n_theta", "solve_wall_s", "tree_build_wall_s",
-          "tree_eval_median_us", "limit_reason"]
+BLOCKINGS = ("none",)  #: the default blocking axis
+PREVIEWS = ("none",)  #: the default preview axis
+
+DESIGN = ["problem", "ts_s", "horizon", "blocks", "preview", "regions", "n_theta", "solve_wall_s",
+          "tree_build_wall_s", "tree_eval_median_us", "limit_reason"]
+
+
+def blocks_of(blocking: str, horizon: int) -> tuple[int, ...] | None:
+    """The blocks of ``blocking`` at ``horizon`` (None: one move per stage); InvalidInputError for a
+    name that is none of none, first, or a pattern like 1+2+3."""
+    if blocking == "none":
+        return None
+    if blocking == "first":
+        return (1, horizon - 1) if horizon > 1 else None
+    try:
+        return tuple(int(w) for w in blocking.split("+"))
+    except ValueError:
+        raise InvalidInputError(f"a blocking is none, first, or stages per move joined by + (e.g. 1+2+3), "
+                                f"got {blocking!r}") from None
+
+
+def _grid_point(problem: str, horizon: int, blocking: str, preview: str) -> bool:
+    """Whether (blocking, preview) makes a law of its own at this problem and horizon."""
+    blocks = blocks_of(blocking, horizon)
+    if blocking != "none" and (blocks is None or sum(blocks) != horizon):
+        return False  # "first" at N = 1 is no blocking; a pattern for another horizon
+    return preview == "none" or PROBLEMS[problem] == "tracking"
 
 
 class DesignCampaign:
@@ -45,7 +74,8 @@ class DesignCampaign:
 
     def __init__(self, ts_s=TS_GRID_S, horizons=HORIZONS, problems=None, profile: str = "paper",
                  limit_s: float = LIMIT_S, max_regions: int = MAX_REGIONS, duration_s: float | None = None,
-                 seed: int = 0, cases: int | None = None, rig: dict | None = None) -> None:
+                 seed: int = 0, cases: int | None = None, rig: dict | None = None, blockings=BLOCKINGS,
+                 previews=PREVIEWS) -> None:
         from heli_twin.params import PROFILES
 
         ts_s = [float(t) for t in ts_s]
@@ -61,18 +91,29 @@ class DesignCampaign:
         if not (math.isfinite(limit_s) and limit_s > 0):
             raise InvalidInputError(f"the solve limit must be a positive number of seconds, got {limit_s!r}")
         positive_int(max_regions, "max_regions")
-        n = len(ts_s) * len(horizons) * len(problems)
+        blockings, previews = [str(b) for b in blockings], [str(p) for p in previews]
+        for b in blockings:
+            blocks_of(b, 1)
+        for pv in previews:
+            if pv not in ("none", "window", "ramp"):
+                raise InvalidInputError(f"a preview is none, window or ramp, got {pv!r}")
+        self._axes = {"blockings": blockings, "previews": previews}
+        n = len(self._grid(problems, ts_s, horizons))
         if cases is not None and positive_int(cases, "the number of cases (--cases)") < n:
             n = cases  # the first cases of the grid (problem, then Ts, then N)
         self.options = {"ts_s": ts_s, "horizons": horizons, "problems": problems, "profile": profile,
                         "limit_s": float(limit_s), "max_regions": int(max_regions), "duration_s": duration_s,
-                        "seed": int(seed), "cases": n, "rig": checked_rig(rig)}
+                        "seed": int(seed), "cases": n, "rig": checked_rig(rig), **self._axes}
+
+    def _grid(self, problems, ts_s, horizons) -> list[tuple]:
+        return [(p, t, n, b, pv) for p in problems for t in ts_s for n in horizons
+                for b in self._axes["blockings"] for pv in self._axes["previews"] if _grid_point(p, n, b, pv)]
 
     def cases(self) -> list[dict]:
         o = self.options
-        grid = [(p, t, n) for p in o["problems"] for t in o["ts_s"] for n in o["horizons"]]
-        return [{"case": i, "seed": o["seed"], "problem": p, "ts_s": t, "horizon": n}
-                for i, (p, t, n) in enumerate(grid[:o["cases"]])]
+        grid = self._grid(o["problems"], o["ts_s"], o["horizons"])
+        return [{"case": i, "seed": o["seed"], "problem": p, "ts_s": t, "horizon": n, "blocking": b,
+                 "preview": pv} for i, (p, t, n, b, pv) in enumerate(grid[:o["cases"]])]
 
     def prepare(self) -> None:
         """Nothing shared: each case's law is its own (solved once, into the cache, by its worker)."""
@@ -87,10 +128,14 @@ class DesignCampaign:
         o = self.options
         sc = scenarios.get(PROBLEMS[case["problem"]])
         params = nominal_rig(o)
-        design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"])
+        blocks = blocks_of(case.get("blocking", "none"), case["horizon"])
+        preview = case.get("preview", "none")
+        design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"], blocks=blocks,
+                                     preview=None if preview == "none" else preview)
         row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
                "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],
-               "horizon": case["horizon"], "limit_reason": ""}
+               "horizon": case["horizon"], "blocks": _blocks_text(blocks), "preview": preview,
+               "limit_reason": ""}
         try:
             dparams = baselines.design_params(sc, params)
             spec, ref, obs = baselines.law_parts(sc, dparams, design.period_s, design)
@@ -126,12 +171,14 @@ class DesignCampaign:
     def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
         return [{"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"],
                  "scenario": PROBLEMS[case["problem"]], "controller": "empc", "problem": case["problem"],
-                 "ts_s": case["ts_s"], "horizon": case["horizon"], "status": "error",
+                 "ts_s": case["ts_s"], "horizon": case["horizon"],
+                 "blocks": _blocks_text(blocks_of(case.get("blocking", "none"), case["horizon"])),
+                 "preview": case.get("preview", "none"), "status": "error",
                  "error": error_text(exc), "passed": False}]
 
     def summary(self, rows: list[dict]) -> dict:
-        keys = ("problem", "ts_s", "horizon", "status", "regions", "solve_wall_s", "eps_iae_deg_s",
-                "lam_iae_deg_s", "passed", "limit_reason")
+        keys = ("problem", "ts_s", "horizon", "blocks", "preview", "status", "regions", "solve_wall_s",
+                "eps_iae_deg_s", "lam_iae_deg_s", "passed", "limit_reason")
         laws = [{k: r.get(k) for k in keys} for r in rows]
         return {"laws": laws, "built": sum(r["status"] == "ok" for r in rows),
                 "limited": sum(r["status"] == "limit" for r in rows),
@@ -139,15 +186,17 @@ class DesignCampaign:
                 "limits": {"solve_s": self.options["limit_s"], "max_regions": self.options["max_regions"]}}
 
     def table(self, summary: dict) -> str:
-        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'status':>6s} {'regions':>8s} {'solve s':>8s} "
-                f"{'IAE eps':>8s} {'IAE lam':>8s} {'pass':>5s}")
+        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'blocks':>7s} {'preview':>7s} {'status':>6s} "
+                f"{'regions':>8s} {'solve s':>8s} {'IAE eps':>8s} {'IAE lam':>8s} {'pass':>5s}")
         lines = [head, "-" * len(head)]
 
         def f(v, fmt):
             return format(v, fmt) if isinstance(v, (int, float)) and not isinstance(v, bool) else "-"
 
         for law in summary["laws"]:
-            lines.append(f"{law['problem']:10s} {law['ts_s']:5.2f} {law['horizon']:2d} {law['status']:>6s} "
+            lines.append(f"{law['problem']:10s} {law['ts_s']:5.2f} {law['horizon']:2d} "
+                         f"{str(law.get('blocks') or '-'):>7s} {str(law.get('preview') or 'none'):>7s} "
+                         f"{law['status']:>6s} "
                          f"{f(law['regions'], '8d'):>8s} {f(law['solve_wall_s'], '8.1f'):>8s} "
                          f"{f(law['eps_iae_deg_s'], '8.1f'):>8s} {f(law['lam_iae_deg_s'], '8.1f'):>8s} "
                          f"{'yes' if law['passed'] else 'no':>5s}")
@@ -157,6 +206,11 @@ class DesignCampaign:
         from heli_twin.campaigns.plots import pareto_figure
 
         return [pareto_figure(rows, folder / "design_pareto.png")]
+
+
+def _blocks_text(blocks) -> str:
+    """A row's blocks: "1+5", or "" for a move per stage."""
+    return "" if blocks is None else "+".join(str(b) for b in blocks)
 
 
 def _tree_eval_us(ctrl, seed: int) -> float:

@@ -57,6 +57,39 @@ def test_c_controller_step_reproduces_the_loop(name, tmp_path):
     assert np.ptp(traj.volts) > 1.0  # the run exercised the law
 
 
+@pytest.mark.parametrize("preview, horizon", [("window", 2), ("ramp", 2)])
+def test_c_step_of_a_preview_law_reads_the_coming_reference(preview, horizon, tmp_path):
+    """The tracking law with a reference preview: the C step, given the reference of the coming
+    stages at every sample, gives the Python controller's voltages to 1e-9 V over a whole run."""
+    from heli_twin.baselines import MPCDesign
+
+    design = MPCDesign(preview=preview, horizon=horizon)
+    ex = deploy.export("tracking", tmp_path, prefix="prev", mpc_design=design)  # designed on the lab rig
+    assert "#define prev_N_PREVIEW" in ex.header.read_text()
+    so = compile_c([ex.source], tmp_path / "prev.so")
+    lab = HeliParams.profile("lab")
+    sc = scenarios.get("tracking")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        traj = loop.run(sc, ex.controller, plant="twin", profile=lab, duration_s=30.0)
+    Ctrl, init, step = _step_functions(ex, so, "prev")
+    counts = np.array(lab.encoder_counts, dtype=float)
+    angles = quantize(traj.x[:, :3], counts)
+    steps = ex.controller.preview_steps
+    ts = ex.controller.period_s
+    rows = ctypes.c_double * (3 * steps)
+    r3 = ctypes.c_double * 3
+    c, volts = Ctrl(), (ctypes.c_double * 2)()
+    init(ctypes.byref(c), r3(*quantize(np.array(sc.x0[:3]), counts)), r3(*sc.x0[3:]))
+    out = np.empty((len(traj.t), 2))
+    for k, t in enumerate(traj.t):
+        coming = np.concatenate([sc.reference(t + j * ts) for j in range(1, steps + 1)])
+        step(ctypes.byref(c), r3(*angles[k]), rows(*coming), volts)
+        out[k] = volts[0], volts[1]
+    assert np.abs(out - traj.volts).max() <= 1e-9
+    assert np.ptp(traj.volts) > 1.0
+
+
 def test_export_cli_writes_header_and_source(tmp_path, capsys):
     assert main(["export", "regulation", "--out", str(tmp_path), "--float", "--prefix", "heli"]) == 0
     out = capsys.readouterr().out

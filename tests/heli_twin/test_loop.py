@@ -148,11 +148,24 @@ def test_metrics_of_a_disturbance():
     assert m["overshoot_deg"] == 0.0
 
 
+def test_a_previewing_law_is_judged_up_to_when_it_sees_the_next_step():
+    """A response that settles, then leaves on purpose 1 s before the next step (as a law with a
+    1 s preview does): judged up to the step it never settles; up to 1 s before it, it does."""
+    t = np.arange(0, 20, 0.01)
+    r = np.where(t < 10, 0.5, -0.5)
+    y = np.where(t < 10, 0.5 * (1 - np.exp(-t / 0.5)), -0.5 + np.exp(-(t - 10) / 0.5))
+    y = np.where((t >= 9) & (t < 10), 0.5 - 0.3 * (t - 9), y)  # moves toward -0.5 from t = 9 s
+    held, seen = axis_metrics(t, y, r, None), axis_metrics(t, y, r, None, preview_s=1.0)
+    assert held["steps"][0]["settle_2deg_s"] is None
+    assert 1.0 < seen["steps"][0]["settle_2deg_s"] < 2.5
+    assert seen["rms_error_deg"] == held["rms_error_deg"] > 0  # the RMS error is of the whole run
+
+
 def test_metrics_no_motion_is_zero():
     t = np.arange(0, 1, 0.01)
     m = axis_metrics(t, np.zeros_like(t), np.zeros_like(t), None)
     assert m == {"overshoot_deg": 0.0, "settling_time_s": 0.0, "max_offset_deg": 0.0, "iae": 0.0,
-                 "late_offset_deg": None, "steps": []}
+                 "late_offset_deg": None, "rms_error_deg": 0.0, "steps": []}
 
 
 def test_the_loop_takes_controllers_by_their_contract():

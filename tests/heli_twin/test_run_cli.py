@@ -12,7 +12,7 @@ def test_scenario_run_writes_plot_and_json(tmp_path, capsys):
     assert m["scenario"] == "regulation" and m["controller"] == "pid" and m["plant"] == "linear"
     for axis in ("elevation", "pitch", "travel"):
         assert set(m["axes"][axis]) == {"overshoot_deg", "settling_time_s", "max_offset_deg", "iae",
-                                          "late_offset_deg", "steps"}
+                                          "late_offset_deg", "rms_error_deg", "steps"}
     assert {"u_peak_abs_V", "clip_count", "constraint_violations", "controller_time_us", "sim_time_s",
             "wall_time_s"} <= set(m)
     assert (out / "regulation_pid.png").stat().st_size > 10_000

@@ -1,0 +1,81 @@
+"""The MPC design choices on the command line: every single experiment and ``all`` take them.
+
+    --design default|paper   the base design: the project's offset-free laws, or the paper's laws
+                             exactly as printed (P = Q for tracking, no observer, no lag, hard bounds)
+    --horizon N  --ts S  --blocks 1,2,3  --preview [window|ramp]  --soft | --hard
+
+Each flag replaces one field of the base :class:`heli_twin.baselines.MPCDesign`; a bad value or
+combination (a preview on regulation or on the paper's design, blocks that do not sum to the
+horizon) is one line and exit 2 before any simulation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+
+from controllers.errors import InvalidInputError
+from heli_twin.baselines import MPCDesign
+
+BASES = {"default": MPCDesign, "paper": MPCDesign.paper}
+PREVIEW_FORMS = ("window", "ramp")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The design flags of the MPC laws (``empc`` and ``mpc``; PID and LQR ignore them)."""
+    g = p.add_argument_group("MPC design (empc, mpc)")
+    g.add_argument("--design", choices=sorted(BASES), default="default",
+                   help="default: the offset-free laws; paper: the paper's laws as printed")
+    g.add_argument("--horizon", type=int, default=None, metavar="N",
+                   help="prediction horizon in stages (default: 1 regulation, 2 tracking; the sum of "
+                        "--blocks)")
+    g.add_argument("--ts", type=float, default=None, metavar="S",
+                   help="the law's sampling time [s] (default 0.5)")
+    g.add_argument("--blocks", default=None, metavar="1,2,3",
+                   help="move blocking: stages each move is held over, summing to the horizon")
+    g.add_argument("--preview", nargs="?", const="window", default=None, choices=PREVIEW_FORMS,
+                   help="the tracking law sees the coming set points (window: each stage's; ramp: their "
+                        "least-squares line, 4 parameters whatever the horizon)")
+    soft = g.add_mutually_exclusive_group()
+    soft.add_argument("--soft", dest="soft", action="store_const", const=True, default=None,
+                      help="state bounds as an exact penalty (the law covers its whole box)")
+    soft.add_argument("--hard", dest="soft", action="store_const", const=False, help="hard state bounds")
+
+
+def _blocks(text: str | None) -> tuple[int, ...] | None:
+    if text is None:
+        return None
+    try:
+        return tuple(int(w) for w in text.split(","))
+    except ValueError:
+        raise InvalidInputError(f"--blocks must be whole numbers separated by commas, e.g. 1,2,3, got "
+                                f"{text!r}") from None
+
+
+def design_of(args) -> MPCDesign:
+    """The MPCDesign the flags of ``args`` ask for (InvalidInputError, one line, when it is none)."""
+    base = BASES[getattr(args, "design", "default") or "default"]()
+    changes: dict = {}
+    if getattr(args, "horizon", None) is not None:
+        changes["horizon"] = args.horizon
+    if getattr(args, "ts", None) is not None:
+        if not math.isfinite(args.ts) or args.ts <= 0:
+            raise InvalidInputError(f"--ts must be a positive number of seconds, got {args.ts}")
+        changes["ts_s"] = args.ts
+    blocks = _blocks(getattr(args, "blocks", None))
+    if blocks is not None:
+        changes["blocks"] = blocks
+    if getattr(args, "preview", None) is not None:
+        if not base.offset_free:
+            raise InvalidInputError("--preview is an option of the offset-free laws: not with --design "
+                                    "paper, whose tracking law holds the set point over the horizon")
+        changes["preview"] = args.preview
+    if getattr(args, "soft", None) is not None:
+        changes["soft_states"] = args.soft
+    return dataclasses.replace(base, **changes) if changes else base
+
+
+def for_scenario(design: MPCDesign, tracking: bool) -> MPCDesign:
+    """The design of one scenario's law in ``all``: a preview only where the set point moves."""
+    return design if tracking or design.preview is None else dataclasses.replace(design, preview=None)
