@@ -61,8 +61,8 @@ def blocks_of(blocking: str, horizon: int) -> tuple[int, ...] | None:
 def _grid_point(problem: str, horizon: int, blocking: str, preview: str) -> bool:
     """Whether (blocking, preview) makes a law of its own at this problem and horizon."""
     blocks = blocks_of(blocking, horizon)
-    if blocking != "none" and (blocks is None or sum(blocks) != horizon):
-        return False  # "first" at N = 1 is no blocking; a pattern for another horizon
+    if blocking != "none" and (blocks is None or sum(blocks) != horizon or max(blocks) == 1):
+        return False  # no blocking ("first" at N = 1 or 2), or a pattern of another horizon
     return preview == "none" or PROBLEMS[problem] == "tracking"
 
 

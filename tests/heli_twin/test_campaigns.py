@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.errors import InvalidInputError
+
 from heli_twin.campaigns import engine, make
 from heli_twin.campaigns.robustness import SAMPLED, SPREADS, sample
 from heli_twin.params import HeliParams
@@ -94,6 +96,26 @@ def test_a_failing_run_is_recorded_and_the_campaign_goes_on(tmp_path):
     engine.execute(limited, tmp_path / "lim", workers=1, progress=False)
     (row,) = _rows(tmp_path / "lim" / "results.csv")
     assert row["status"] == "limit" and "max_regions=3" in row["limit_reason"]
+
+
+def test_the_design_grid_gains_blocking_and_preview_axes():
+    camp = make("design", ts_s=[0.5], horizons=[1, 2, 4], problems=["regulation", "tracking"],
+                blockings=["none", "first", "1+3"], previews=["none", "ramp"])
+    grid = [(c["problem"], c["horizon"], c["blocking"], c["preview"]) for c in camp.cases()]
+    # a preview only where the set point moves; "first" only where it blocks (N 4: 1+3, as the
+    # pattern, which is a case of its own name); a pattern only at the horizon it sums to
+    assert grid == [("regulation", 1, "none", "none"), ("regulation", 2, "none", "none"),
+                    ("regulation", 4, "none", "none"), ("regulation", 4, "first", "none"),
+                    ("regulation", 4, "1+3", "none"),
+                    ("tracking", 1, "none", "none"), ("tracking", 1, "none", "ramp"),
+                    ("tracking", 2, "none", "none"), ("tracking", 2, "none", "ramp"),
+                    ("tracking", 4, "none", "none"), ("tracking", 4, "none", "ramp"),
+                    ("tracking", 4, "first", "none"), ("tracking", 4, "first", "ramp"),
+                    ("tracking", 4, "1+3", "none"), ("tracking", 4, "1+3", "ramp")]
+    with pytest.raises(InvalidInputError, match="joined by"):
+        make("design", blockings=["1-3"])
+    with pytest.raises(InvalidInputError, match="none, window or ramp"):
+        make("design", previews=["future"])
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -72,3 +72,20 @@ def test_gl_option_takes_effect_in_a_fresh_process(tmp_path):
                               timeout=300)
         assert proc.returncode == 0, proc.stderr[-1000:]
         assert (tmp_path / backend / "regulation_empc.mp4").stat().st_size > 0
+
+
+def test_design_flags_run_a_preview_law_and_refuse_bad_combinations(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["tracking", "--profile", "lab", "--preview", "--duration", "3", "--no-video", "--out", str(out),
+                 "--json", str(out / "m.json")]) == 0
+    m = json.loads((out / "m.json").read_text())
+    assert m["axes"]["travel"]["rms_error_deg"] > 0
+    capsys.readouterr()
+    for argv, message in ((["regulation", "--preview"], "option of the tracking laws"),
+                          (["tracking", "--blocks", "1,2", "--horizon", "4"], "must sum to N"),
+                          (["tracking", "--design", "paper", "--preview"], "offset-free laws"),
+                          (["tracking", "--blocks", "1,x"], "whole numbers"),
+                          (["tracking", "--ts", "-1"], "positive number of seconds")):
+        assert main([*argv, "--no-video", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err, err
