@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from controllers.errors import InvalidInputError
-
 from heli_twin.campaigns import engine, make
 from heli_twin.campaigns.robustness import SAMPLED, SPREADS, sample
 from heli_twin.params import HeliParams

@@ -76,8 +76,8 @@ def test_gl_option_takes_effect_in_a_fresh_process(tmp_path):
 
 def test_design_flags_run_a_preview_law_and_refuse_bad_combinations(tmp_path, capsys):
     out = tmp_path / "p"
-    assert main(["tracking", "--profile", "lab", "--preview", "--duration", "3", "--no-video", "--out", str(out),
-                 "--json", str(out / "m.json")]) == 0
+    assert main(["tracking", "--profile", "lab", "--preview", "--duration", "3", "--no-video",
+                 "--out", str(out), "--json", str(out / "m.json")]) == 0
     m = json.loads((out / "m.json").read_text())
     assert m["axes"]["travel"]["rms_error_deg"] > 0
     capsys.readouterr()
