@@ -275,11 +275,11 @@ class _Rows:
         return np.vstack(self.G), np.vstack(self.E), np.concatenate(self.W), np.concatenate(self.scale)
 
 
-def check_blocks(blocks, N: int) -> tuple[int, ...]:
-    """``blocks`` (stages per held move, summing to the horizon ``N``) as a tuple; (1,) * N for
-    None; InvalidInputError for anything else."""
+def check_blocks(blocks, N: int | None) -> tuple[int, ...]:
+    """``blocks`` (stages per held move, summing to the horizon ``N``; None: to any horizon) as a
+    tuple; (1,) * N for None; InvalidInputError for anything else."""
     if blocks is None:
-        return (1,) * int(N)
+        return (1,) * int(N or 0)
     try:
         out = tuple(int(b) for b in blocks)
         ok = all(float(b) == int(b) for b in blocks)
@@ -288,7 +288,7 @@ def check_blocks(blocks, N: int) -> tuple[int, ...]:
     if not ok or not out or min(out) < 1:
         raise InvalidInputError(f"blocks must be whole numbers of stages >= 1, e.g. (1, 2, 3), got "
                                 f"{blocks!r}")
-    if sum(out) != N:
+    if N is not None and sum(out) != N:
         raise InvalidInputError(f"blocks {out} hold the moves over {sum(out)} stages, but the horizon is "
                                 f"N = {N}: they must sum to N")
     return out

@@ -132,7 +132,7 @@ class MPCDesign:
             from controllers.mpc import check_blocks  # here: importing the module stays light
 
             blocks = tuple(self.blocks) if isinstance(self.blocks, (tuple, list)) else self.blocks
-            object.__setattr__(self, "blocks", check_blocks(blocks, self.horizon or sum_or_zero(blocks)))
+            object.__setattr__(self, "blocks", check_blocks(blocks, self.horizon))
 
     def horizon_of(self, tracking: bool) -> int:
         """The prediction horizon N of the tracking or regulation law of this design."""
@@ -158,14 +158,6 @@ class MPCDesign:
         """The offset-free laws with the paper's bounds at the samples only, hard (the default
         before the rig's own bounds): for comparisons."""
         return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False)
-
-
-def sum_or_zero(values) -> int:
-    """sum(values) for a sequence of numbers, else 0 (check_blocks then says what is wrong)."""
-    try:
-        return int(sum(values))
-    except (TypeError, ValueError):
-        return 0
 
 
 DEFAULT_DESIGN = MPCDesign()

@@ -189,16 +189,11 @@ def _writable(path: str | Path, what: str) -> Path:
     return path
 
 
-def _run_one(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
-             label: str | None = None, design=None):
-    """One run on the rig ``rig`` (a HeliParams), its controller designed on the same rig (the MPC
-    laws with ``design``, an MPCDesign; default the project's)."""
-    return _run_with(scenario_name, controller, plant, rig, duration, every_sample, label, design)[0]
-
-
 def _run_with(scenario_name: str, controller: str, plant: str, rig, duration, every_sample: bool,
               label: str | None = None, design=None):
-    """(the trajectory, the controller) of one run (:func:`_run_one`)."""
+    """(the trajectory, the controller) of one run on the rig ``rig`` (a HeliParams), its
+    controller designed on the same rig (the MPC laws with ``design``, an MPCDesign; default the
+    project's)."""
     from heli_twin import baselines, loop
 
     sc = SCENARIOS.get(scenario_name)
@@ -254,8 +249,8 @@ def _experiment(args) -> int:
     out, opts, ext = _prepare_outputs(args)
     plot_path = _writable(args.plot or out / f"{args.command}_{args.controller}.png", "plot")
     json_path = _writable(args.json, "metrics") if args.json else None
-    traj = _run_one(args.command, args.controller, args.plant, rig_of(args), args.duration,
-                    args.every_sample, rig_label(args), design)
+    traj, _ = _run_with(args.command, args.controller, args.plant, rig_of(args), args.duration,
+                        args.every_sample, rig_label(args), design)
     metrics = traj.metrics()
     plot_comparison({f"{args.controller.upper()} ({args.plant}, {rig_label(args)})": traj}, plot_path,
                     suptitle=args.command)
