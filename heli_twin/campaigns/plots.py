@@ -62,6 +62,16 @@ def _beaten(r: dict, rows: list[dict], key: str) -> bool:
                or (o["regions"] < r["regions"] and o[key] <= r[key]) for o in rows)
 
 
+def _law_label(r: dict) -> str:
+    """A law's label in the figure: N, its blocks and its preview when it has them."""
+    text = f"N{r['horizon']}"
+    if r.get("blocks"):
+        text += f" [{r['blocks']}]"
+    if r.get("preview") not in (None, "", "none"):
+        text += f" {r['preview']}"
+    return text
+
+
 def pareto_figure(rows: list[dict], path: Path) -> Path:
     """Regions against IAE for each problem, coloured by Ts, the paper's Ts = 0.5 s, N = 1 / 2 ringed."""
     plt = _plt()
@@ -74,15 +84,16 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         mine = [r for r in rows if r["problem"] == prob and r.get("status") == "ok"]
         key = "lam_iae_deg_s" if prob == "tracking" else "eps_iae_deg_s"
         for t in ts_all:
-            pts = [(r["regions"], r[key], r["horizon"]) for r in mine if r["ts_s"] == t]
+            pts = [(r["regions"], r[key], _law_label(r)) for r in mine if r["ts_s"] == t]
             if pts:
                 ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=colour[t], s=40,
                            label=f"Ts {t:g} s")
-                for x, y, n in pts:
-                    ax.annotate(f"N{n}", (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
+                for x, y, text in pts:
+                    ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
         paper_n = 2 if prob == "tracking" else 1
         for r in mine:
-            if abs(r["ts_s"] - 0.5) < 1e-12 and r["horizon"] == paper_n:
+            if (abs(r["ts_s"] - 0.5) < 1e-12 and r["horizon"] == paper_n and not r.get("blocks")
+                    and r.get("preview", "none") in ("none", None, "")):
                 ax.scatter([r["regions"]], [r[key]], s=180, facecolors="none", edgecolors="red",
                            linewidths=1.5, label=f"paper (Ts 0.5, N {paper_n})")
         # the Pareto front: no other law has fewer regions and a smaller IAE
