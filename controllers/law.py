@@ -4,10 +4,11 @@ theta is assembled from the blocks of the spec's layout: ``x`` the state (measur
 observer's estimate), ``u_prev`` u(k-1) (Delta-u form), ``ref`` the reference at t, ``d``
 the observer's disturbance estimate; with a reference preview, ``preview`` the reference at
 t + k Ts for k = 1..L, or ``ramp`` the least-squares line (r_0, slope per stage) through the
-reference at t + k Ts, k = 1..N (Ts the law's period).  The applied input is u = Cu_z theta + v_0 (v_0 the
-first move: Delta u in the Delta-u form, u - u_s in the offset-free u form, u itself in the
-paper's regulation).  A controller is any object with ``reset()`` and ``__call__(y, t) -> u``;
-one with an observer also has ``observe(y)``, which the loop calls at every sample.
+reference at t + k Ts, k = 1..N (Ts the law's period).  The applied input is u = Cu theta + v_0
+(Cu = ``spec.Cu_theta``; v_0 the first move: Delta u in the Delta-u form, u - u_s in the
+offset-free u form, u itself in the paper's regulation).  A controller is any object with
+``reset()`` and ``__call__(y, t) -> u``; one with an observer also has ``observe(y)``, which the
+loop calls at every sample.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class MPCLaw:
         self.m = int(spec.Bz.shape[1])
         self.layout = spec.layout
         sizes = dict(self.layout)
-        self.tracking = "u_prev" in sizes  #: the Delta-u form (u(k-1) in theta)
+        self.tracking = spec.delta_u  #: the Delta-u form (u(k-1) in theta)
         self.nx = sizes["x"]
         self.nd = sizes.get("d", 0)
         #: previewed stages (0: the reference at t held over the horizon)

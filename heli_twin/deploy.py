@@ -195,11 +195,9 @@ def _observer_header(P: str, params: HeliParams, ctrl, v_op: float) -> str:
     na = obs.n + obs.nd
     sizes = dict(ctrl.layout)
     reads = "eps and lambda are read" if "ref" in sizes else "unused, may be NULL"
-    ref_decl = "const {P}_real ref[3]"
     if ctrl.preview_steps:
         reads = (f"{P}_N_PREVIEW rows, the reference at t + k Ts for k = 1..{P}_N_PREVIEW, Ts the law's "
                  "period; eps and lambda are read, at the samples where the law is evaluated")
-        ref_decl = f"const {P}_real ref[3 * {P}_N_PREVIEW]"
     preview = (f"#define {P}_N_PREVIEW {ctrl.preview_steps} /* previewed stages of the reference */\n"
                if ctrl.preview_steps else "")
     return _common_header(P, params, _every(ctrl, params), v_op) + preview + f"""\
@@ -220,8 +218,13 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3]);
    {reads}) in, motor voltages [V_f, V_b] out.
    Returns the region of the last law evaluation (-1: theta in no region, the nearest
    region's law was applied). */
-int {P}_step({P}_ctrl *c, const {P}_real angles[3], {ref_decl.format(P=P)}, {P}_real volts[2]);
+int {P}_step({P}_ctrl *c, const {P}_real angles[3], {_ref_param(P, ctrl)}, {P}_real volts[2]);
 """
+
+
+def _ref_param(P: str, ctrl) -> str:
+    """The step's reference parameter: the reference now, or of the previewed stages."""
+    return f"const {P}_real ref[3 * {P}_N_PREVIEW]" if ctrl.preview_steps else f"const {P}_real ref[3]"
 
 
 def _kalman_code(P: str, na: int) -> str:
@@ -257,7 +260,6 @@ def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
         from controllers.mpc import ramp_weights
 
         ramp = _array(f"{P}_ramp", f"{P}_real", np.concatenate(ramp_weights(ctrl.spec.N)), real)
-    ref_decl = f"const {P}_real ref[3 * {P}_N_PREVIEW]" if ctrl.preview_steps else f"const {P}_real ref[3]"
     return f"""
 /* --- the controller step of the helicopter (heli_twin.deploy) ----------------------------- */
 #include <math.h>
@@ -279,7 +281,7 @@ void {P}_init({P}_ctrl *c, const {P}_real angles[3], const {P}_real rates[3])
   c->region = 0;
 }}
 
-int {P}_step({P}_ctrl *c, const {P}_real angles[3], {ref_decl}, {P}_real volts[2])
+int {P}_step({P}_ctrl *c, const {P}_real angles[3], {_ref_param(P, ctrl)}, {P}_real volts[2])
 {{
   int i, j;
   double extra = 0.0;

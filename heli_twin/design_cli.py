@@ -16,10 +16,9 @@ import dataclasses
 import math
 
 from controllers.errors import InvalidInputError
-from heli_twin.baselines import MPCDesign
+from heli_twin.baselines import PREVIEWS, MPCDesign
 
 BASES = {"default": MPCDesign, "paper": MPCDesign.paper}
-PREVIEW_FORMS = ("window", "ramp")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the law's sampling time [s] (default 0.5)")
     g.add_argument("--blocks", default=None, metavar="1,2,3",
                    help="move blocking: stages each move is held over, summing to the horizon")
-    g.add_argument("--preview", nargs="?", const="window", default=None, choices=PREVIEW_FORMS,
+    g.add_argument("--preview", nargs="?", const="window", default=None, choices=PREVIEWS,
                    help="the tracking law sees the coming set points (window: each stage's; ramp: their "
                         "least-squares line, 4 parameters whatever the horizon)")
     soft = g.add_mutually_exclusive_group()

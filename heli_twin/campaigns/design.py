@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from controllers.errors import InvalidInputError, RegionLimitError
+from heli_twin.baselines import PREVIEWS as MPC_PREVIEWS
 from heli_twin.campaigns.base import (
     KEY_COLUMNS,
     RUN_COLUMNS,
@@ -95,7 +96,7 @@ class DesignCampaign:
         for b in blockings:
             blocks_of(b, 1)
         for pv in previews:
-            if pv not in ("none", "window", "ramp"):
+            if pv != "none" and pv not in MPC_PREVIEWS:
                 raise InvalidInputError(f"a preview is none, window or ramp, got {pv!r}")
         self._axes = {"blockings": blockings, "previews": previews}
         n = len(self._grid(problems, ts_s, horizons))
