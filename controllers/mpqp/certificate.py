@@ -42,7 +42,16 @@ from controllers.mpqp.lp import INF, Polytope, chebyshev
 log = logging.getLogger(__name__)
 
 MATCH_TOL = 1e-7  #: unit normals and offsets this close are the same hyperplane (matched facets)
+#: unit normals (and offsets, relative) this close make a row a candidate for the same hyperplane in
+#: the polytope differences; it is on the facet's hyperplane when the two part by at most the sliver
+#: tolerance over the facet (an LP, :func:`_on_plane`): rows of one hyperplane computed from
+#: different active sets near the feasible set's boundary differ by 1e-6 to 1e-5 in their normals
+NEAR_TOL = 1e-4
+PROBE_ROUNDS = 4  #: rounds of regions found by probing beyond an uncovered part of a facet
+PROBE_POINTS = 4  #: the widest uncovered parts probed in a round
+ROW_SLACK = 1e-9  #: a point holds a region's rows within this (unit rows)
 SUPPORT_TOL = 1e-8  #: max a'theta over K within this of b (relative, at least 1): on the boundary
+LOOSE_TOL = 1e-7  #: HiGHS' default feasibility tolerance (the height LP's fallback)
 
 
 @dataclass(frozen=True)
@@ -77,6 +86,7 @@ class Certificate:
 
 
 THIN_ROUNDS = 6  #: rounds of thin pieces added beyond the facets still unsettled
+DROP_ROUNDS = 2  #: rounds of dropping the thin pieces whose own facets are left open
 
 #: how a row was settled, kept across passes (regions are only ever added, so a settled row stays
 #: settled): by :func:`certificate_kernel.match`, or by the LP stages
@@ -105,7 +115,7 @@ class Certifier:
         self._status: dict[tuple[int, ...], np.ndarray] = {}  #: active set -> its rows' stages
         #: (active set, row within region) -> (the sets on its hyperplane, a point) of the rows
         #: the LP stages left unsettled
-        self._open: dict[tuple[tuple[int, ...], int], tuple[tuple, np.ndarray]] = {}
+        self._open: dict[tuple[tuple[int, ...], int], tuple[tuple, np.ndarray, list[int]]] = {}
         self._pieces: list = []
         self._tried: set[tuple[int, ...]] = set()
 
@@ -135,6 +145,18 @@ class Certifier:
             deep = True
         if not deep:
             status, unsettled, points = self._settle(full, True)
+        for _ in range(DROP_ROUNDS):  # an open piece may be one no facet needs: drop it, settle again
+            open_pieces = {partition.active_sets(full)[r] for r, _ in unsettled if r >= n_regions}
+            if not open_pieces:
+                break
+            kept = (self._pieces, self._status, self._open, full, status, unsettled, points)
+            self._pieces = [r for r in self._pieces if r.active not in open_pieces]
+            self._status, self._open = {}, {}  # rows matched to a dropped piece are open again
+            full = partition.concat([arrays, self.pieces()], prob.n, prob.p) if self._pieces else arrays
+            status, unsettled, points = self._settle(full, True)
+            if len(unsettled) >= len(kept[5]):  # the pieces were needed: keep them
+                self._pieces, self._status, self._open, full, status, unsettled, points = kept
+                break
         self.last = full  #: the partition and its pieces: what the unsettled (region, row) index
         self.last_status = status  #: how each of their rows was settled (UNSETTLED, MATCHED, ...)
         regions_rows = full["offsets"][n_regions]
@@ -175,7 +197,7 @@ class Certifier:
                                        prob.theta_lb, prob.theta_ub, A, b, offsets, full["kind"],
                                        full["active"], full["active_len"], MATCH_TOL, sliver_tol, todo)
         status[todo] = how[todo]
-        index = None
+        index = near_index = None
         unsettled, points = [], []
         kind = full["kind"]
         for row in np.nonzero(status == UNSETTLED)[0].tolist():
@@ -187,6 +209,7 @@ class Certifier:
                 continue
             if index is None:  # only the LP stages look for the regions on a row's hyperplane
                 index = _HyperplaneIndex(A, b, sliver_tol)
+                near_index = _HyperplaneIndex(A, b, NEAR_TOL)
             # beyond a multiplier's facet the region's own point stays feasible: K goes on there
             if kind[row] >= 0 and self.support.excess(A[row], b[row]) <= SUPPORT_TOL * max(1.0, abs(b[row])):
                 status[row] = BOUNDARY
@@ -196,12 +219,15 @@ class Certifier:
             key = (sets[region], row - int(offsets[region]))
             beyond = tuple(sets[j] for j in others)
             cached = self._open.get(key)
-            if cached is not None and cached[0] == beyond:
+            if cached is not None and cached[0] == beyond and not (
+                    set(_holding_beyond(A, b, offsets, cached[1], A[row], sliver_tol)) - set(cached[2])):
                 stage, point = UNSETTLED, cached[1]
             else:
-                stage, point = self._lp_stages(A, b, offsets, region, row, others)
+                assert near_index is not None  # made with ``index``
+                near = [j for j in near_index.opposite(row, region_of_row) if j not in set(others)]
+                stage, point, probed = self._lp_stages(A, b, offsets, region, row, others, near)
                 if stage == UNSETTLED:
-                    self._open[key] = (beyond, point)
+                    self._open[key] = (beyond, point, probed)
             if stage == UNSETTLED:
                 unsettled.append((region, row))
                 points.append(point)
@@ -214,20 +240,54 @@ class Certifier:
         known = self._status.get(active)
         return known.copy() if known is not None and len(known) == rows else np.zeros(rows, dtype=np.int64)
 
-    def _lp_stages(self, A, b, offsets, region: int, row: int, others: list[int]):
-        """(the stage that settles facet ``row``, None) or (UNSETTLED, a point of its uncovered part)."""
+    def _lp_stages(self, A, b, offsets, region: int, row: int, others: list[int], near: list[int]):
+        """(the stage that settles facet ``row``, None, []) or (UNSETTLED, a point of its uncovered
+        part, the regions found beyond it by probing).  The regions on the facet's hyperplane cut
+        it first; where a part is left, those with a row nearly on it (``near``: normals within
+        NEAR_TOL) and then, a few rounds, the regions that hold both a point of the part left and
+        the point just beyond it (a region that crosses the hyperplane there, or holds a thin
+        piece)."""
         tol = SUPPORT_TOL * max(1.0, abs(b[row]))
-        pieces = _uncovered(self.prob, A, b, offsets, region, row, others, self.sliver_tol)
-        if not pieces:
-            return COVERED, None
-        if max(r for _, r in pieces) <= 2.0 * self.sliver_tol:
-            return SLIVER, None  # what is left of the facet is thinner than any region built
+        cuts = list(others)
+        probed: list[int] = []
+        for _ in range(PROBE_ROUNDS + 1):
+            pieces = _uncovered(self.prob, A, b, offsets, region, row, cuts, self.sliver_tol)
+            if not pieces:
+                return COVERED, None, []
+            if near:
+                cuts += near
+                near = []
+                continue
+            widest = [pc[0] for pc in sorted(pieces, key=lambda pc: -pc[1])[:PROBE_POINTS]]
+            found = set(_holding_beyond(A, b, offsets, np.array(widest), A[row], self.sliver_tol)) \
+                - set(cuts) - {region}
+            if not found:
+                break
+            probed += sorted(found)
+            cuts += sorted(found)
+        if max(pc[1] for pc in pieces) <= 2.0 * self.sliver_tol:
+            return SLIVER, None, []  # what is left of the facet is thinner than any region built
         height = self.support.height(A, b, offsets, region, row)
+        if height > tol:  # K goes on beyond the facet somewhere: beyond its uncovered parts?
+            height = max(self.support.height(A, b, offsets, region, row, pc[2:]) for pc in pieces)
         if height <= tol:
-            return BOUNDARY, None  # nothing feasible beyond the facet, within the region's other rows
+            return BOUNDARY, None, []  # nothing feasible beyond the facet's uncovered parts
         if height <= 2.0 * self.sliver_tol:
-            return SLIVER, None  # K goes on beyond it, but thinner than any region built
-        return UNSETTLED, max(pieces, key=lambda pr: pr[1])[0]
+            return SLIVER, None, []  # K goes on beyond them, but thinner than any region built
+        return UNSETTLED, max(pieces, key=lambda pc: pc[1])[0], probed
+
+
+def _holding_beyond(A, b, offsets, points: np.ndarray, normal: np.ndarray, tol: float) -> list[int]:
+    """The regions within ``tol`` of one of ``points`` (k x p, on a facet's hyperplane) that hold the
+    point ``2 tol`` beyond it along the facet's unit ``normal``: they reach beyond the hyperplane
+    there, so each may cover its part of the hyperplane from the other side (candidates only: the
+    polytope differences decide)."""
+    points = np.ascontiguousarray(np.atleast_2d(points), dtype=float)
+    if len(offsets) < 2 or len(points) == 0:
+        return []
+    beyond = np.ascontiguousarray(points + 2.0 * tol * normal)
+    flags = certificate_kernel.holding(A, b, offsets, points, beyond, tol, ROW_SLACK)
+    return np.nonzero(flags)[0].tolist()
 
 
 def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None, thin=None) -> Certificate:
@@ -267,17 +327,32 @@ class _Support:
         return self._seen[key] - b
 
 
-    def height(self, A, b, offsets, region: int, row: int) -> float:
+    def height(self, A, b, offsets, region: int, row: int, part=None) -> float:
         """How far K reaches beyond facet ``row`` of ``region``: max a'theta - b over the points of
-        K that satisfy the region's other rows (the prism beyond the facet)."""
+        K that satisfy the region's other rows (the prism beyond the facet) and, given ``part``
+        (rows, rhs: a cylinder over a part of the facet), lie over that part."""
         lo, hi = offsets[region], offsets[region + 1]
         others = np.delete(np.arange(lo, hi), row - lo)
         base = self._poly
-        rows = np.vstack([base.a, np.hstack([np.zeros((len(others), self.n)), A[others]])])
-        rhs = np.concatenate([base.b, b[others]])
+        extra_rows, extra_rhs = A[others], b[others]
+        if part is not None:
+            extra_rows, extra_rhs = np.vstack([extra_rows, part[0]]), np.concatenate([extra_rhs, part[1]])
+        rows = np.vstack([base.a, np.hstack([np.zeros((len(extra_rows), self.n)), extra_rows])])
+        rhs = np.concatenate([base.b, extra_rhs])
+        cost = np.concatenate([np.zeros(self.n), A[row]])
         poly = Polytope(rows, rhs, base.lb, base.ub, tight=True)
-        res = poly.maximize(np.concatenate([np.zeros(self.n), A[row]]))
-        return np.inf if res is None else res[0] - b[row]
+        res = poly.maximize(cost)
+        if res is not None:
+            return res[0] - b[row]
+        if part is not None and poly.infeasible:
+            return -np.inf  # no point of K over that part
+        # tolerances of 1e-10 can leave HiGHS without an answer on nearly parallel rows: HiGHS' own
+        # 1e-7, its answer raised by that tolerance (no longer a boundary, at most a sliver)
+        loose = Polytope(rows, rhs, base.lb, base.ub)
+        res = loose.maximize(cost)
+        if res is None:
+            return -np.inf if part is not None and loose.infeasible else np.inf
+        return res[0] - b[row] + LOOSE_TOL * max(1.0, abs(b[row]))
 
 
 class _HyperplaneIndex:
@@ -328,9 +403,11 @@ def _radius(rows: np.ndarray, rhs: np.ndarray, dim: int, reach: float) -> tuple[
 
 
 def _uncovered(prob, A, b, offsets, region: int, row: int, others: list[int],
-               tol: float) -> list[tuple[np.ndarray, float]]:
+               tol: float) -> list[tuple[np.ndarray, float, np.ndarray, np.ndarray]]:
     """The parts of facet ``row`` of ``region`` that the regions ``others`` leave uncovered, as
-    (a point on the hyperplane, radius within it) for each piece of relative radius > tol."""
+    (a point on the hyperplane, radius within it, rows, rhs) for each piece of relative radius > tol:
+    rows theta <= rhs is the piece's cylinder (theta whose projection on the hyperplane lies in
+    it)."""
     p = prob.p
     a, off = A[row], b[row]
     origin = a * off  # unit normal: the point of the hyperplane nearest the origin
@@ -348,6 +425,15 @@ def _uncovered(prob, A, b, offsets, region: int, row: int, others: list[int],
     for j in others:
         rows_j, rhs_j = A[offsets[j]:offsets[j + 1]], b[offsets[j]:offsets[j + 1]]
         on_plane = (np.abs(rows_j + a).max(axis=1) <= tol) & (np.abs(rhs_j + off) <= tol * max(1.0, abs(off)))
+        near = ~on_plane & (np.abs(rows_j + a).max(axis=1) <= NEAR_TOL)
+        if near.any():  # on the plane where they part by at most tol over what region j can cover
+            reach_j = _in_plane(rows_j[~on_plane & ~near], rhs_j[~on_plane & ~near], basis, origin)
+            if reach_j is None:
+                continue  # region j does not meet the hyperplane
+            span = (np.vstack([first[0], reach_j[0]]), np.concatenate([first[1], reach_j[1]]))
+            for i in np.nonzero(near)[0]:
+                on_plane[i] = _on_plane(rows_j[i], rhs_j[i], span, basis, origin, tol * max(1.0, abs(off)),
+                                        reach)
         cut = _in_plane(rows_j[~on_plane], rhs_j[~on_plane], basis, origin)
         if cut is None:
             continue
@@ -358,8 +444,31 @@ def _uncovered(prob, A, b, offsets, region: int, row: int, others: list[int],
     for rows_z, rhs_z in pieces:
         ball = _radius(rows_z, rhs_z, dim, reach)
         if ball is not None and ball[1] > tol:
-            out.append((origin + basis @ ball[0], float(ball[1])))
+            out.append((origin + basis @ ball[0], float(ball[1]), rows_z @ basis.T, rhs_z))
     return out
+
+
+def _on_plane(row: np.ndarray, rhs: float, facet, basis: np.ndarray, origin: np.ndarray, tol: float,
+              reach: float) -> bool:
+    """Whether the hyperplane ``row theta = rhs`` (its normal nearly opposite the facet's) lies within
+    ``tol`` of the facet's hyperplane over ``facet`` (rows in the plane's coordinates: the part of
+    the facet that the row's region can cover): the largest |row theta - rhs| there, by two LPs
+    (True where that part is empty: the row cuts nothing).  The wedge between two such
+    hyperplanes is thinner than any region built."""
+    rows_z, rhs_z = facet
+    c = basis.T @ row
+    shift = float(row @ origin - rhs)
+    dim = basis.shape[1]
+    if dim == 0:
+        return abs(shift) <= tol
+    if _radius(rows_z, rhs_z, dim, reach) is None:
+        return True  # the part is empty (or has no interior): the row cuts nothing there
+    poly = Polytope(rows_z, rhs_z, np.full(dim, -reach), np.full(dim, reach))
+    for sign in (1.0, -1.0):
+        res = poly.maximize(sign * c)
+        if res is None or sign * shift + res[0] > tol:
+            return False  # an LP that fails settles nothing
+    return True
 
 
 def _difference(piece, cut, dim: int, tol: float, reach: float):

@@ -285,3 +285,34 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                          hashes[i] - _mix(leave), tol) >= 0:
                     out[r] = MATCHED
     return out
+
+
+@njit(cache=True)
+def _holds(A, b, lo, hi, x, slack):  # pragma: no cover - compiled
+    """Whether rows lo..hi-1 hold ``x`` within ``slack`` (the first row broken ends the test)."""
+    p = x.shape[0]
+    for r in range(lo, hi):
+        s = -b[r]
+        for j in range(p):
+            s += A[r, j] * x[j]
+        if s > slack:
+            return False
+    return True
+
+
+@njit(cache=True)
+def holding(A, b, offsets, near, beyond, near_slack, beyond_slack):  # pragma: no cover - compiled
+    """Per region: whether it holds some point of ``near`` (k x p) within ``near_slack`` and the
+    point of ``beyond`` of the same row within ``beyond_slack``.  Most regions break their first
+    rows, so this costs a few rows per region, not a product with every row."""
+    n_regions = offsets.shape[0] - 1
+    out = np.zeros(n_regions, dtype=np.bool_)
+    for i in range(n_regions):
+        lo, hi = offsets[i], offsets[i + 1]
+        if hi == lo:
+            continue
+        for k in range(near.shape[0]):
+            if _holds(A, b, lo, hi, near[k], near_slack) and _holds(A, b, lo, hi, beyond[k], beyond_slack):
+                out[i] = True
+                break
+    return out

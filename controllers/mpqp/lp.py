@@ -97,6 +97,7 @@ class Polytope:
         """``tight``: feasibility and optimality tolerances of 1e-10 instead of HiGHS' 1e-7, for
         LPs whose optimum is a certificate (a maximum compared with a bound)."""
         self.a, self.b, self.lb, self.ub = a, b, lb, ub
+        self.infeasible = False
         self._h = _highs()
         if tight:
             for name in ("primal_feasibility_tolerance", "dual_feasibility_tolerance"):
@@ -113,6 +114,7 @@ class Polytope:
             h.changeRowBounds(int(relax_row), -INF, float(self.b[relax_row] + relax_by))
         h.run()
         status = h.getModelStatus()
+        self.infeasible = status == HighsModelStatus.kInfeasible  #: the last LP's polytope is empty
         out = None
         if status == HighsModelStatus.kOptimal:
             x = np.array(h.getSolution().col_value)

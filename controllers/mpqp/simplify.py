@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import cast
 
 import numpy as np
 
@@ -128,7 +129,8 @@ def merge(law: FirstMoveLaw) -> FirstMoveLaw:
             first = next(n for n, r in enumerate(regions) if r[4] == k)
             rest = [r for r in regions if r[4] != k]
             regions = rest[:first] + group + rest[first:]
-    out = law.with_regions([tuple(r) for r in regions])  # unmerged regions keep their order
+    rows = cast("list[tuple[np.ndarray, np.ndarray, np.ndarray, float, int]]", [tuple(r) for r in regions])
+    out = law.with_regions(rows)  # unmerged regions keep their order
     out.stats = {**law.stats, "merged": merges, "regions": len(out), "laws": int(out.laws.shape[0])}
     return out
 
