@@ -224,7 +224,8 @@ class Certifier:
                 stage, point = UNSETTLED, cached[1]
             else:
                 assert near_index is not None  # made with ``index``
-                near = [j for j in near_index.opposite(row, region_of_row) if j not in set(others)]
+                strict = set(others)
+                near = [j for j in near_index.opposite(row, region_of_row) if j not in strict]
                 stage, point, probed = self._lp_stages(A, b, offsets, region, row, others, near)
                 if stage == UNSETTLED:
                     self._open[key] = (beyond, point, probed)
