@@ -113,9 +113,9 @@ class Certifier:
         self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
         self.support = _Support(prob)
         self._status: dict[tuple[int, ...], np.ndarray] = {}  #: active set -> its rows' stages
-        #: (active set, row within region) -> (the sets on its hyperplane, a point) of the rows
-        #: the LP stages left unsettled
-        self._open: dict[tuple[tuple[int, ...], int], tuple[tuple, np.ndarray, list[int]]] = {}
+        #: (active set, row within region) -> (the sets on its hyperplane, a point, the sets that
+        #: cut it) of the rows the LP stages left unsettled
+        self._open: dict[tuple[tuple[int, ...], int], tuple[tuple, np.ndarray, set[tuple[int, ...]]]] = {}
         self._pieces: list = []
         self._tried: set[tuple[int, ...]] = set()
 
@@ -219,16 +219,21 @@ class Certifier:
             key = (sets[region], row - int(offsets[region]))
             beyond = tuple(sets[j] for j in others)
             cached = self._open.get(key)
-            if cached is not None and cached[0] == beyond and not (
-                    set(_holding_beyond(A, b, offsets, cached[1], A[row], sliver_tol)) - set(cached[2])):
+            if cached is not None and cached[0] == beyond:  # unless a region that did not cut it
+                holders = _holding_beyond(A, b, offsets, cached[1], A[row], sliver_tol)  # holds the point
+                if not {sets[j] for j in holders} <= cached[2]:
+                    cached = None
+            elif cached is not None:
+                cached = None
+            if cached is not None:
                 stage, point = UNSETTLED, cached[1]
             else:
                 assert near_index is not None  # made with ``index``
                 strict = set(others)
                 near = [j for j in near_index.opposite(row, region_of_row) if j not in strict]
-                stage, point, probed = self._lp_stages(A, b, offsets, region, row, others, near)
+                stage, point, cut_by = self._lp_stages(A, b, offsets, region, row, others, near)
                 if stage == UNSETTLED:
-                    self._open[key] = (beyond, point, probed)
+                    self._open[key] = (beyond, point, {sets[j] for j in cut_by})
             if stage == UNSETTLED:
                 unsettled.append((region, row))
                 points.append(point)
@@ -243,14 +248,14 @@ class Certifier:
 
     def _lp_stages(self, A, b, offsets, region: int, row: int, others: list[int], near: list[int]):
         """(the stage that settles facet ``row``, None, []) or (UNSETTLED, a point of its uncovered
-        part, the regions found beyond it by probing).  The regions on the facet's hyperplane cut
+        part, every region that cut it: a later pass tests the row again only when a region not
+        among them holds the point).  The regions on the facet's hyperplane cut
         it first; where a part is left, those with a row nearly on it (``near``: normals within
         NEAR_TOL) and then, a few rounds, the regions that hold both a point of the part left and
         the point just beyond it (a region that crosses the hyperplane there, or holds a thin
         piece)."""
         tol = SUPPORT_TOL * max(1.0, abs(b[row]))
         cuts = list(others)
-        probed: list[int] = []
         for _ in range(PROBE_ROUNDS + 1):
             pieces = _uncovered(self.prob, A, b, offsets, region, row, cuts, self.sliver_tol)
             if not pieces:
@@ -264,7 +269,6 @@ class Certifier:
                 - set(cuts) - {region}
             if not found:
                 break
-            probed += sorted(found)
             cuts += sorted(found)
         if max(pc[1] for pc in pieces) <= 2.0 * self.sliver_tol:
             return SLIVER, None, []  # what is left of the facet is thinner than any region built
@@ -275,7 +279,7 @@ class Certifier:
             return BOUNDARY, None, []  # nothing feasible beyond the facet's uncovered parts
         if height <= 2.0 * self.sliver_tol:
             return SLIVER, None, []  # K goes on beyond them, but thinner than any region built
-        return UNSETTLED, max(pieces, key=lambda pc: pc[1])[0], probed
+        return UNSETTLED, max(pieces, key=lambda pc: pc[1])[0], cuts
 
 
 def _holding_beyond(A, b, offsets, points: np.ndarray, normal: np.ndarray, tol: float) -> list[int]:
