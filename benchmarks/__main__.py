@@ -14,7 +14,7 @@ from benchmarks.record import recorded
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "render", "campaign",
+SUBJECTS = ("twin", "mpqp", "online", "codegen", "loop", "controller_call", "render", "campaign",
             "identify")  #: the default run (< 15 min)
 #: by name only: the tracking N=3 and Ts=0.05 N=5 laws (~9 min); 100 random mpQPs beside PPOPT (~25 min);
 #: preview and move blocking on both profiles (~30 min on a cold cache, the search trees of the large laws)

@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.errors import ArtifactError, InvalidInputError
+from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
 from controllers.mpqp import ExplicitSolution, SearchTree, npz_path, solve
+from controllers.step_kernel import NOT_FINITE, FastStep, step
 
 log = logging.getLogger(__name__)
 SEARCHES = ("tree", "sequential")
@@ -49,8 +50,12 @@ class ExplicitMPC(MPCLaw):
         self.solution, self.from_cache = self._load_or_solve(progress)
         #: the search tree (built or loaded now for search="tree"; see :meth:`use_tree`)
         self.tree: SearchTree | None = self._load_or_build_tree() if search == "tree" else None
-        if self.tree is not None:  # load the compiled kernel now, not inside the loop's first call
+        self._fast: FastStep | None = None  #: the compiled call (controllers.step_kernel), with the tree
+        #: whether a call with the tree goes through the compiled call (False: :meth:`call_python`)
+        self.compiled_call = True
+        if self.tree is not None:  # load the compiled kernels now, not inside the loop's first call
             self.tree.evaluate(0.5 * (self.theta_box[0] + self.theta_box[1]))
+            self._set_fast()
         self.offline_time_s = time.perf_counter() - t0
         self.outside_count = 0
         self._warned = False
@@ -72,8 +77,19 @@ class ExplicitMPC(MPCLaw):
         """Locate regions with the search tree from now on (loaded from the cache or built)."""
         if self.tree is None:
             self.tree = self._load_or_build_tree()
+            self._set_fast()
         self.search = "tree"
         return self.tree
+
+    def _set_fast(self) -> None:
+        """The compiled controller call over the tree, loaded now (where theta's blocks allow)."""
+        assert self.tree is not None
+        if not FastStep.supports(self.layout):
+            return
+        self._fast = FastStep(self.layout, self.observer, self.theta_box, self._cu, self._u_prev, self.tree)
+        self._u_prev = self._fast.u_prev  # one array, which both paths update in place
+        y = np.zeros(self.nx if self.observer is None else 1)
+        self._fast.warm(y, np.zeros(self.ny) if self.ny else None)
 
     def _load_or_build_tree(self) -> SearchTree:
         path = None if self.cache_path is None else self.cache_path.with_suffix(".tree.npz")
@@ -89,6 +105,18 @@ class ExplicitMPC(MPCLaw):
         if path is not None:
             tree.save(path, sol)
         return tree
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        # the compiled call's working array holds the observer's state and u(k-1) as views,
+        # which a copy (pickle, deepcopy) would part: it is built again on the other side
+        state["_fast"] = None
+        return state
+
+    def __setstate__(self, state) -> None:
+        self.__dict__.update(state)
+        if self.tree is not None:
+            self._set_fast()
 
     @property
     def n_regions(self) -> int:
@@ -111,7 +139,7 @@ class ExplicitMPC(MPCLaw):
             i = self.tree.fallback
             if i < 0:
                 raise InvalidInputError(f"theta must be finite, got {np.asarray(theta).tolist()}")
-            self._outside(i)
+            self._outside(i, stacklevel=5)
             return u.copy(), -1
         lo, hi = self.theta_box
         theta = np.minimum(np.maximum(theta, lo), hi)
@@ -119,15 +147,17 @@ class ExplicitMPC(MPCLaw):
         if r >= 0:
             return self._law(theta, r), r
         i, _ = sol.nearest(theta)
-        self._outside(i)
+        self._outside(i, stacklevel=5)
         return self._law(theta, i), -1
 
-    def _outside(self, i: int) -> None:
+    def _outside(self, i: int, stacklevel: int) -> None:
+        """Count a call outside every region; the first of a run warns (``stacklevel``: the
+        frames up to the caller of __call__)."""
         self.outside_count += 1
         if not self._warned:
             self._warned = True
             warnings.warn(f"theta lies in no critical region (outside the law's feasible set); using the "
-                          f"nearest region's law (region {i})", RuntimeWarning, stacklevel=4)
+                          f"nearest region's law (region {i})", RuntimeWarning, stacklevel=stacklevel)
 
     def _law(self, theta: np.ndarray, r: int) -> np.ndarray:
         """The first move of region ``r``'s law at theta (the tree's kernel when there is a tree)."""
@@ -137,6 +167,43 @@ class ExplicitMPC(MPCLaw):
         return sol.F[r, :self.m] @ theta + sol.g[r, :self.m]
 
     def __call__(self, x, t: float = 0.0) -> np.ndarray:
+        """The input for measurement ``x`` at time ``t`` [s]: one compiled call over the tree
+        (:mod:`controllers.step_kernel`), else :meth:`call_python`; the same input to round-off."""
+        fast = self._fast
+        if fast is None or not self.compiled_call or self.search != "tree":
+            return self.call_python(x, t)
+        y = np.ascontiguousarray(x, dtype=np.float64)
+        if y.ndim != 1:
+            y = y.reshape(-1)
+        ob = self.observer
+        if ob is None:
+            if y.size != self.nx:
+                raise ShapeError(f"state must have {self.nx} entries, got {y.size}")
+            count = -1
+        else:
+            count = ob.pending
+        code = step(y, self._reference(t) if self.ny else fast.no_ref, count, fast.work, fast.static_reals,
+                    fast.static_ints, fast.tree_f, fast.tree_g)
+        if code < 0:
+            self._fast_error(code, y)
+        elif ob is not None:
+            ob.pending = 0
+        return fast.out.copy()
+
+    def _fast_error(self, code: int, y: np.ndarray) -> None:
+        if code == NOT_FINITE:
+            raise InvalidInputError(f"measurement must be finite, got {y.tolist()}")
+        if self.observer is not None:
+            self.observer.pending = 0
+        if code == -1:
+            raise InvalidInputError("theta must be finite: the observer's estimate is not")
+        assert self.tree is not None
+        self.tree.fallback = -2 - code
+        self._outside(-2 - code, stacklevel=4)
+
+    def call_python(self, x, t: float = 0.0) -> np.ndarray:
+        """The controller call step by step in numpy: theta, the region, the law, the input (the
+        reference of the compiled call)."""
         theta = self.theta(x, t)
         du, _ = self.first_move(theta)
         return self._apply(du, theta)

@@ -82,7 +82,7 @@ class MPCLaw:
             self.observe_many = observer.observe_many  # ... or the held samples at once
 
     def reset(self) -> None:
-        self._u_prev = np.zeros(self.m)
+        self._u_prev[:] = 0.0  # in place: the compiled call holds it (controllers.step_kernel)
         if self.observer is not None:
             self.observer.reset()
 
@@ -130,7 +130,7 @@ class MPCLaw:
     def _apply(self, first_move: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """The input u = Cu_z theta + v_0; keeps u(k-1) and tells the observer."""
         u = self._cu @ theta + first_move
-        self._u_prev = u
+        self._u_prev[:] = u
         if self.observer is not None:
             self.observer.set_input(u)
         return u.copy()

@@ -64,15 +64,15 @@ class KalmanObserver:
         self._gain_row = np.ascontiguousarray(pow_l.transpose(1, 0, 2).reshape(na, self._block * ny))
         self._sum_g = np.cumsum(np.array([p @ self.Gamma for p in powers[:-1]]), axis=0)
         self._buf = np.empty((self._block, ny))
-        self._count = 0
+        self.pending = 0  #: samples buffered and not folded in yet
         self._a = np.zeros(na)
         self._u = np.zeros(m)
         self._started = False
 
     def reset(self) -> None:
-        self._a = np.zeros(self.n + self.nd)
-        self._u = np.zeros(self.m)
-        self._count = 0
+        self._a[:] = 0.0  # in place: a compiled caller holds these arrays (see fold_arrays)
+        self._u[:] = 0.0
+        self.pending = 0
         self._started = False
 
     def _pick(self, y) -> np.ndarray:
@@ -90,10 +90,10 @@ class KalmanObserver:
             self._a[:self.n] = self._pinv_c @ y
             self._started = True
             return
-        if self._count == self._block:
+        if self.pending == self._block:
             self._fold()
-        self._buf[self._count] = y
-        self._count += 1
+        self._buf[self.pending] = y
+        self.pending += 1
 
     def observe_many(self, ys) -> None:
         """Samples ``ys`` (k rows, oldest first; all outputs or the ``outputs`` columns): the same
@@ -110,11 +110,11 @@ class KalmanObserver:
             self.observe(ys[0])
             start = 1
         while start < len(ys):
-            if self._count == self._block:
+            if self.pending == self._block:
                 self._fold()
-            take = min(self._block - self._count, len(ys) - start)
-            self._buf[self._count:self._count + take] = ys[start:start + take]
-            self._count += take
+            take = min(self._block - self.pending, len(ys) - start)
+            self._buf[self.pending:self.pending + take] = ys[start:start + take]
+            self.pending += take
             start += take
         # fold the held samples in now, as a filter running at every sample would have: the law's
         # call then folds only its own sample
@@ -123,15 +123,15 @@ class KalmanObserver:
     def set_input(self, u) -> None:
         """The input applied from now on (relative to the model's operating point)."""
         self._fold()
-        self._u = np.asarray(u, dtype=float).reshape(self.m).copy()
+        self._u[:] = np.asarray(u, dtype=float).reshape(self.m)
 
     def _fold(self) -> None:
-        k = self._count
+        k = self.pending
         if k:
             ys = self._buf[:k].reshape(-1)
-            self._a = self._pow[k] @ self._a + self._sum_g[k - 1] @ self._u + \
+            self._a[:] = self._pow[k] @ self._a + self._sum_g[k - 1] @ self._u + \
                 self._gain_row[:, (self._block - k) * self.ny:] @ ys
-            self._count = 0
+            self.pending = 0
 
     def step(self, y) -> None:
         """The sample-by-sample recursion (the reference for :meth:`observe`)."""
@@ -140,7 +140,22 @@ class KalmanObserver:
         if not self._started:
             self.observe(y)
             return
-        self._a = self.Phi @ self._a + self.Gamma @ self._u + self.L @ y
+        self._a[:] = self.Phi @ self._a + self.Gamma @ self._u + self.L @ y
+
+    def adopt(self, a: np.ndarray, u: np.ndarray, buf: np.ndarray) -> None:
+        """Keep the state in the caller's arrays from now on (their current values copied in):
+        ``a`` (n + nd), ``u`` (m), ``buf`` (block x ny), float64.  A compiled caller then reads and
+        folds them in place (:mod:`controllers.step_kernel`)."""
+        a[:], u[:], buf[:] = self._a, self._u, self._buf
+        self._a, self._u, self._buf = a, u, buf
+
+    def fold_arrays(self) -> tuple[np.ndarray, ...]:
+        """(a, u, buf, powers, sum_gamma, gain_row): the filter's state (a = [x^, d^], the held input
+        u, the buffered samples), updated in place for the filter's life, and the matrices of one
+        fold (see :meth:`_fold`), for a compiled caller that folds and reads the estimate in one
+        call (:mod:`controllers.step_kernel`): it folds the first :attr:`pending` rows of ``buf``
+        and sets :attr:`pending` to 0."""
+        return self._a, self._u, self._buf, self._pow, self._sum_g, self._gain_row
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """(x^, d^) after the last sample."""

@@ -171,13 +171,21 @@ def _first_move(theta, law, r):  # pragma: no cover
 
 @njit(cache=True)
 def _evaluate(theta, f, g, tol, out):  # pragma: no cover
+    """:func:`evaluate_into` with its scratch allocated here."""
+    p = g[0]
+    return evaluate_into(theta, f, g, tol, out, np.empty(p), np.empty((p + 1) // 2), np.empty((p + 1) // 2))
+
+
+@njit(cache=True)
+def evaluate_into(theta, f, g, tol, out, t, even, odd):  # pragma: no cover
     """The region holding theta clamped into the box (>= 0) and its first move in ``out``; where
     no region holds it, -2 - r with ``out`` the law of r, the nearest region of the leaf the walk
-    reached; -1 with ``out`` = 0 for NaN or inf."""
+    reached; -1 with ``out`` = 0 for NaN or inf.  ``f``, ``g``: a tree's flat arrays
+    (``SearchTree.flat``); ``t`` (p entries) gets the clamped theta; ``even``, ``odd``: scratch
+    of (p + 1) // 2 entries.  Allocates nothing, so a caller in a loop can run it from buffers."""
     p, m, n_nodes, n_regions, n_rows = g[0], g[1], g[2], g[5], g[6]
     law = (n_nodes + n_rows) * (p + 1)
     box = law + n_regions * m * (p + 1)
-    t = np.empty(p)
     for i in range(p):
         v = theta[i]
         if not (v - v == 0.0):  # NaN or inf
@@ -186,8 +194,6 @@ def _evaluate(theta, f, g, tol, out):  # pragma: no cover
             return -1
         lo, hi = f[box + i], f[box + p + i]
         t[i] = lo if v < lo else (hi if v > hi else v)
-    even = np.empty((p + 1) // 2)
-    odd = np.empty((p + 1) // 2)
     r, lf = _walk_leaf(t, f, g, tol, even, odd)
     code = r
     if r < 0:
@@ -260,6 +266,11 @@ class SearchTree:
             [node_ab.ravel(), region_ab.ravel(), law.ravel(), self.box.ravel()]), dtype=np.float64)
 
     # --- online ------------------------------------------------------------------------
+    @property
+    def flat(self) -> tuple[np.ndarray, np.ndarray]:
+        """(reals, ints): the flat arrays :func:`evaluate_into` walks."""
+        return self._reals, self._ints
+
     def locate(self, theta: np.ndarray) -> int:
         return int(_walk(theta, self._reals, self._ints, TOL))
 

@@ -1,0 +1,168 @@
+"""The explicit MPC's controller call as one compiled call, allocating nothing.
+
+The observer's fold, theta, the clamp into the law's box, the search tree, the law and the
+applied input, in :func:`step`.
+
+In the closed loop the twin steps for a whole hold between two controller calls, so each call
+starts with cold caches: the Python path of :class:`controllers.explicit.ExplicitMPC` (about
+twenty small numpy operations) then takes 60-120 us per call, against a few us warm.  One
+call into compiled code that allocates nothing touches far less, and a call of few arguments
+less again (numba's dispatcher types and unpacks each one: a cold call of 19 arrays cost 8-10 us
+more than one of 6 in the loop).  So :class:`FastStep` packs what the call reads into two
+static arrays and one working array that the observer's state and the law's u(k-1) live in
+(:meth:`KalmanObserver.adopt`), and :func:`step` takes eight arguments.  It gives the same
+input as the Python path to round-off (its sums run in another order).
+``ExplicitMPC.__call__`` calls :func:`step` with a :class:`FastStep`'s arguments whenever it
+searches with the tree (in its own frame: a cold call pays for each Python frame); the Python
+path stays as the reference (``ExplicitMPC.call_python``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from controllers.mpqp.tree import TOL, evaluate_into
+
+#: theta's sources, per entry (``slots``): >= 0 an entry of the state (the observer's [x^, d^],
+#: or y without an observer); U_PREV - k the applied input u(k-1)[k]; REF - k the reference[k]
+U_PREV, REF = -1, -1_000_000
+NOT_FINITE = -100  #: the kernel's code for a measurement with NaN or inf
+
+
+#: the header of the static ints: sizes, then the offsets of each part in the static reals and
+#: in the working array (see FastStep)
+P, M, NA, NY, BLOCK, BOX, CU, POW, SUM_G, GAIN, SLOTS, A, U_OBS, BUF, U_PREV_AT, OUT, SCRATCH = range(17)
+HEADER = 17
+
+
+@njit(cache=True)
+def _fold(work, count, sr, si, scratch):  # pragma: no cover - compiled
+    """a <- Phi^k a + S_k u + [Phi^(k-1) L .. L] y_1..k for the k = ``count`` buffered samples
+    (KalmanObserver._fold, loop by loop)."""
+    na, m, ny, block = si[NA], si[M], si[NY], si[BLOCK]
+    a, u, buf = si[A], si[U_OBS], si[BUF]
+    pw = si[POW] + count * na * na
+    sg = si[SUM_G] + (count - 1) * na * m
+    gain = si[GAIN]
+    off = (block - count) * ny
+    for r in range(na):
+        v = 0.0
+        for c in range(na):
+            v += sr[pw + r * na + c] * work[a + c]
+        for c in range(m):
+            v += sr[sg + r * m + c] * work[u + c]
+        row = gain + r * block * ny + off
+        for k in range(count * ny):
+            v += sr[row + k] * work[buf + k]
+        scratch[r] = v
+    for r in range(na):
+        work[a + r] = scratch[r]
+
+
+@njit(cache=True)
+def step(y, ref, count, work, sr, si, tree_f, tree_g):  # pragma: no cover - compiled
+    """One controller call: the tree's code (see ``evaluate_into``), or NOT_FINITE for a bad y.
+    ``count``: the observer's buffered samples (folded here), -1 without an observer (theta's x
+    is then y).  u = Cu theta + v_0 goes to the working array's ``out``, and becomes u(k-1) and
+    the observer's held input.  ``sr``, ``si``: the static reals and ints; ``tree_f``,
+    ``tree_g``: the search tree's flat arrays."""
+    s = 0.0
+    for i in range(y.shape[0]):
+        s += y[i]
+    if not (s - s == 0.0):
+        return NOT_FINITE
+    p, m = si[P], si[M]
+    scratch = work[si[SCRATCH]:]
+    if count > 0:
+        _fold(work, count, sr, si, scratch)
+    half = (p + 1) // 2
+    theta = scratch[:p]
+    clamped = scratch[p:2 * p]
+    even = scratch[2 * p:2 * p + half]
+    odd = scratch[2 * p + half:2 * p + 2 * half]
+    first = scratch[2 * p + 2 * half:2 * p + 2 * half + m]
+    a, u_prev, box = si[A], si[U_PREV_AT], si[BOX]
+    for i in range(p):
+        k = si[HEADER + i]
+        if k >= 0:
+            v = y[k] if count < 0 else work[a + k]
+        elif k > REF:
+            v = work[u_prev + U_PREV - k]
+        else:
+            v = ref[REF - k]
+        lo, hi = sr[box + i], sr[box + p + i]  # the law's box (MPCLaw.theta's clamp)
+        theta[i] = lo if v < lo else (hi if v > hi else v)
+    code = evaluate_into(theta, tree_f, tree_g, TOL, first, clamped, even, odd)
+    cu, out, u_obs = si[CU], si[OUT], si[U_OBS]
+    for j in range(m):
+        v = first[j]
+        for i in range(p):
+            v += sr[cu + j * p + i] * theta[i]
+        work[out + j] = v
+        work[u_prev + j] = v
+        if count >= 0:
+            work[u_obs + j] = v
+    return code
+
+
+class FastStep:
+    """The compiled controller call of one explicit law with a search tree (see the module).
+
+    ``layout``: theta's blocks (name, size); ``observer``: a KalmanObserver or None (theta's x is
+    then y), whose state moves into this call's working array (:meth:`KalmanObserver.adopt`);
+    ``box``: (theta_lb, theta_ub); ``cu``: u = cu theta + v_0; ``u_prev``: the law's u(k-1)
+    (its values: the law keeps :attr:`u_prev`, a view of the working array, from now on);
+    ``tree``: the SearchTree."""
+
+    def __init__(self, layout, observer, box, cu: np.ndarray, u_prev: np.ndarray, tree) -> None:
+        slots: list[int] = []
+        for name, size in layout:
+            if name == "x":
+                slots += range(size)
+            elif name == "d":
+                slots += range(observer.n, observer.n + size)
+            elif name == "u_prev":
+                slots += [U_PREV - k for k in range(size)]
+            elif name == "ref":
+                slots += [REF - k for k in range(size)]
+            else:
+                raise ValueError(f"FastStep does not assemble the {name!r} block (see FastStep.supports)")
+        p, m = len(slots), int(u_prev.shape[0])
+        cu = np.ascontiguousarray(cu, dtype=np.float64)
+        if observer is None:
+            na, ny, block = 0, 1, 1
+            parts = [np.zeros(0)] * 3
+        else:
+            _, _, buf, powers, sum_g, gain_row = observer.fold_arrays()
+            na, (block, ny) = powers.shape[1], buf.shape
+            parts = [powers.ravel(), sum_g.ravel(), gain_row.ravel()]
+        reals = [np.concatenate(box).astype(np.float64), cu.ravel(), *parts]
+        starts = np.concatenate([[0], np.cumsum([r.size for r in reals])]).astype(np.int64)
+        sizes = [na, m, block * ny, m, m, max(na, 3 * p + 2) + m]  # a, u_obs, buf, u_prev, out, scratch
+        at = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        header = [p, m, na, ny, block, *starts[:5], 0, *at[:6]]
+        header[SLOTS] = HEADER
+        self.static_reals = np.ascontiguousarray(np.concatenate(reals))
+        self.static_ints = np.ascontiguousarray(np.concatenate([header, slots]), dtype=np.int64)
+        self.work = np.zeros(int(at[-1]))
+        self.tree_f, self.tree_g = tree.flat
+        self.observer = observer
+        if observer is not None:
+            observer.adopt(self.work[at[0]:at[1]], self.work[at[1]:at[2]],
+                           self.work[at[2]:at[3]].reshape(block, ny))
+        self.u_prev = self.work[at[3]:at[4]]  #: the law's u(k-1), in the working array
+        self.u_prev[:] = u_prev
+        self.out = self.work[at[4]:at[5]]  #: the input of the last call (a buffer: copy it to keep it)
+        self.no_ref = np.zeros(0)
+
+    @staticmethod
+    def supports(layout) -> bool:
+        """Whether theta of ``layout`` is built of blocks this call assembles (x, d, u_prev, ref)."""
+        return all(name in ("x", "d", "u_prev", "ref") for name, _ in layout)
+
+    def warm(self, y: np.ndarray, ref: np.ndarray | None) -> None:
+        """Load (or compile) the kernel for these argument types, on a copy of the working array:
+        no state changes."""
+        step(y, self.no_ref if ref is None else ref, -1 if self.observer is None else 0, self.work.copy(),
+             self.static_reals, self.static_ints, self.tree_f, self.tree_g)
