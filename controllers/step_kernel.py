@@ -22,7 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers.mpqp.tree import TOL, evaluate_into
+from controllers.mpqp import evaluate_into
+from controllers.tolerances import ROW_TOL as TOL  # the search tree's row slack (SearchTree.evaluate)
 
 #: theta's sources, per entry (``slots``): >= 0 an entry of the state (the observer's [x^, d^],
 #: or y without an observer); U_PREV - k the applied input u(k-1)[k]; REF - k the reference[k]

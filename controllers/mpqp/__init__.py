@@ -20,11 +20,11 @@ from controllers.mpqp.simplify import clip as clip_law
 from controllers.mpqp.simplify import merge as merge_law
 from controllers.mpqp.solution import ExplicitSolution, npz_path
 from controllers.mpqp.solver import solve
-from controllers.mpqp.tree import SearchTree
+from controllers.mpqp.tree import SearchTree, evaluate_into
 
 __all__ = ["MPQP", "Certificate", "ExplicitSolution", "FirstMoveLaw", "Polytope", "QPOracle", "QPResult",
-           "QPStatus", "SearchTree", "clip_law", "local_client", "merge_law", "npz_path", "random_mpqp",
-           "solve"]
+           "QPStatus", "SearchTree", "clip_law", "evaluate_into", "local_client", "merge_law", "npz_path",
+           "random_mpqp", "solve"]
 
 
 def __getattr__(name: str):
