@@ -20,7 +20,7 @@ from controllers.mpqp.lp import Polytope, chebyshev
 from controllers.mpqp.problem import MPQP
 from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
-N_RAYS = 64
+N_RAYS = 8  #: random ray directions beside the row normals (docs/mpqp.md: 64 cost more than they saved)
 
 
 @dataclass
