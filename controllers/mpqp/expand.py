@@ -17,10 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.mpqp import region_kernel
+from controllers.mpqp import expand_kernel, region_kernel
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPOracle, QPStatus, dual_active_set
 from controllers.mpqp.region import CriticalRegion, build_region
+from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
 GUESS_TOL = 1e-9  #: KKT tolerance of a guessed neighbour (relative to the constraint scale)
 
@@ -59,6 +60,14 @@ class Expander:
     def __init__(self, prob: MPQP, dirs: np.ndarray, step: float) -> None:
         self.prob, self.dirs, self.step = prob, dirs, step
         self._oracle: QPOracle | None = None
+        self._set_args()
+
+    def _set_args(self) -> None:
+        """The arguments of the compiled step (expand_kernel.expand) around the active set."""
+        prob, lb, ub = self.prob, self.prob.theta_lb, self.prob.theta_ub
+        scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
+        self._head = (prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub)
+        self._tail = (self.dirs, ROW_TOL, RADIUS_TOL, scale, prob.H, prob.Ft, float(self.step), GUESS_TOL)
 
     @property
     def oracle(self) -> QPOracle:
@@ -69,15 +78,42 @@ class Expander:
     def __getstate__(self):  # the proxsuite workspace stays behind; it is rebuilt on use
         return {"prob": self.prob, "dirs": self.dirs, "step": self.step, "_oracle": None}
 
+    def __setstate__(self, state) -> None:
+        self.__dict__.update(state)
+        self._set_args()
+
     def expand(self, active: tuple[int, ...], retry_at: list[np.ndarray] | tuple = ()) -> Expansion:
         """The region of ``active`` and its neighbours' active sets.  When ``active`` builds no
-        region, the QPs at ``retry_at`` (the points whose guess it was) are solved instead."""
+        region, the QPs at ``retry_at`` (the points whose guess it was) are solved instead.
+        One compiled call (:mod:`controllers.mpqp.expand_kernel`) on the common path."""
+        members = np.asarray(active, dtype=np.int64)
+        try:
+            res = expand_kernel.expand(*self._head, members, *self._tail)
+        except np.linalg.LinAlgError:  # the whole KKT system singular: build_region's own retry
+            return self.expand_stepwise(active, retry_at)
+        status = res[0]
+        if status == region_kernel.NEED_HIGHS:
+            return self.expand_stepwise(active, retry_at)
+        if status != region_kernel.BUILT:
+            return self._no_region(active, retry_at)
+        _, A, b, kind, F, g, lam_F, lam_g, center, radius, on_facet, across, rows, sets, ok = res
+        region = CriticalRegion(active=tuple(int(i) for i in active), A=A, b=b, F=F, g=g, lam_F=lam_F,
+                                lam_g=lam_g, center=center, radius=float(radius), kind=kind,
+                                facet_points=on_facet)
+        return self._crossings(region, members, across, rows, sets, ok)
+
+    def _no_region(self, active, retry_at) -> Expansion:
+        """No region: the QPs at the points whose guess ``active`` was, warm-started from it."""
+        out = Expansion(None, stats={"guess_ok": 0, "qp_solves": 0, "boundary": 0})
+        for point in retry_at:
+            self.solve_at(point, active, out)
+        return out
+
+    def expand_stepwise(self, active: tuple[int, ...], retry_at: list[np.ndarray] | tuple = ()) -> Expansion:
+        """:meth:`expand` by ``build_region`` (HiGHS where the dense LP fails), then the guesses."""
         region = build_region(self.prob, active, self.dirs)
-        out = Expansion(region, stats={"guess_ok": 0, "qp_solves": 0, "boundary": 0})
         if region is None:
-            for point in retry_at:
-                self.solve_at(point, active, out)
-            return out
+            return self._no_region(active, retry_at)
         prob = self.prob
         assert region.facet_points is not None  # build_region gives every facet a point
         points = region.facet_points + self.step * region.A
@@ -85,6 +121,12 @@ class Expander:
         members = np.asarray(region.active, dtype=np.int64)
         sets, ok = region_kernel.guesses(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E,
                                          members, region.kind, points, rows, GUESS_TOL)
+        return self._crossings(region, members, points, rows, sets, ok)
+
+    def _crossings(self, region, members, points, rows, sets, ok) -> Expansion:
+        """The Expansion of ``region``: the guessed sets that check (``ok``) with their points,
+        the QP's answer at the crossing points of the others."""
+        out = Expansion(region, stats={"guess_ok": 0, "qp_solves": 0, "boundary": 0})
         for row in rows[~ok].tolist():
             self.solve_at(points[row], members, out)
         good = sets[ok]  # each row sorted, padded with -1 at the end
@@ -92,7 +134,6 @@ class Expander:
         out.guess_points = points[rows[ok]]
         out.stats["guess_ok"] += len(out.guesses)
         return out
-
 
     def solve_at(self, point: np.ndarray, start, out: Expansion) -> None:
         """The optimal active set at ``point`` by an exact QP solve, into ``out``."""
