@@ -182,8 +182,7 @@ class ExplicitMPC(MPCLaw):
             count = -1
         else:
             count = ob.pending
-        code = step(y, self._reference(t) if self.ny else fast.no_ref, count, fast.work, fast.static_reals,
-                    fast.static_ints, fast.tree_f, fast.tree_g)
+        code = step(y, self._reference(t) if self.ny else fast.no_ref, count, *fast.args)
         if code < 0:
             self._fast_error(code, y)
         elif ob is not None:

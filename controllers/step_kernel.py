@@ -156,6 +156,8 @@ class FastStep:
         self.u_prev[:] = u_prev
         self.out = self.work[at[4]:at[5]]  #: the input of the last call (a buffer: copy it to keep it)
         self.no_ref = np.zeros(0)
+        #: ``step``'s arguments after (y, ref, count), in its order
+        self.args = (self.work, self.static_reals, self.static_ints, self.tree_f, self.tree_g)
 
     @staticmethod
     def supports(layout) -> bool:
@@ -166,4 +168,4 @@ class FastStep:
         """Load (or compile) the kernel for these argument types, on a copy of the working array:
         no state changes."""
         step(y, self.no_ref if ref is None else ref, -1 if self.observer is None else 0, self.work.copy(),
-             self.static_reals, self.static_ints, self.tree_f, self.tree_g)
+             *self.args[1:])
