@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from controllers.errors import InvalidInputError
 from controllers.mpqp import evaluate_into
 from controllers.tolerances import ROW_TOL as TOL  # the search tree's row slack (SearchTree.evaluate)
 
@@ -29,6 +30,7 @@ from controllers.tolerances import ROW_TOL as TOL  # the search tree's row slack
 #: or y without an observer); U_PREV - k the applied input u(k-1)[k]; REF - k the reference[k]
 U_PREV, REF = -1, -1_000_000
 NOT_FINITE = -100  #: the kernel's code for a measurement with NaN or inf
+BLOCKS = ("x", "d", "u_prev", "ref")  #: the blocks of theta that :func:`step` assembles
 
 
 #: the header of the static ints: sizes, then the offsets of each part in the static reals and
@@ -128,7 +130,8 @@ class FastStep:
             elif name == "ref":
                 slots += [REF - k for k in range(size)]
             else:
-                raise ValueError(f"FastStep does not assemble the {name!r} block (see FastStep.supports)")
+                raise InvalidInputError(f"the compiled call assembles theta of the blocks {BLOCKS}, not "
+                                        f"{name!r}; check FastStep.supports(layout) first")
         p, m = len(slots), int(u_prev.shape[0])
         cu = np.ascontiguousarray(cu, dtype=np.float64)
         if observer is None:
@@ -162,7 +165,7 @@ class FastStep:
     @staticmethod
     def supports(layout) -> bool:
         """Whether theta of ``layout`` is built of blocks this call assembles (x, d, u_prev, ref)."""
-        return all(name in ("x", "d", "u_prev", "ref") for name, _ in layout)
+        return all(name in BLOCKS for name, _ in layout)
 
     def warm(self, y: np.ndarray, ref: np.ndarray | None) -> None:
         """Load (or compile) the kernel for these argument types, on a copy of the working array:

@@ -20,7 +20,7 @@ import numpy as np
 from controllers.mpqp import expand_kernel, region_kernel
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPOracle, QPStatus, dual_active_set
-from controllers.mpqp.region import CriticalRegion, build_region
+from controllers.mpqp.region import CriticalRegion, box_scale, build_region
 from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
 GUESS_TOL = 1e-9  #: KKT tolerance of a guessed neighbour (relative to the constraint scale)
@@ -65,9 +65,9 @@ class Expander:
     def _set_args(self) -> None:
         """The arguments of the compiled step (expand_kernel.expand) around the active set."""
         prob, lb, ub = self.prob, self.prob.theta_lb, self.prob.theta_ub
-        scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
         self._head = (prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub)
-        self._tail = (self.dirs, ROW_TOL, RADIUS_TOL, scale, prob.H, prob.Ft, float(self.step), GUESS_TOL)
+        self._tail = (self.dirs, ROW_TOL, RADIUS_TOL, box_scale(prob), prob.H, prob.Ft, float(self.step),
+                      GUESS_TOL)
 
     @property
     def oracle(self) -> QPOracle:

@@ -53,13 +53,18 @@ def ray_directions(p: int, rng: np.random.Generator) -> np.ndarray:
     return rng.standard_normal((N_RAYS, p))
 
 
+def box_scale(prob: MPQP) -> float:
+    """The size of the parameter box (at least 1) that the row and radius tolerances scale with."""
+    return max(1.0, float(np.abs(prob.theta_ub).max()), float(np.abs(prob.theta_lb).max()))
+
+
 def build_region(prob: MPQP, active: tuple[int, ...], dirs: np.ndarray,
                  radius_tol: float = RADIUS_TOL) -> CriticalRegion | None:
     """The full-dimensional critical region of ``active``, or None (LICQ fails, empty, thin).
 
     One compiled call (:func:`region_kernel.build`); HiGHS only where the dense LP fails."""
     lb, ub = prob.theta_lb, prob.theta_ub
-    scale = max(1.0, float(np.abs(ub).max()), float(np.abs(lb).max()))
+    scale = box_scale(prob)
     args = (prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub,
             np.asarray(active, dtype=np.int64), dirs, ROW_TOL, radius_tol, scale, prob.H, prob.Ft)
     try:

@@ -36,7 +36,7 @@ from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPStatus
-from controllers.mpqp.region import CriticalRegion, build_region, ray_directions
+from controllers.mpqp.region import CriticalRegion, box_scale, build_region, ray_directions
 from controllers.mpqp.solution import ExplicitSolution
 from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
@@ -306,7 +306,7 @@ REPAIR_STEPS = 8  #: steps beyond an unsettled facet, each 10x the last, from th
 
 def _sliver_tol(prob: MPQP) -> float:
     """The Chebyshev radius below which the solver builds no region (build_region's test)."""
-    return RADIUS_TOL * max(1.0, float(np.abs(prob.theta_ub).max()), float(np.abs(prob.theta_lb).max()))
+    return RADIUS_TOL * box_scale(prob)
 
 
 def _repair(walk: _Walk, arrays: dict[str, np.ndarray], cert) -> bool:
@@ -347,7 +347,7 @@ def _thin_pieces(exp: Expander, walk: _Walk):
     optimal sets just beyond it.  One as wide as the regions the solver builds is queued for the
     walk instead."""
     prob = exp.prob
-    scale = _sliver_tol(prob) / RADIUS_TOL
+    scale = box_scale(prob)
 
     def thin(facets, known) -> dict:
         out: dict[tuple[int, ...], CriticalRegion | None] = {}
