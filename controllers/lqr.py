@@ -44,12 +44,28 @@ class LQRI:
     def reset(self) -> None:
         self._xi = np.zeros(self.ci.shape[0])
 
-    def __call__(self, x, t: float = 0.0) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
+    def retune(self, k_new: np.ndarray, x, t: float = 0.0) -> None:
+        """Take the gains ``k_new`` (m x (n + integrators)) without a bump: the integrators are set so
+        that the output at state ``x`` and time ``t`` is the one the old gains give (a least-squares
+        fit where the new integrator gains cannot reach it exactly)."""
+        k_new = np.asarray(k_new, dtype=float)
+        if k_new.shape != self.K.shape:
+            raise InvalidInputError(f"new LQR gains must be {self.K.shape}, got {k_new.shape}")
+        err = self._error(np.asarray(x, dtype=float), t)
+        u_old = -self.K @ np.concatenate([err, self._xi])
+        ki = k_new[:, self.n:]
+        xi, *_ = np.linalg.lstsq(ki, -u_old - k_new[:, :self.n] @ err, rcond=None)
+        self.K = k_new
+        self._xi = np.clip(xi, -self.integral_limit, self.integral_limit)
+
+    def _error(self, x: np.ndarray, t: float) -> np.ndarray:
         ref = np.asarray(self.reference(t), dtype=float)
         x_ref = np.zeros(self.n)
         x_ref[list(self.ref_index)] = ref[: len(self.ref_index)]
-        err = x - x_ref
+        return x - x_ref
+
+    def __call__(self, x, t: float = 0.0) -> np.ndarray:
+        err = self._error(np.asarray(x, dtype=float), t)
         u = -self.K @ np.concatenate([err, self._xi])
         self._xi = np.clip(self._xi + self.ci @ err * self.dt, -self.integral_limit, self.integral_limit)
         return u

@@ -132,6 +132,17 @@ class HeliParams:
             raise unknown_name("HeliParams field", sorted(unknown)[0], [f.name for f in fields(self)])
         return dataclasses.replace(self, **changes)
 
+    def with_gravity_torque(self, t_g_Nm: float, **changes) -> HeliParams:
+        """A copy with ``changes`` and the pods' total mass set so that T_g is ``t_g_Nm`` [N m], their
+        ratio m_f / m_b kept: the unknown that moves T_g without touching a measured length or the
+        weighed counterweight (``changes`` alone may be no rig, e.g. a heavier m_w)."""
+        v = {n: changes.get(n, getattr(self, n))
+             for n in ("g", "m_w", "l_w", "l_a", "ads_installed", "ads_mass_kg", "ads_center_m")}
+        ads = v["ads_mass_kg"] if v["ads_installed"] else 0.0
+        m_t = (t_g_Nm / v["g"] + v["m_w"] * v["l_w"] - ads * v["ads_center_m"]) / v["l_a"]
+        share = self.m_f / self.m_t
+        return self.replace(**changes, m_f=m_t * share, m_b=m_t * (1.0 - share))
+
     def to_dict(self) -> dict:
         """Every field as plain data (JSON-safe, exact: floats keep every bit)."""
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)

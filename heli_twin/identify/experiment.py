@@ -35,6 +35,9 @@ DEG = math.pi / 180.0
 SAFE = {"eps_rad": 20 * DEG, "p_rad": 25 * DEG, "volts": 24.0}
 GUARD_P_RAD = 12 * DEG  #: beyond this pitch the differential perturbation stops pushing further
 GUARD_EPS_RAD = 12 * DEG  #: beyond this elevation the collective perturbation stops pushing further
+#: the T_g ratios (rig over design) the experiment's gains are designed for, a third of an octave apart
+TRIM_RATIOS = tuple(2.0 ** (k / 3.0) for k in range(-7, 6))
+TRIM_WINDOW_S = 1.0  #: the lift-off's last stretch whose mean voltage gives the trim [s]
 
 
 @dataclass(frozen=True)
@@ -113,7 +116,8 @@ def _binary(n: int, ts: float, hold: tuple[float, float], rng) -> np.ndarray:
 
 
 class ExcitationController:
-    """The LQR with integral action of the rig's design model plus the schedule's voltages."""
+    """The LQR with integral action of the rig's design model plus the schedule's voltages, its
+    gains trimmed to the rig at the end of the lift-off (:func:`trim_ratio`)."""
 
     def __init__(self, experiment: Experiment, design: HeliParams) -> None:
         from controllers.lqr import LQRI
@@ -127,23 +131,50 @@ class ExcitationController:
 
         def reference(t: float) -> np.ndarray:
             k = min(int(round(t / self.ts)), n - 1)
-            return np.array([ref["eps_ref"][k], 0.0, ref["lambda_ref"][k]])
+            return np.array([ref["eps_ref"][k], 0.0, self.travel_scale * ref["lambda_ref"][k]])
 
-        a_c, b_c, _ = continuous(design)
-        self.lqr = LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=self.ts, reference=reference,
-                        ref_index=(0, 1, 2))
+        self.gains = []
+        for ratio in TRIM_RATIOS:
+            a_c, b_c, _ = continuous(design.with_gravity_torque(ratio * design.t_g))
+            self.lqr = LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=self.ts, reference=reference,
+                            ref_index=(0, 1, 2))
+            self.gains.append(self.lqr.K)
+        self.trim_k = int(round(experiment.lift_s / self.ts))
+        self.trim_from = max(self.trim_k - design.samples_per_period(TRIM_WINDOW_S, "TRIM_WINDOW_S"), 0)
         self.period_s = self.ts
         self.v_op = design.v_op
         self.input_map = None
+        self.reset()
 
     def reset(self) -> None:
         self.lqr.reset()
+        self.lqr.K = self.gains[TRIM_RATIOS.index(1.0)]
+        self.travel_scale = 1.0
+        self.trim: float | None = None  #: the trim's T_g ratio, once taken
+        self._collective: list[float] = []
 
     def __call__(self, y, t: float = 0.0):
         k = min(int(round(t / self.ts)), len(self.plan["t"]) - 1)
+        if self.trim is None and k >= self.trim_k:
+            self.trim = trim_ratio(float(np.mean(self._collective)) if self._collective else 0.0, self.v_op)
+            self.lqr.retune(self.gains[TRIM_RATIOS.index(self.trim)], y, t)
+            self.travel_scale = min(1.0, self.trim)
         u = self.lqr(y, t)
+        if self.trim is None and k >= self.trim_from:
+            self._collective.append(0.5 * (u[0] + u[1]))
         d_f, d_b = guard(y[0], y[1], self.plan["dV_f"][k], self.plan["dV_b"][k])
         return (u[0] + d_f, u[1] + d_b)
+
+
+def trim_ratio(collective_V: float, v_op: float) -> float:
+    """The design's T_g ratio (one of :data:`TRIM_RATIOS`) nearest the rig's, from the LQR's mean
+    collective correction [V] over the lift-off's last :data:`TRIM_WINDOW_S` at hover: the rig's
+    hover voltage over the design's is its T_g over the design's (with the design's K_f).  The
+    experiment's gains are the LQR of that T_g: the travel loop's gain is T_g / J_lambda, so a rig
+    of 2.5x the design's T_g under the design's gains swings its pitch to the stops; and its travel
+    reference is scaled by the ratio below 1 (the pitch a travel swing needs grows as 1 / T_g)."""
+    r = max((v_op + collective_V) / v_op, TRIM_RATIOS[0])
+    return min(TRIM_RATIOS, key=lambda c: abs(math.log(c / r)))
 
 
 def guard(eps_rad: float, p_rad: float, dv_f: float, dv_b: float) -> tuple[float, float]:
@@ -192,7 +223,8 @@ def rehearse(experiment: Experiment, rig: HeliParams, design: HeliParams | None 
     safe = (peaks["eps_deg"] <= math.degrees(SAFE["eps_rad"])
             and peaks["p_deg"] <= math.degrees(SAFE["p_rad"])
             and peaks["volts"] <= SAFE["volts"] and peaks["clips"] == 0)
-    log = RigLog(traj.t.copy(), traj.volts.copy(), angles, "simulated", {"experiment": experiment.seed})
+    log = RigLog(traj.t.copy(), traj.volts.copy(), angles, "simulated",
+                 {"experiment": experiment.seed, "trim": ctrl.trim})
     return Rehearsal(log, peaks, safe, traj.x)
 
 
@@ -210,8 +242,9 @@ def write_schedule(experiment: Experiment, design: HeliParams, folder: Path) -> 
 
     a_f, b_f = DerivativeFilter(design.deriv_cutoff_hz, design.deriv_zeta, design.sample_period_s).matrices
     step = folder / "excite_step.py"
-    step.write_text(_STEP.format(k=np.array2string(ctrl.lqr.K, separator=", ", precision=17,
+    step.write_text(_STEP.format(k=np.array2string(np.array(ctrl.gains), separator=", ", precision=17,
                                                    max_line_width=100),
+                                 ratios=repr(TRIM_RATIOS), trim_k=ctrl.trim_k, trim_from=ctrl.trim_from,
                                  v_op=repr(design.v_op), ts=repr(design.sample_period_s),
                                  a_f=np.array2string(a_f, separator=", ", precision=17),
                                  b_f=np.array2string(b_f, separator=", ", precision=17),
@@ -225,14 +258,22 @@ _STEP = '''"""The identification experiment's controller step, written by `heli-
 Call step(k, angles_rad) at every 500 Hz sample k (0 at the start of the experiment) with the
 encoder angles [eps, p, lambda] in rad; it returns the motor voltages (V_f, V_b) [V] to apply and
 log.  The LQR with integral action, the rate filter and schedule.csv beside this file: nothing
-else.  Log t, V_f, V_b (the voltages applied), eps, p, lambda for `heli-twin identify`.
+else.  At the end of the lift-off the gains are trimmed to the rig: the mean collective voltage
+of the last second of the lift-off over V_OP is the rig's gravity torque over the design's, and
+the gains designed for the nearest ratio of RATIOS take over without a bump (the travel
+reference scaled by that ratio below 1).  Log t, V_f, V_b (the voltages applied), eps, p,
+lambda for `heli-twin identify`.
 """
 import csv
+import math
 import os
 
 import numpy as np
 
-K = np.array({k})
+K_TABLE = np.array({k})  # the gains per ratio of RATIOS
+RATIOS = {ratios}  # T_g of the rig over the design's, one gain each
+TRIM_K = {trim_k}  # the sample of the trim (end of the lift-off)
+TRIM_FROM = {trim_from}  # the first sample of the collective averaged for it
 V_OP = {v_op}  # quiescent voltage of the design model [V]
 TS = {ts}  # sample period [s]
 A_F = np.array({a_f})  # rate filter z <- A_F z + B_F y per angle
@@ -246,10 +287,22 @@ with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "schedule.csv
     _rows = np.array([[float(v) for v in r] for r in list(csv.reader(fh))[1:]])
 _z = None
 _xi = np.zeros(2)
+K = K_TABLE[RATIOS.index(1.0)]
+TRIM = None  # the ratio taken at the trim
+_travel_scale = 1.0
+_collective = []
+
+
+def _retune(k_new, err):
+    global K, _xi
+    u_old = -K @ np.concatenate([err, _xi])
+    _xi = np.clip(np.linalg.lstsq(k_new[:, 6:], -u_old - k_new[:, :6] @ err, rcond=None)[0],
+                  -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
+    K = k_new
 
 
 def step(k, angles_rad):
-    global _z, _xi
+    global _z, _xi, TRIM, _travel_scale
     y = np.asarray(angles_rad, dtype=float)
     if _z is None:
         _z = np.vstack([y, np.zeros(3)])
@@ -260,9 +313,18 @@ def step(k, angles_rad):
         diff = 0.0
     if abs(y[0]) > GUARD_EPS and coll * y[0] > 0:
         coll = 0.0
-    err = np.concatenate([y, _z[1]]) - np.array([row[1], 0.0, row[2], 0.0, 0.0, 0.0])
+    ref = np.array([row[1], 0.0, _travel_scale * row[2], 0.0, 0.0, 0.0])
+    if TRIM is None and k >= TRIM_K:
+        r = max((V_OP + (float(np.mean(_collective)) if _collective else 0.0)) / V_OP, RATIOS[0])
+        TRIM = min(RATIOS, key=lambda c: abs(math.log(c / r)))
+        _retune(K_TABLE[RATIOS.index(TRIM)], np.concatenate([y, _z[1]]) - ref)
+        _travel_scale = min(1.0, TRIM)
+        ref[2] = _travel_scale * row[2]
+    err = np.concatenate([y, _z[1]]) - ref
     u = -K @ np.concatenate([err, _xi])
     _xi = np.clip(_xi + err[[0, 2]] * TS, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
+    if TRIM is None and k >= TRIM_FROM:
+        _collective.append(0.5 * (u[0] + u[1]))
     v = np.clip(V_OP + u + np.array([coll + diff, coll - diff]), -V_MAX, V_MAX)
     return float(v[0]), float(v[1])
 '''

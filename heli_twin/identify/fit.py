@@ -364,15 +364,7 @@ def _with_measured(nominal: HeliParams, measured: dict) -> HeliParams:
     """``nominal`` with the measured inputs, the pods' masses (unknowns, only the fit's start) moved
     so that T_g stays the nominal's: a weighed counterweight heavier than nominal would otherwise
     make the start no rig at all (T_g <= 0)."""
-    p = nominal.replace(**measured) if "m_w" not in measured else nominal
-    if "m_w" in measured:
-        m_w = float(measured["m_w"])
-        trial = {k: v for k, v in measured.items() if k != "m_w"}
-        l_a, l_w = trial.get("l_a", p.l_a), trial.get("l_w", p.l_w)
-        m_t = (nominal.t_g / p.g + m_w * l_w - p.ads_static_mass_kg * p.ads_center_m) / l_a
-        share = p.m_f / p.m_t
-        p = p.replace(**trial, m_w=m_w, m_f=m_t * share, m_b=m_t * (1 - share))
-    return p
+    return nominal.with_gravity_torque(nominal.t_g, **measured)
 
 
 def _first_guess(nominal: HeliParams, log: RigLog, starts: list[int], length: int) -> np.ndarray:

@@ -47,23 +47,19 @@ def test_identify_recovers_the_rig_file_it_was_simulated_from(identified, capsys
 
 
 def test_the_step_the_rig_runs_gives_the_loops_voltages(identified):
-    """excite_step.py (standalone) fed the logged angles gives the logged voltages."""
+    """excite_step.py (standalone, designed on lab) fed the logged angles of the heavier
+    counterweight's rig gives the logged voltages, through the trim to that rig's T_g."""
     import importlib.util
 
-    folder, _, _ = identified
+    folder, true, _ = identified
     spec = importlib.util.spec_from_file_location("excite_step", folder / "excite" / "excite_step.py")
     step = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(step)
-    # the step designed on lab, replayed on a log of the nominal rig
-    assert main(["excite", "--profile", "lab", "--simulate", "--duration", "20",
-                 "--out", str(folder / "nominal")]) == 0
-    log = read_log(folder / "nominal" / "log.csv")
-    spec2 = importlib.util.spec_from_file_location("excite_step2", folder / "nominal" / "excite_step.py")
-    step = importlib.util.module_from_spec(spec2)
-    spec2.loader.exec_module(step)
-    for k in range(0, 3000):
+    log = read_log(folder / "excite" / "log.csv")
+    for k in range(0, step.TRIM_K + 1500):
         v = step.step(k, log.angles[k])
         assert v == pytest.approx(tuple(log.volts[k]), abs=1e-6), k
+    assert step.TRIM == pytest.approx(true.t_g / LAB.t_g * LAB.k_f / true.k_f, rel=0.13)  # the nearest
 
 
 def test_every_command_runs_on_the_identified_rig(identified, tmp_path):

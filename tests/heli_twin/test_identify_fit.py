@@ -101,3 +101,17 @@ def test_a_weighed_counterweight_heavier_than_the_nominal_pods_hold_still_starts
     assert start.m_w == 2.1 and start.l_a == 0.65
     assert start.t_g == pytest.approx(LAB.t_g, rel=1e-12)
     assert start.m_f / start.m_b == pytest.approx(LAB.m_f / LAB.m_b)
+
+
+@pytest.mark.parametrize("ratio", [0.32, 2.55])
+def test_a_rig_far_from_the_design_is_trimmed_and_survives(ratio):
+    """T_g at 0.32x and 2.55x the design's (pods +-5 %, counterweight as nominal): the trim at the
+    end of the lift-off picks the gains of the nearest ratio; under the design's gains a 2.5x rig
+    swings its pitch past the safe 25 deg (26 deg in 90 s; a 3x rig to the stop at 32 deg)."""
+    from heli_twin.identify.experiment import TRIM_RATIOS
+
+    rig = LAB.with_gravity_torque(ratio * LAB.t_g)
+    assert rig.t_g == pytest.approx(ratio * LAB.t_g, rel=1e-12) and rig.m_w == LAB.m_w
+    reh = rehearse(Experiment(seed=1, duration_s=40), rig, design=LAB)
+    assert reh.log.meta["trim"] == min(TRIM_RATIOS, key=lambda c: abs(math.log(c / ratio)))
+    assert reh.safe, reh.peaks
