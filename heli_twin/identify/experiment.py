@@ -131,7 +131,7 @@ class ExcitationController:
 
         def reference(t: float) -> np.ndarray:
             k = min(int(round(t / self.ts)), n - 1)
-            return np.array([ref["eps_ref"][k], 0.0, self.travel_scale * ref["lambda_ref"][k]])
+            return np.array([ref["eps_ref"][k], 0.0, self.scale * ref["lambda_ref"][k]])
 
         self.gains = []
         for ratio in TRIM_RATIOS:
@@ -149,7 +149,7 @@ class ExcitationController:
     def reset(self) -> None:
         self.lqr.reset()
         self.lqr.K = self.gains[TRIM_RATIOS.index(1.0)]
-        self.travel_scale = 1.0
+        self.scale = 1.0
         self.trim: float | None = None  #: the trim's T_g ratio, once taken
         self._collective: list[float] = []
 
@@ -158,12 +158,12 @@ class ExcitationController:
         if self.trim is None and k >= self.trim_k:
             self.trim = trim_ratio(float(np.mean(self._collective)) if self._collective else 0.0, self.v_op)
             self.lqr.retune(self.gains[TRIM_RATIOS.index(self.trim)], y, t)
-            self.travel_scale = min(1.0, self.trim)
+            self.scale = min(1.0, self.trim)
         u = self.lqr(y, t)
         if self.trim is None and k >= self.trim_from:
             self._collective.append(0.5 * (u[0] + u[1]))
         d_f, d_b = guard(y[0], y[1], self.plan["dV_f"][k], self.plan["dV_b"][k])
-        return (u[0] + d_f, u[1] + d_b)
+        return (u[0] + self.scale * d_f, u[1] + self.scale * d_b)
 
 
 def trim_ratio(collective_V: float, v_op: float) -> float:
@@ -171,8 +171,10 @@ def trim_ratio(collective_V: float, v_op: float) -> float:
     collective correction [V] over the lift-off's last :data:`TRIM_WINDOW_S` at hover: the rig's
     hover voltage over the design's is its T_g over the design's (with the design's K_f).  The
     experiment's gains are the LQR of that T_g: the travel loop's gain is T_g / J_lambda, so a rig
-    of 2.5x the design's T_g under the design's gains swings its pitch to the stops; and its travel
-    reference is scaled by the ratio below 1 (the pitch a travel swing needs grows as 1 / T_g)."""
+    of 2.5x the design's T_g under the design's gains swings its pitch to the stops.  Below 1 the
+    travel reference and the voltage perturbations are scaled by the ratio: the pitch a travel
+    swing needs grows as 1 / T_g, and a light rig's loop, hovering at a few volts, swings its pitch
+    and elevation against each other under the full perturbations (a rig of 0.4x to 25.5 deg)."""
     r = max((v_op + collective_V) / v_op, TRIM_RATIOS[0])
     return min(TRIM_RATIOS, key=lambda c: abs(math.log(c / r)))
 
@@ -261,8 +263,8 @@ log.  The LQR with integral action, the rate filter and schedule.csv beside this
 else.  At the end of the lift-off the gains are trimmed to the rig: the mean collective voltage
 of the last second of the lift-off over V_OP is the rig's gravity torque over the design's, and
 the gains designed for the nearest ratio of RATIOS take over without a bump (the travel
-reference scaled by that ratio below 1).  Log t, V_f, V_b (the voltages applied), eps, p,
-lambda for `heli-twin identify`.
+reference and the voltage perturbations scaled by that ratio below 1).  Log t, V_f, V_b (the
+voltages applied), eps, p, lambda for `heli-twin identify`.
 """
 import csv
 import math
@@ -289,7 +291,7 @@ _z = None
 _xi = np.zeros(2)
 K = K_TABLE[RATIOS.index(1.0)]
 TRIM = None  # the ratio taken at the trim
-_travel_scale = 1.0
+_scale = 1.0
 _collective = []
 
 
@@ -302,7 +304,7 @@ def _retune(k_new, err):
 
 
 def step(k, angles_rad):
-    global _z, _xi, TRIM, _travel_scale
+    global _z, _xi, TRIM, _scale
     y = np.asarray(angles_rad, dtype=float)
     if _z is None:
         _z = np.vstack([y, np.zeros(3)])
@@ -313,18 +315,18 @@ def step(k, angles_rad):
         diff = 0.0
     if abs(y[0]) > GUARD_EPS and coll * y[0] > 0:
         coll = 0.0
-    ref = np.array([row[1], 0.0, _travel_scale * row[2], 0.0, 0.0, 0.0])
+    ref = np.array([row[1], 0.0, _scale * row[2], 0.0, 0.0, 0.0])
     if TRIM is None and k >= TRIM_K:
         r = max((V_OP + (float(np.mean(_collective)) if _collective else 0.0)) / V_OP, RATIOS[0])
         TRIM = min(RATIOS, key=lambda c: abs(math.log(c / r)))
         _retune(K_TABLE[RATIOS.index(TRIM)], np.concatenate([y, _z[1]]) - ref)
-        _travel_scale = min(1.0, TRIM)
-        ref[2] = _travel_scale * row[2]
+        _scale = min(1.0, TRIM)
+        ref[2] = _scale * row[2]
     err = np.concatenate([y, _z[1]]) - ref
     u = -K @ np.concatenate([err, _xi])
     _xi = np.clip(_xi + err[[0, 2]] * TS, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
     if TRIM is None and k >= TRIM_FROM:
         _collective.append(0.5 * (u[0] + u[1]))
-    v = np.clip(V_OP + u + np.array([coll + diff, coll - diff]), -V_MAX, V_MAX)
+    v = np.clip(V_OP + u + _scale * np.array([coll + diff, coll - diff]), -V_MAX, V_MAX)
     return float(v[0]), float(v[1])
 '''

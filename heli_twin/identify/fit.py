@@ -8,7 +8,10 @@ Levenberg-Marquardt fit of the rig's unknowns and every window's start to the an
 scaled by its encoder's quantization noise, eliminates the windows' blocks by their Schur
 complement (``scipy.optimize.least_squares`` on the same residuals, sparse, stopped short of the
 optimum after 60 evaluations on a 60 s log, a bias of 3 standard deviations; this converges in
-about 7 iterations).  Windows keep the travel and pitch
+about 7 iterations).  Its start is a first fit of the unknowns on windows of
+:attr:`FitOptions.warm_window_s` (0.5 s, nearly linear in them): from the nominal start, the full
+windows of a rig at 2.9x nominal T_g stopped in a local minimum at 2.5x the optimum's cost, with
+the pitch damping at its bound.  Windows keep the travel and pitch
 integrators from drifting (an open-loop run of a minute would), and the lag state at each window
 start follows exactly from the voltages before it.
 
@@ -59,6 +62,7 @@ DERIVED = {
 UNITS = {"m_f": "kg", "m_b": "kg", "k_f": "N/V", "motor_tau_s": "s", "c_elevation": "1/s", "c_pitch": "1/s",
          "c_travel": "1/s"}
 Z95 = 1.959963984540054
+WARM_EVERY = 3  #: the warm start fits every third of its short windows
 #: a parameter whose 95 % interval is wider than this share of its value is not excited by the log
 EXCITED_SHARE = 0.25
 
@@ -67,11 +71,14 @@ EXCITED_SHARE = 0.25
 class FitOptions:
     """How the log is cut and fitted."""
 
-    window_s: float = 1.0  #: length of a shooting window [s]
+    window_s: float = 1.5  #: length of a shooting window [s]
     validation_share: float = 0.2  #: the log's last share, kept out of the fit for validation
     settle_s: float = 2.0  #: skipped after the lift-off (the lag and the table's contact) [s]
     smooth_samples: int = 41  #: Savitzky-Golay window of the initial states [samples]
     max_iter: int = 30  #: Levenberg-Marquardt iterations at most
+    #: a first fit on windows this short [s] gives the start of the fit (0: none); it is nearly
+    #: linear in the unknowns, where a start far from the rig led the full windows to a local minimum
+    warm_window_s: float = 0.5
 
 
 @dataclass
@@ -332,8 +339,11 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
         raise DataError(f"{log.source}: only {len(fit_starts)} windows of {opts.window_s:g} s off the table "
                         "and the stops to fit (10 are needed): the log is too short or leaves the safe range")
     prob = _Problem(log, nominal, fit_starts, length, opts)
-    z0 = np.concatenate([_first_guess(nominal, log, fit_starts, length) / prob.scale, prob.x0.reshape(-1)])
-    z0[:prob.n_free] = np.maximum(z0[:prob.n_free], 0.2)  # a rig without lag or damping: start inside
+    start = _first_guess(nominal, log, fit_starts, length) / prob.scale
+    start = np.maximum(start, 0.2)  # a rig without lag or damping: start inside
+    if opts.warm_window_s > 0:
+        start = _warm_start(log, nominal, opts, start, fit_starts[-1] + length)
+    z0 = np.concatenate([start, prob.x0.reshape(-1)])
     z, resid, jac, iterations = _solve(prob, z0, opts.max_iter)
     zf = z[:prob.n_free]
     cov = _covariance(jac, resid, prob.n_free, len(fit_starts), length)
@@ -358,6 +368,22 @@ def identify(log: RigLog, nominal: HeliParams, *, measured: dict | None = None,
                           {"fit": len(fit_starts), "validation": len(val_starts), "samples": length},
                           time.perf_counter() - t0, 0.5 * float(resid @ resid), dict(measured or {}),
                           validation, iterations, poor)
+
+
+def _warm_start(log: RigLog, nominal: HeliParams, opts: FitOptions, start: np.ndarray,
+                end: int) -> np.ndarray:
+    """The unknowns (scaled) fitted on every :data:`WARM_EVERY`-th window of ``opts.warm_window_s`` of
+    the log's fit part (before sample ``end``), from ``start`` (``start`` itself where the log has too
+    few such windows): a start, so a third of the log is enough."""
+    short = FitOptions(window_s=opts.warm_window_s, validation_share=0.0, settle_s=opts.settle_s,
+                       smooth_samples=opts.smooth_samples, max_iter=opts.max_iter, warm_window_s=0.0)
+    length = nominal.samples_per_period(short.window_s, "FitOptions.warm_window_s")
+    starts = [s for s in _windows(log, nominal, short) if s + length <= end][::WARM_EVERY]
+    if len(starts) < 10:
+        return start
+    prob = _Problem(log, nominal, starts, length, short)
+    z, _, _, _ = _solve(prob, np.concatenate([start, prob.x0.reshape(-1)]), short.max_iter)
+    return z[:prob.n_free]
 
 
 def _with_measured(nominal: HeliParams, measured: dict) -> HeliParams:
