@@ -89,10 +89,11 @@ def plant_params(nominal, case: dict):
         sensor_noise_rad=math.radians(case["sensor_noise_deg"]), noise_seed=case["noise_seed"])
 
 
-def calibrate(nominal, rig, case: int):
+def calibrate(nominal, rig, case: int, experiment=None):
     """(the rig identified from the case's excitation log, its accuracy as row columns): the
-    experiment rehearsed on the case's twin with its sensors, the LQR designed on ``nominal``; the
-    lengths and the counterweight measured (the lab's ruler and scale), the rest fitted."""
+    experiment (default :class:`~heli_twin.identify.experiment.Experiment` of seed ``case``)
+    rehearsed on the case's twin with its sensors, the LQR designed on ``nominal``; the lengths and
+    the counterweight measured (the lab's ruler and scale), the rest fitted."""
     import time
 
     from heli_twin.identify.experiment import Experiment, rehearse
@@ -100,7 +101,7 @@ def calibrate(nominal, rig, case: int):
 
     t0 = time.perf_counter()
     try:
-        reh = rehearse(Experiment(seed=int(case)), rig, design=nominal)
+        reh = rehearse(experiment or Experiment(seed=int(case)), rig, design=nominal)
         start = nominal.replace(encoder_counts=rig.encoder_counts, sensor_noise_rad=rig.sensor_noise_rad)
         ident = identify(reh.log, start, measured={"m_w": rig.m_w, "l_a": rig.l_a, "l_w": rig.l_w,
                                                    "l_h": rig.l_h}, strict=False)
@@ -108,8 +109,9 @@ def calibrate(nominal, rig, case: int):
         return None, {"id_error": error_text(exc), "id_wall_s": time.perf_counter() - t0}
     est = ident.estimates
 
-    def err(name):
-        return float(100.0 * (est[name]["value"] / DERIVED[name][1](rig) - 1.0))
+    def err(name, true=None):
+        true = DERIVED[name][1](rig) if true is None else true
+        return float(100.0 * (est[name]["value"] / true - 1.0))
 
     p = ident.params
     return p, {"id_t_g_err_pct": err("T_g"), "id_gain_eps_err_pct": err("K_f L_a / J_eps"),

@@ -189,3 +189,19 @@ def test_external_scheduler_with_a_worker_killed_mid_run(tmp_path):
 def _cli_process(argv):
     return subprocess.Popen([sys.executable, "-m", "heli_twin.run", *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT)
+
+
+def test_calibrate_identifies_the_case_rig_and_reports_its_errors():
+    """The --calibrate step of one case: a rig with a lag and a heavier counterweight, a 30 s
+    excitation; the row's accuracy columns against the case's truth."""
+    from heli_twin.campaigns.robustness import calibrate
+    from heli_twin.identify.experiment import Experiment
+
+    lab = HeliParams.profile("lab")
+    rig = lab.replace(m_w=lab.m_w * 1.02, k_f=lab.k_f * 0.95, motor_tau_s=0.08)
+    params, row = calibrate(lab, rig, 3, Experiment(seed=3, duration_s=30))
+    assert row["id_error"] == "", row["id_error"]
+    assert params.t_g == pytest.approx(rig.t_g, rel=0.01)
+    assert abs(row["id_t_g_err_pct"]) < 1.0 and abs(row["id_tau_err_pct"]) < 5.0
+    assert row["id_tau_err_pct"] == pytest.approx(100 * (params.motor_tau_s / 0.08 - 1), abs=1e-9)
+    assert params.m_w == rig.m_w  # the weighed counterweight, as measured
