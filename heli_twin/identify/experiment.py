@@ -133,12 +133,13 @@ class ExcitationController:
             k = min(int(round(t / self.ts)), n - 1)
             return np.array([ref["eps_ref"][k], 0.0, self.scale * ref["lambda_ref"][k]])
 
-        self.gains = []
-        for ratio in TRIM_RATIOS:
+        def lqr(ratio: float) -> LQRI:  # the design's LQR on a rig of ratio x its T_g
             a_c, b_c, _ = continuous(design.with_gravity_torque(ratio * design.t_g))
-            self.lqr = LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=self.ts, reference=reference,
-                            ref_index=(0, 1, 2))
-            self.gains.append(self.lqr.K)
+            return LQRI(a_c, b_c, LQR_Q, LQR_R, integrate=(0, 2), dt=self.ts, reference=reference,
+                        ref_index=(0, 1, 2))
+
+        self.gains = [lqr(ratio).K for ratio in TRIM_RATIOS]  #: the LQR gains per ratio of TRIM_RATIOS
+        self.lqr = lqr(1.0)
         self.trim_k = int(round(experiment.lift_s / self.ts))
         self.trim_from = max(self.trim_k - design.samples_per_period(TRIM_WINDOW_S, "TRIM_WINDOW_S"), 0)
         self.period_s = self.ts
