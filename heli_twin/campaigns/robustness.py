@@ -54,7 +54,8 @@ CONTROLLERS = ("empc", "pid", "lqr", "mpc")
 #: case's own excitation log (heli_twin.identify), or the case's true rig (what perfect
 #: identification could reach)
 DESIGNS = ("nominal", "calibrated", "oracle")
-IDENTIFIED = ["id_t_g_err_pct", "id_gain_eps_err_pct", "id_gain_p_err_pct", "id_tau_err_pct", "id_wall_s",
+IDENTIFIED = ["id_t_g_Nm", "id_k_f_n_per_v", "id_motor_tau_s", "id_c_elevation", "id_c_pitch", "id_c_travel",
+              "id_t_g_err_pct", "id_gain_eps_err_pct", "id_gain_p_err_pct", "id_tau_err_pct", "id_wall_s",
               "id_error", "id_poorly_excited"]
 
 
@@ -114,7 +115,9 @@ def calibrate(nominal, rig, case: int, experiment=None):
         return float(100.0 * (est[name]["value"] / true - 1.0))
 
     p = ident.params
-    return p, {"id_t_g_err_pct": err("T_g"), "id_gain_eps_err_pct": err("K_f L_a / J_eps"),
+    return p, {"id_t_g_Nm": p.t_g, "id_k_f_n_per_v": p.k_f, "id_motor_tau_s": p.motor_tau_s,
+               "id_c_elevation": p.c_elevation, "id_c_pitch": p.c_pitch, "id_c_travel": p.c_travel,
+               "id_t_g_err_pct": err("T_g"), "id_gain_eps_err_pct": err("K_f L_a / J_eps"),
                "id_gain_p_err_pct": err("K_f L_h / J_p"),
                "id_tau_err_pct": err("motor_tau_s", rig.motor_tau_s) if rig.motor_tau_s > 0 else
                100.0 * p.motor_tau_s, "id_wall_s": time.perf_counter() - t0,
@@ -251,7 +254,7 @@ class RobustnessCampaign:
         identified = {}
         cal = {r["case"]: r for r in rows if r.get("design") == "calibrated"}
         if cal:
-            for k in IDENTIFIED[:4]:
+            for k in (k for k in IDENTIFIED if k.endswith("_err_pct")):
                 vals = [abs(r[k]) for r in cal.values() if isinstance(r.get(k), (int, float)) and
                         not (isinstance(r.get(k), float) and math.isnan(r[k]))]
                 identified[k] = {"median": float(np.median(vals)) if vals else None,

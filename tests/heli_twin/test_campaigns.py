@@ -205,3 +205,5 @@ def test_calibrate_identifies_the_case_rig_and_reports_its_errors():
     assert abs(row["id_t_g_err_pct"]) < 1.0 and abs(row["id_tau_err_pct"]) < 5.0
     assert row["id_tau_err_pct"] == pytest.approx(100 * (params.motor_tau_s / 0.08 - 1), abs=1e-9)
     assert params.m_w == rig.m_w  # the weighed counterweight, as measured
+    assert row["id_t_g_Nm"] == params.t_g and row["id_motor_tau_s"] == params.motor_tau_s
+    assert row["id_t_g_err_pct"] == pytest.approx(100 * (row["id_t_g_Nm"] / rig.t_g - 1), abs=1e-9)
