@@ -136,6 +136,8 @@ class HeliParams:
         """A copy with ``changes`` and the pods' total mass set so that T_g is ``t_g_Nm`` [N m], their
         ratio m_f / m_b kept: the unknown that moves T_g without touching a measured length or the
         weighed counterweight (``changes`` alone may be no rig, e.g. a heavier m_w)."""
+        if {"m_f", "m_b"} & set(changes):
+            raise InvalidInputError("with_gravity_torque sets m_f and m_b itself: pass other changes")
         v = {n: changes.get(n, getattr(self, n))
              for n in ("g", "m_w", "l_w", "l_a", "ads_installed", "ads_mass_kg", "ads_center_m")}
         ads = v["ads_mass_kg"] if v["ads_installed"] else 0.0

@@ -32,6 +32,7 @@ kept, whatever their lag);
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -375,8 +376,7 @@ def _warm_start(log: RigLog, nominal: HeliParams, opts: FitOptions, start: np.nd
     """The unknowns (scaled) fitted on every :data:`WARM_EVERY`-th window of ``opts.warm_window_s`` of
     the log's fit part (before sample ``end``), from ``start`` (``start`` itself where the log has too
     few such windows): a start, so a third of the log is enough."""
-    short = FitOptions(window_s=opts.warm_window_s, validation_share=0.0, settle_s=opts.settle_s,
-                       smooth_samples=opts.smooth_samples, max_iter=opts.max_iter, warm_window_s=0.0)
+    short = dataclasses.replace(opts, window_s=opts.warm_window_s, validation_share=0.0, warm_window_s=0.0)
     length = nominal.samples_per_period(short.window_s, "FitOptions.warm_window_s")
     starts = [s for s in _windows(log, nominal, short) if s + length <= end][::WARM_EVERY]
     if len(starts) < 10:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.errors import DataError
+from controllers.errors import DataError, InvalidInputError
 from heli_twin.identify.experiment import SAFE, Experiment, rehearse
 from heli_twin.identify.fit import DERIVED, FREE, identify
 from heli_twin.params import HeliParams
@@ -115,3 +115,8 @@ def test_a_rig_far_from_the_design_is_trimmed_and_survives(ratio):
     reh = rehearse(Experiment(seed=1, duration_s=40), rig, design=LAB)
     assert reh.log.meta["trim"] == min(TRIM_RATIOS, key=lambda c: abs(math.log(c / ratio)))
     assert reh.safe, reh.peaks
+
+
+def test_with_gravity_torque_refuses_to_be_given_the_pods_it_sets():
+    with pytest.raises(InvalidInputError, match="sets m_f and m_b itself"):
+        LAB.with_gravity_torque(LAB.t_g, m_f=0.7)
