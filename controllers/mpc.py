@@ -72,6 +72,11 @@ class MPCSpec:
     blocks: tuple[int, ...] | None = None
     #: z_0 = theta_map @ theta (nz x p); None: theta is z_0
     theta_map: np.ndarray | None = None
+    #: the constraint horizon N_c: the state bounds hold at the stages 1..N_c of the prediction
+    #: (the input bounds and a terminal set at every stage); None: at all N.  The law applies its
+    #: first move and plans again at the next sample, so the bounds of the late stages shape only
+    #: the plan's tail; dropping them cuts the regions' count several-fold on long horizons
+    state_stages: int | None = None
 
     @property
     def layout(self) -> tuple[tuple[str, int], ...]:
@@ -169,9 +174,9 @@ class MPCSpec:
                            self.u_lb, self.u_ub, zero, zero)
 
     def _state_rows(self, rows: _Rows, pred: _Prediction) -> None:
-        """Cx z_k in [x_lb, x_ub], k = 1..N."""
+        """Cx z_k in [x_lb, x_ub], k = 1..N_c (``state_stages``, default N)."""
         nz = pred.nz
-        for k in range(1, pred.N + 1):
+        for k in range(1, check_state_stages(self.state_stages, pred.N) + 1):
             zk_z, zk_v = pred.Sz[(k - 1) * nz:k * nz], pred.Sv[(k - 1) * nz:k * nz]
             rows.two_sided(self.Cx @ zk_v, -self.Cx @ zk_z, self.x_lb, self.x_ub,
                            self._soft_scale(self.x_lb), self._soft_scale(self.x_ub))
@@ -292,6 +297,16 @@ def check_blocks(blocks, N: int | None) -> tuple[int, ...]:
         raise InvalidInputError(f"blocks {out} hold the moves over {sum(out)} stages, but the horizon is "
                                 f"N = {N}: they must sum to N")
     return out
+
+
+def check_state_stages(stages, N: int) -> int:
+    """The constraint horizon ``stages`` (1..N; None: N) as an int; InvalidInputError otherwise."""
+    if stages is None:
+        return int(N)
+    if isinstance(stages, bool) or not isinstance(stages, (int, np.integer)) or not 1 <= stages <= N:
+        raise InvalidInputError(f"the constraint horizon (state_stages) must be a whole number of stages in "
+                                f"1..N = 1..{N}, got {stages!r}")
+    return int(stages)
 
 
 def _prune(G, E, W):

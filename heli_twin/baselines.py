@@ -111,6 +111,10 @@ class MPCDesign:
     #: move blocking: stages each move is held over, summing to the horizon (None: one per stage);
     #: with horizon None the horizon is their sum
     blocks: tuple[int, ...] | None = None
+    #: the constraint horizon N_c: the state bounds hold at the first N_c stages of the horizon only
+    #: (None: at all of them; a law of a shorter horizon, as regulation's default N = 1 in ``all``,
+    #: bounds all its stages); see controllers.mpc.MPCSpec.state_stages
+    constraint_horizon: int | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
@@ -133,6 +137,14 @@ class MPCDesign:
 
             blocks = tuple(self.blocks) if isinstance(self.blocks, (tuple, list)) else self.blocks
             object.__setattr__(self, "blocks", check_blocks(blocks, self.horizon))
+        nc = self.constraint_horizon
+        if nc is not None and (isinstance(nc, bool) or not isinstance(nc, int) or nc < 1):
+            raise InvalidInputError(f"MPCDesign.constraint_horizon must be a whole number of stages >= 1 or "
+                                    f"None, got {nc!r}")
+        fixed = self.horizon if self.horizon is not None else (sum(self.blocks) if self.blocks else None)
+        if nc is not None and fixed is not None and nc > fixed:
+            raise InvalidInputError(f"MPCDesign.constraint_horizon {nc} is longer than the horizon "
+                                    f"N = {fixed}: the state bounds can hold at N stages at most")
 
     def horizon_of(self, tracking: bool) -> int:
         """The prediction horizon N of the tracking or regulation law of this design."""
@@ -204,6 +216,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
                     compensate=design.compensate, paper_state_bounds=paper)
     opts["horizon"] = design.horizon_of(scenario.tracking)
     opts["blocks"] = design.blocks
+    nc = design.constraint_horizon
+    opts["constraint_horizon"] = None if nc is None else min(nc, opts["horizon"])
     if scenario.tracking:
         return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview, **opts)
     if design.preview is not None:

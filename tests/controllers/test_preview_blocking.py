@@ -187,3 +187,77 @@ def test_bad_blocks_and_previews_are_refused():
         problems.tracking_spec(LAB, offset_free=True, lag=True, preview="window", preview_steps=3)
     with pytest.raises(InvalidInputError, match="offset-free tracking"):
         problems.tracking_spec(LAB, preview="window")
+
+
+def _state_values(spec, theta, v):
+    """Cx z_k, k = 1..N, of the plan ``v`` (the unblocked decisions) from ``theta``: N x rows."""
+    z = spec.theta_map @ theta if spec.theta_map is not None else theta
+    out = []
+    for k in range(spec.N):
+        z = spec.Az @ z + spec.Bz @ v[2 * k:2 * k + 2]
+        out.append(spec.Cx @ z)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("tracking", [False, True])
+def test_a_constraint_horizon_bounds_the_states_of_its_first_stages_only(tracking):
+    """With N_c = 2 of N = 5 the rows are the full problem's less the state bounds of stages 3..5:
+    every row is one of the full problem's, as many fewer as those bounds; a plan that breaks a
+    state bound at stage 1 or 2 is infeasible, and some that break them at later stages only are
+    feasible; N_c = N is the full problem row for row, and the cost does not change."""
+    make = problems.tracking_spec if tracking else problems.regulation_spec
+    kw = dict(horizon=5, offset_free=True, lag=True, blocks=(1, 1, 3))
+    full, short = make(LAB, **kw), make(LAB, constraint_horizon=2, **kw)
+    pf, ps = full.condense(), short.condense()
+    same = make(LAB, constraint_horizon=5, **kw).condense()
+    np.testing.assert_array_equal(same.G, pf.G)
+    np.testing.assert_array_equal(same.W, pf.W)
+    np.testing.assert_array_equal(pf.H, ps.H)
+    rows_f = np.hstack([pf.G, pf.E, pf.W[:, None]])
+    for row in np.hstack([ps.G, ps.E, ps.W[:, None]]):
+        assert np.min(np.abs(rows_f - row).max(axis=1)) == 0.0
+    finite = np.isfinite(full.x_ub)
+    assert pf.G.shape[0] - ps.G.shape[0] == 2 * int(finite.sum()) * 3
+    T = full.block_map()
+    rng = np.random.default_rng(3)
+    seen = {"late": 0, "early": 0}
+    for _ in range(400):
+        theta = 0.3 * rng.uniform(pf.theta_lb, pf.theta_ub)
+        vb = rng.normal(scale=2.0, size=pf.n)
+        over = np.abs(_state_values(full, theta, T @ vb))[:, finite] > full.x_ub[finite] + 1e-9
+        short_ok = bool(np.all(_rows(ps, theta, vb) <= 1e-9))
+        if over[:2].any():
+            seen["early"] += 1
+            assert not short_ok
+        elif over[2:].any() and short_ok:
+            seen["late"] += 1
+            assert not np.all(_rows(pf, theta, vb) <= 1e-9)
+    assert seen["late"] > 5 and seen["early"] > 5
+
+
+def test_a_constraint_horizon_law_is_exact_and_covers_its_box():
+    spec = problems.regulation_spec(LAB, horizon=6, offset_free=True, lag=True, soft_states=True,
+                                    blocks=(1, 1, 4), constraint_horizon=1, motor_volts=True, compensate=True)
+    sol = solve(spec.condense(), progress=False)
+    assert sol.info["complete"] is True
+    prob = sol.problem
+    pts = np.random.default_rng(12).uniform(prob.theta_lb, prob.theta_ub, size=(300, prob.p))
+    for th in pts:
+        assert sol.locate(th) >= 0
+        np.testing.assert_allclose(sol.evaluate(th)[:2], exact(prob, th)[:2], atol=1e-7)
+
+
+def test_bad_constraint_horizons_are_refused():
+    from controllers.mpc import check_state_stages
+    from heli_twin.baselines import MPCDesign
+
+    assert check_state_stages(None, 4) == 4 and check_state_stages(2, 4) == 2
+    for bad in (0, 5, 1.5, True):
+        with pytest.raises(InvalidInputError, match="constraint horizon"):
+            check_state_stages(bad, 4)
+    with pytest.raises(InvalidInputError, match="longer than the horizon N = 4"):
+        MPCDesign(horizon=4, constraint_horizon=5)
+    with pytest.raises(InvalidInputError, match="longer than the horizon N = 6"):
+        MPCDesign(blocks=(1, 5), constraint_horizon=7)
+    with pytest.raises(InvalidInputError, match="constraint_horizon must be"):
+        MPCDesign(constraint_horizon=0)
