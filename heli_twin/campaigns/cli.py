@@ -50,6 +50,9 @@ def add_parser(sub) -> None:
     p.add_argument("--previews", default=None,
                    help="design: comma-separated reference previews of the tracking laws: none, window, ramp "
                         "(default none)")
+    p.add_argument("--constraint-horizons", default=None, dest="constraint_horizons",
+                   help="design: comma-separated constraint horizons: all (the state bounds at every stage) "
+                        "or a number of stages (default all)")
     p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
 
 
@@ -86,17 +89,17 @@ def options(args) -> dict:
             raise InvalidInputError("--limit is an option of the design campaign")
         opts["limit_s"] = args.limit
     grid = {"horizons": (args.horizons, int), "ts_s": (args.ts, float), "blockings": (args.blockings, str),
-            "previews": (args.previews, str)}
+            "previews": (args.previews, str), "constraint_horizons": (args.constraint_horizons, str)}
     for key, (text, kind) in grid.items():
         if text is None:
             continue
         if args.campaign != "design":
-            raise InvalidInputError("--horizons, --ts, --blockings and --previews are options of the design "
-                                    "campaign")
+            raise InvalidInputError("--horizons, --ts, --blockings, --previews and --constraint-horizons are "
+                                    "options of the design campaign")
         try:
             opts[key] = [kind(w.strip()) for w in text.split(",") if w.strip()]
         except ValueError:
-            flag = key.replace("_s", "")
+            flag = key.replace("_s", "").replace("_", "-")
             raise InvalidInputError(f"--{flag} must be a comma-separated list, got {text!r}") from None
     return opts
 

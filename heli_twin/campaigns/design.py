@@ -1,14 +1,16 @@
 """The paper's Ts / N trade-off (Remark 16), measured: a grid of explicit laws, their size and
 offline cost, their evaluation time, and their closed loop on the twin.
 
-One case per (problem, Ts, N, blocking, preview): the law of the default design (offset-free,
-LQR terminal cost) is solved within ``limit_s`` seconds and ``max_regions`` regions, or recorded
-as ``status = "limit"`` with the reason; then its search tree is built, timed over sampled
-parameters, and the scenario of its problem runs on the twin with the law held Ts.
+One case per (problem, Ts, N, blocking, preview, constraint horizon): the law of the default
+design (offset-free, LQR terminal cost) is solved within ``limit_s`` seconds and ``max_regions``
+regions, or recorded as ``status = "limit"`` with the reason; then its search tree is built, timed
+over sampled parameters, and the scenario of its problem runs on the twin with the law held Ts.
 
 Blockings: ``none`` (a move per stage), ``first`` (the first move its own, the rest of the
 horizon one held move: blocks (1, N - 1)), or a pattern such as ``1+2+3`` (the cases of the horizon
 it sums to).  Previews (tracking only): ``none``, ``window``, ``ramp`` (MPCDesign.preview).
+Constraint horizons: ``all`` (the state bounds at every stage) or a number of stages N_c (the
+cases of the horizons longer than N_c; MPCDesign.constraint_horizon).
 """
 
 from __future__ import annotations
@@ -40,9 +42,10 @@ TREE_MAX_REGIONS = 6000  #: larger laws run with the sequential search (their tr
 
 BLOCKINGS = ("none",)  #: the default blocking axis
 PREVIEWS = ("none",)  #: the default preview axis
+CONSTRAINT_HORIZONS = ("all",)  #: the default constraint-horizon axis
 
-DESIGN = ["problem", "ts_s", "horizon", "blocks", "preview", "regions", "n_theta", "solve_wall_s",
-          "tree_build_wall_s", "tree_eval_median_us", "limit_reason"]
+DESIGN = ["problem", "ts_s", "horizon", "blocks", "preview", "constraint_horizon", "regions", "n_theta",
+          "solve_wall_s", "tree_build_wall_s", "tree_eval_median_us", "limit_reason"]
 
 
 def blocks_of(blocking: str, horizon: int) -> tuple[int, ...] | None:
@@ -59,11 +62,26 @@ def blocks_of(blocking: str, horizon: int) -> tuple[int, ...] | None:
                                 f"got {blocking!r}") from None
 
 
-def _grid_point(problem: str, horizon: int, blocking: str, preview: str) -> bool:
-    """Whether (blocking, preview) makes a law of its own at this problem and horizon."""
+def constraint_horizon_of(text: str) -> int | None:
+    """The constraint horizon of an axis entry: None for ``all``, else a number of stages >= 1."""
+    if str(text) == "all":
+        return None
+    try:
+        return positive_int(int(str(text)), "a constraint horizon")
+    except (ValueError, InvalidInputError):
+        raise InvalidInputError(f"a constraint horizon is all or a number of stages >= 1, got "
+                                f"{text!r}") from None
+
+
+def _grid_point(problem: str, horizon: int, blocking: str, preview: str, nc: str = "all") -> bool:
+    """Whether (blocking, preview, constraint horizon) makes a law of its own at this problem and
+    horizon."""
     blocks = blocks_of(blocking, horizon)
     if blocking != "none" and (blocks is None or sum(blocks) != horizon or max(blocks) == 1):
         return False  # no blocking ("first" at N = 1 or 2), or a pattern of another horizon
+    stages = constraint_horizon_of(nc)
+    if stages is not None and stages >= horizon:
+        return False  # the bounds at every stage: the "all" case
     return preview == "none" or PROBLEMS[problem] == "tracking"
 
 
@@ -76,7 +94,7 @@ class DesignCampaign:
     def __init__(self, ts_s=TS_GRID_S, horizons=HORIZONS, problems=None, profile: str = "paper",
                  limit_s: float = LIMIT_S, max_regions: int = MAX_REGIONS, duration_s: float | None = None,
                  seed: int = 0, cases: int | None = None, rig: dict | None = None, blockings=BLOCKINGS,
-                 previews=PREVIEWS) -> None:
+                 previews=PREVIEWS, constraint_horizons=CONSTRAINT_HORIZONS) -> None:
         from heli_twin.params import PROFILES
 
         ts_s = [float(t) for t in ts_s]
@@ -98,7 +116,10 @@ class DesignCampaign:
         for pv in previews:
             if pv != "none" and pv not in MPC_PREVIEWS:
                 raise InvalidInputError(f"a preview is none, window or ramp, got {pv!r}")
-        self._axes = {"blockings": blockings, "previews": previews}
+        ncs = [str(c) for c in constraint_horizons]
+        for c in ncs:
+            constraint_horizon_of(c)
+        self._axes = {"blockings": blockings, "previews": previews, "constraint_horizons": ncs}
         n = len(self._grid(problems, ts_s, horizons))
         if cases is not None and positive_int(cases, "the number of cases (--cases)") < n:
             n = cases  # the first cases of the grid (problem, then Ts, then N)
@@ -107,14 +128,17 @@ class DesignCampaign:
                         "seed": int(seed), "cases": n, "rig": checked_rig(rig), **self._axes}
 
     def _grid(self, problems, ts_s, horizons) -> list[tuple]:
-        return [(p, t, n, b, pv) for p in problems for t in ts_s for n in horizons
-                for b in self._axes["blockings"] for pv in self._axes["previews"] if _grid_point(p, n, b, pv)]
+        axes = self._axes
+        return [(p, t, n, b, pv, nc) for p in problems for t in ts_s for n in horizons
+                for b in axes["blockings"] for pv in axes["previews"] for nc in axes["constraint_horizons"]
+                if _grid_point(p, n, b, pv, nc)]
 
     def cases(self) -> list[dict]:
         o = self.options
         grid = self._grid(o["problems"], o["ts_s"], o["horizons"])
         return [{"case": i, "seed": o["seed"], "problem": p, "ts_s": t, "horizon": n, "blocking": b,
-                 "preview": pv} for i, (p, t, n, b, pv) in enumerate(grid[:o["cases"]])]
+                 "preview": pv, "constraint_horizon": nc}
+                for i, (p, t, n, b, pv, nc) in enumerate(grid[:o["cases"]])]
 
     def prepare(self) -> None:
         """Nothing shared: each case's law is its own (solved once, into the cache, by its worker)."""
@@ -131,12 +155,14 @@ class DesignCampaign:
         params = nominal_rig(o)
         blocks = blocks_of(case.get("blocking", "none"), case["horizon"])
         preview = case.get("preview", "none")
+        nc = str(case.get("constraint_horizon", "all"))
         design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"], blocks=blocks,
-                                     preview=None if preview == "none" else preview)
+                                     preview=None if preview == "none" else preview,
+                                     constraint_horizon=constraint_horizon_of(nc))
         row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
                "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],
                "horizon": case["horizon"], "blocks": _blocks_text(blocks), "preview": preview,
-               "limit_reason": ""}
+               "constraint_horizon": constraint_horizon_of(nc), "limit_reason": ""}
         try:
             dparams = baselines.design_params(sc, params)
             spec, ref, obs = baselines.law_parts(sc, dparams, design.period_s, design)
@@ -174,11 +200,14 @@ class DesignCampaign:
                  "scenario": PROBLEMS[case["problem"]], "controller": "empc", "problem": case["problem"],
                  "ts_s": case["ts_s"], "horizon": case["horizon"],
                  "blocks": _blocks_text(blocks_of(case.get("blocking", "none"), case["horizon"])),
-                 "preview": case.get("preview", "none"), "status": "error",
+                 "preview": case.get("preview", "none"),
+                 "constraint_horizon": constraint_horizon_of(str(case.get("constraint_horizon", "all"))),
+                 "status": "error",
                  "error": error_text(exc), "passed": False}]
 
     def summary(self, rows: list[dict]) -> dict:
-        keys = ("problem", "ts_s", "horizon", "blocks", "preview", "status", "regions", "solve_wall_s",
+        keys = ("problem", "ts_s", "horizon", "blocks", "preview", "constraint_horizon", "status", "regions",
+                "solve_wall_s",
                 "eps_iae_deg_s", "lam_iae_deg_s", "passed", "limit_reason")
         laws = [{k: r.get(k) for k in keys} for r in rows]
         return {"laws": laws, "built": sum(r["status"] == "ok" for r in rows),
@@ -187,7 +216,8 @@ class DesignCampaign:
                 "limits": {"solve_s": self.options["limit_s"], "max_regions": self.options["max_regions"]}}
 
     def table(self, summary: dict) -> str:
-        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'blocks':>7s} {'preview':>7s} {'status':>6s} "
+        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'blocks':>7s} {'preview':>7s} {'N_c':>3s} "
+                f"{'status':>6s} "
                 f"{'regions':>8s} {'solve s':>8s} {'IAE eps':>8s} {'IAE lam':>8s} {'pass':>5s}")
         lines = [head, "-" * len(head)]
 
@@ -197,7 +227,7 @@ class DesignCampaign:
         for law in summary["laws"]:
             lines.append(f"{law['problem']:10s} {law['ts_s']:5.2f} {law['horizon']:2d} "
                          f"{str(law.get('blocks') or '-'):>7s} {str(law.get('preview') or 'none'):>7s} "
-                         f"{law['status']:>6s} "
+                         f"{str(law.get('constraint_horizon') or 'all'):>3s} {law['status']:>6s} "
                          f"{f(law['regions'], '8d'):>8s} {f(law['solve_wall_s'], '8.1f'):>8s} "
                          f"{f(law['eps_iae_deg_s'], '8.1f'):>8s} {f(law['lam_iae_deg_s'], '8.1f'):>8s} "
                          f"{'yes' if law['passed'] else 'no':>5s}")

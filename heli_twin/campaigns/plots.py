@@ -69,6 +69,8 @@ def _law_label(r: dict) -> str:
         text += f" [{r['blocks']}]"
     if r.get("preview") not in (None, "", "none"):
         text += f" {r['preview']}"
+    if r.get("constraint_horizon") not in (None, "", "all"):
+        text += f" Nc{r['constraint_horizon']}"
     return text
 
 
@@ -93,7 +95,8 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         paper_n = 2 if prob == "tracking" else 1
         for r in mine:
             if (abs(r["ts_s"] - 0.5) < 1e-12 and r["horizon"] == paper_n and not r.get("blocks")
-                    and r.get("preview", "none") in ("none", None, "")):
+                    and r.get("preview", "none") in ("none", None, "")
+                    and r.get("constraint_horizon", "all") in ("all", None, "")):
                 ax.scatter([r["regions"]], [r[key]], s=180, facecolors="none", edgecolors="red",
                            linewidths=1.5, label=f"paper (Ts 0.5, N {paper_n})")
         # the Pareto front: no other law has fewer regions and a smaller IAE

@@ -117,6 +117,18 @@ def test_the_design_grid_gains_blocking_and_preview_axes():
         make("design", previews=["future"])
 
 
+def test_the_design_grid_gains_a_constraint_horizon_axis():
+    camp = make("design", ts_s=[0.5], horizons=[1, 2, 6], problems=["regulation"],
+                blockings=["none", "1+1+4"], constraint_horizons=["all", "2"])
+    grid = [(c["horizon"], c["blocking"], c["constraint_horizon"]) for c in camp.cases()]
+    # a constraint horizon only where it is shorter than the horizon
+    assert grid == [(1, "none", "all"), (2, "none", "all"), (6, "none", "all"), (6, "none", "2"),
+                    (6, "1+1+4", "all"), (6, "1+1+4", "2")]
+    for bad in ("0", "two"):
+        with pytest.raises(InvalidInputError, match="all or a number of stages"):
+            make("design", constraint_horizons=[bad])
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--cases", "0"], "must be a whole number > 0"),
     (["--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
