@@ -16,6 +16,7 @@ import numpy as np
 
 from heli_twin import baselines, claims, loop
 from heli_twin.baselines import MPCDesign
+from heli_twin.design_cli import for_scenario
 from heli_twin.params import HeliParams
 from heli_twin.scenarios import SCENARIOS
 from heli_twin.weights import Q, R
@@ -24,12 +25,14 @@ from heli_twin.weights import Q, R
 TRACKING = (("today (N 2)", MPCDesign()),
             ("preview window, N 2", MPCDesign(preview="window")),
             ("preview window, N 4 in blocks 1+3", MPCDesign(horizon=4, blocks=(1, 3), preview="window")))
-#: the blocked law that sees 3 s ahead (N = 6 at Ts 0.5), on every scenario
-BLOCKED = MPCDesign(horizon=6, blocks=(1, 5))
+#: the blocked law that sees 3 s ahead (N = 6 at Ts 0.5): the first two moves free, the last four
+#: stages one held move, the state bounds at the first two stages, the ramp preview (tracking)
+BLOCKED = MPCDesign(horizon=6, blocks=(1, 1, 4), constraint_horizon=2, preview="ramp")
 
 
 def _run(name: str, prof: HeliParams, design: MPCDesign, controller: str = "empc"):
     sc = SCENARIOS.get(name)
+    design = for_scenario(design, sc.tracking)
     t0 = time.perf_counter()
     ctrl = baselines.make(controller, sc, params=prof, design=design)
     build_s = time.perf_counter() - t0
@@ -69,8 +72,8 @@ def main() -> None:
             change = [100 * (rms[i] / base[i] - 1) for i in range(2)]
             print(f"  {label:36s} {_law(ctrl)}  RMS eps {rms[0]:5.2f} deg ({change[0]:+4.0f} %)  RMS lambda "
                   f"{rms[1]:5.2f} deg ({change[1]:+4.0f} %)  {cells}", flush=True)
-        print(f"-- the blocked law N = 6 (3 s) in blocks 1+5 on the {profile} twin, beside today's "
-              "(claims rows)")
+        print(f"-- the blocked law N = 6 (3 s) in blocks 1+1+4, N_c 2, ramp preview, on the {profile} "
+              "twin, beside today's (claims rows)")
         blocked, today = [], []
         for name in ("regulation", "tracking", "ads"):
             for design, out in ((MPCDesign(), today), (BLOCKED, blocked)):
@@ -81,13 +84,22 @@ def main() -> None:
         for a, b in zip(today, blocked):
             (va, _), (vb, ok) = a["values"]["empc"], b["values"]["empc"]
             print(f"  {a['measure']:62s} today {_fmt(va)}  blocked {_fmt(vb)} "
-                  f"{'ok' if ok else 'MISSED'} (target {a['target']:g})")
+                  f"{'ok' if ok else 'MISSED'} (target {a['target']:g}), {_versus(va, vb)}")
         ts = BLOCKED.period_s
         traj_b, _, _ = _run("regulation", prof, BLOCKED)
-        traj_o, _, _ = _run("regulation", prof, MPCDesign(horizon=6), controller="mpc")
+        traj_o, _, _ = _run("regulation", prof, MPCDesign(horizon=BLOCKED.horizon), controller="mpc")
         jb, jo = closed_loop_cost(traj_b, ts), closed_loop_cost(traj_o, ts)
         print(f"  regulation closed-loop cost: blocked EMPC {jb:.4f}, online MPC N = 6 unblocked {jo:.4f}: "
               f"ratio {jb / jo:.3f} (same run)", flush=True)
+
+
+def _versus(today, blocked) -> str:
+    """How the blocked law's figure compares with today's (every claims figure: lower is better)."""
+    if blocked is None or today is None:
+        return "no figure"
+    if blocked <= today:
+        return "no worse than today"
+    return f"worse than today by {blocked - today:.2f} ({100 * (blocked / today - 1):.1f} %)"
 
 
 def _fmt(v) -> str:

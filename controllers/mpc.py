@@ -72,11 +72,19 @@ class MPCSpec:
     blocks: tuple[int, ...] | None = None
     #: z_0 = theta_map @ theta (nz x p); None: theta is z_0
     theta_map: np.ndarray | None = None
-    #: the constraint horizon N_c: the state bounds hold at the stages 1..N_c of the prediction
-    #: (the input bounds and a terminal set at every stage); None: at all N.  The law applies its
-    #: first move and plans again at the next sample, so the bounds of the late stages shape only
-    #: the plan's tail; dropping them cuts the regions' count several-fold on long horizons
-    state_stages: int | None = None
+    #: offset blocking (Cagienard et al. 2007): the blocks hold the offset c_j of each stage's move
+    #: from the LQR feedback, v_k = -K z_k + c_j (K the Riccati gain of Pz; v_0 is the first block's
+    #: own move, so the first block must be one stage), instead of the move itself; the
+    #: unconstrained law is then the LQR law whatever the blocks, and blocking only narrows how
+    #: the law deviates from it where bounds are active
+    block_offsets: bool = False
+    #: the constraint horizon N_c: the bounds hold over the first N_c stages of the prediction,
+    #: the inputs u_0..u_{N_c - 1} and the states x_1..x_{N_c} (a terminal set, when given, at the
+    #: horizon's end); None: all N.  The law applies its first move and plans again at the next
+    #: sample, so the bounds of the late stages shape only the plan's tail; dropping them cuts the
+    #: regions several-fold on long horizons, and with the LQR terminal cost the unbounded tail is
+    #: the LQR's plan
+    constraint_horizon: int | None = None
 
     @property
     def layout(self) -> tuple[tuple[str, int], ...]:
@@ -112,6 +120,34 @@ class MPCSpec:
             start += size
         return T
 
+    def lqr_gain(self) -> np.ndarray:
+        """K (nv x nz) of v = -K z, the first move of the one-stage problem with the terminal cost
+        Pz: the LQR gain when Pz is the Riccati solution of (Az, Bz, Qz, R)."""
+        Bz, Pz = self.Bz, self.Pz
+        return np.linalg.solve(self.R + Bz.T @ Pz @ Bz, Bz.T @ Pz @ self.Az)
+
+    def _offset_map(self, pred: _Prediction) -> tuple[np.ndarray, np.ndarray]:
+        """(Mc, Mth) of V = Mc C_b + Mth theta under offset blocking: v_0 = c_0 and v_k = -K z_k + c_j
+        for the stages k >= 1 of block j; z_k = S0 theta + V0 V, so (I + Kbar V0) V = T C_b -
+        Kbar S0 theta (Kbar: K at every stage but the first)."""
+        nv, N = pred.nv, pred.N
+        blocks = check_blocks(self.blocks, N)
+        if blocks[0] != 1:
+            raise InvalidInputError(f"offset blocking needs a first block of one stage (the move the law "
+                                    f"applies is its own decision), got blocks {blocks}")
+        K = self.lqr_gain()
+        Kbar = np.zeros((N * nv, N * pred.nz))
+        for k in range(1, N):
+            Kbar[k * nv:(k + 1) * nv, k * pred.nz:(k + 1) * pred.nz] = K
+        T = np.zeros((N * nv, len(blocks) * nv))
+        start = 0
+        for j, size in enumerate(blocks):  # c held over every stage of its block
+            for k in range(start, start + size):
+                T[k * nv:(k + 1) * nv, j * nv:(j + 1) * nv] = np.eye(nv)
+            start += size
+        L = np.linalg.inv(np.eye(N * nv) + Kbar @ pred.V0)
+        return L @ T, -L @ Kbar @ pred.S0
+
     def condense(self) -> MPQP:
         if self.N < 1:
             raise InvalidInputError(f"horizon N must be >= 1, got {self.N}")
@@ -126,7 +162,10 @@ class MPCSpec:
             nz = self.Bz.shape[0]
             rows.one_sided(T @ pred.Sv[-nz:], -T @ pred.Sz[-nz:], t, np.zeros(len(t)))
         G, E, W, scale = rows.stacked()
-        if self.blocks is not None:
+        if self.blocks is not None and self.block_offsets:
+            Mc, Mth = self._offset_map(pred)  # V = Mc C_b + Mth theta
+            H, F, G, E = Mc.T @ H @ Mc, F @ Mc + Mth.T @ H @ Mc, G @ Mc, E - G @ Mth
+        elif self.blocks is not None:
             Tb = self.block_map()
             H, F, G = Tb.T @ H @ Tb, F @ Tb, G @ Tb
         if self.soft is not None:
@@ -166,17 +205,18 @@ class MPCSpec:
         return 2.0 * (pred.Sv.T @ Qbar @ pred.Sv + Rbar), 2.0 * pred.Sz.T @ Qbar @ pred.Sv
 
     def _input_rows(self, rows: _Rows, pred: _Prediction) -> None:
-        """Cu_z z_k + Cu_v v_k in [u_lb, u_ub], k = 0..N-1 (never softened)."""
+        """Cu_z z_k + Cu_v v_k in [u_lb, u_ub], k = 0..N_c-1 (``constraint_horizon``, default N;
+        never softened)."""
         zero = np.zeros(len(self.u_ub))
-        for k in range(pred.N):
+        for k in range(check_constraint_horizon(self.constraint_horizon, pred.N)):
             zk_z, zk_v = pred.before(k)
             rows.two_sided(self.Cu_z @ zk_v + self.Cu_v @ pred.select(k), -self.Cu_z @ zk_z,
                            self.u_lb, self.u_ub, zero, zero)
 
     def _state_rows(self, rows: _Rows, pred: _Prediction) -> None:
-        """Cx z_k in [x_lb, x_ub], k = 1..N_c (``state_stages``, default N)."""
+        """Cx z_k in [x_lb, x_ub], k = 1..N_c (``constraint_horizon``, default N)."""
         nz = pred.nz
-        for k in range(1, check_state_stages(self.state_stages, pred.N) + 1):
+        for k in range(1, check_constraint_horizon(self.constraint_horizon, pred.N) + 1):
             zk_z, zk_v = pred.Sz[(k - 1) * nz:k * nz], pred.Sv[(k - 1) * nz:k * nz]
             rows.two_sided(self.Cx @ zk_v, -self.Cx @ zk_z, self.x_lb, self.x_ub,
                            self._soft_scale(self.x_lb), self._soft_scale(self.x_ub))
@@ -299,12 +339,12 @@ def check_blocks(blocks, N: int | None) -> tuple[int, ...]:
     return out
 
 
-def check_state_stages(stages, N: int) -> int:
+def check_constraint_horizon(stages, N: int) -> int:
     """The constraint horizon ``stages`` (1..N; None: N) as an int; InvalidInputError otherwise."""
     if stages is None:
         return int(N)
     if isinstance(stages, bool) or not isinstance(stages, (int, np.integer)) or not 1 <= stages <= N:
-        raise InvalidInputError(f"the constraint horizon (state_stages) must be a whole number of stages in "
+        raise InvalidInputError(f"the constraint horizon must be a whole number of stages in "
                                 f"1..N = 1..{N}, got {stages!r}")
     return int(stages)
 

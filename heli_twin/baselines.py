@@ -111,10 +111,14 @@ class MPCDesign:
     #: move blocking: stages each move is held over, summing to the horizon (None: one per stage);
     #: with horizon None the horizon is their sum
     blocks: tuple[int, ...] | None = None
-    #: the constraint horizon N_c: the state bounds hold at the first N_c stages of the horizon only
-    #: (None: at all of them; a law of a shorter horizon, as regulation's default N = 1 in ``all``,
-    #: bounds all its stages); see controllers.mpc.MPCSpec.state_stages
+    #: the constraint horizon N_c: the input and state bounds hold over the first N_c stages of the
+    #: horizon only (None: over all of them; a law of a shorter horizon, as regulation's default
+    #: N = 1 in ``all``, bounds all its stages); see controllers.mpc.MPCSpec.constraint_horizon
     constraint_horizon: int | None = None
+    #: the blocks hold each move's offset from the LQR feedback instead of the move (offset
+    #: blocking; the first block must be one stage): where no bound is active the law is the LQR
+    #: law, as today's; see controllers.mpc.MPCSpec.block_offsets
+    block_offsets: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
@@ -137,6 +141,9 @@ class MPCDesign:
 
             blocks = tuple(self.blocks) if isinstance(self.blocks, (tuple, list)) else self.blocks
             object.__setattr__(self, "blocks", check_blocks(blocks, self.horizon))
+        if self.block_offsets and (self.blocks is None or self.blocks[0] != 1):
+            raise InvalidInputError(f"MPCDesign.block_offsets needs blocks whose first is one stage (the "
+                                    f"move the law applies), got blocks {self.blocks}")
         nc = self.constraint_horizon
         if nc is not None and (isinstance(nc, bool) or not isinstance(nc, int) or nc < 1):
             raise InvalidInputError(f"MPCDesign.constraint_horizon must be a whole number of stages >= 1 or "
@@ -218,6 +225,7 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     opts["blocks"] = design.blocks
     nc = design.constraint_horizon
     opts["constraint_horizon"] = None if nc is None else min(nc, opts["horizon"])
+    opts["block_offsets"] = design.block_offsets
     if scenario.tracking:
         return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview, **opts)
     if design.preview is not None:

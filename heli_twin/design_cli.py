@@ -2,8 +2,8 @@
 
     --design default|paper   the base design: the project's offset-free laws, or the paper's laws
                              exactly as printed (P = Q for tracking, no observer, no lag, hard bounds)
-    --horizon N  --ts S  --blocks 1,2,3  --constraint-horizon NC  --preview [window|ramp]
-    --soft | --hard
+    --horizon N  --ts S  --blocks 1,2,3 [--block-offsets]  --constraint-horizon NC
+    --preview [window|ramp]  --soft | --hard
 
 Each flag replaces one field of the base :class:`heli_twin.baselines.MPCDesign`; a bad value or
 combination (a preview on regulation or on the paper's design, blocks that do not sum to the
@@ -35,8 +35,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--blocks", default=None, metavar="1,2,3",
                    help="move blocking: stages each move is held over, summing to the horizon")
     g.add_argument("--constraint-horizon", type=int, default=None, metavar="NC", dest="constraint_horizon",
-                   help="the state bounds at the first NC stages only (default: all); the regions of "
-                        "long horizons fall several-fold")
+                   help="the input and state bounds over the first NC stages only (default: all); the "
+                        "regions of long horizons fall several-fold")
+    g.add_argument("--block-offsets", action="store_true", default=None, dest="block_offsets",
+                   help="the blocks hold each move's offset from the LQR feedback, not the move (the first "
+                        "block one stage): where no bound is active the law is the LQR's")
     g.add_argument("--preview", nargs="?", const="window", default=None, choices=PREVIEWS,
                    help="the tracking law sees the coming set points (window: each stage's; ramp: their "
                         "least-squares line, 4 parameters whatever the horizon)")
@@ -69,6 +72,10 @@ def design_of(args) -> MPCDesign:
     blocks = _blocks(getattr(args, "blocks", None))
     if blocks is not None:
         changes["blocks"] = blocks
+    if getattr(args, "block_offsets", None):
+        if blocks is None:
+            raise InvalidInputError("--block-offsets needs --blocks (the blocks whose offsets it holds)")
+        changes["block_offsets"] = True
     if getattr(args, "constraint_horizon", None) is not None:
         changes["constraint_horizon"] = args.constraint_horizon
     if getattr(args, "preview", None) is not None:

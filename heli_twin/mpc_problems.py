@@ -37,7 +37,14 @@ import math
 import numpy as np
 
 from controllers.errors import InvalidInputError
-from controllers.mpc import MPCSpec, check_blocks, check_state_stages, offset_free, regulation, tracking
+from controllers.mpc import (
+    MPCSpec,
+    check_blocks,
+    check_constraint_horizon,
+    offset_free,
+    regulation,
+    tracking,
+)
 from heli_twin.linear import LinearModel, continuous, continuous_with_lag, zoh
 from heli_twin.params import HeliParams
 from heli_twin.weights import TS, U_BOUND, X_BOUND, Q, R
@@ -164,24 +171,25 @@ def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: i
                     lag: bool = False, soft_states: bool = False, intersample: int = 0,
                     motor_volts: bool = False, compensate: bool = False,
                     paper_state_bounds: bool = True, blocks=None,
-                    constraint_horizon: int | None = None) -> MPCSpec:
+                    constraint_horizon: int | None = None, block_offsets: bool = False) -> MPCSpec:
     """The regulation problem; ``offset_free``: theta = [x, d] (with ``lag``, x has the lag states);
     ``soft_states``: the state bounds as an exact penalty (:data:`SOFT`); ``intersample``,
     ``motor_volts``, ``compensate``: the rig's own bounds (module docstring; offset-free laws);
-    ``blocks``: move blocking, stages per held move summing to ``horizon``; ``constraint_horizon``:
-    the state bounds at the first that many stages only (None: all)."""
+    ``blocks``: move blocking, stages per held move summing to ``horizon`` (``block_offsets``: the
+    blocks hold the moves' offsets from the LQR feedback, not the moves); ``constraint_horizon``:
+    the bounds over the first that many stages only (None: all; see MPCSpec.constraint_horizon)."""
     params = params or HeliParams.profile("paper")
     rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
                paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
         spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, **rig)
-        return _soft(_constrained(spec, constraint_horizon), soft_states)
+        return _soft(_shaped(spec, constraint_horizon, block_offsets), soft_states)
     _paper_bounds_only(rig)
     lin = LinearModel.from_params(params, ts)
     u = np.full(2, U_BOUND)
     spec = regulation(lin.a, lin.b, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
                       terminal_cost=terminal_cost, terminal_set=terminal_set)
-    return _soft(_constrained(_blocked(spec, blocks), constraint_horizon), soft_states)
+    return _soft(_shaped(_blocked(spec, blocks), constraint_horizon, block_offsets), soft_states)
 
 
 def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int = 2,
@@ -189,18 +197,18 @@ def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int
                   soft_states: bool = False, intersample: int = 0, motor_volts: bool = False,
                   compensate: bool = False, paper_state_bounds: bool = True, preview: str | None = None,
                   preview_steps: int | None = None, blocks=None,
-                  constraint_horizon: int | None = None) -> MPCSpec:
+                  constraint_horizon: int | None = None, block_offsets: bool = False) -> MPCSpec:
     """The tracking problem; ``offset_free``: theta = [x, u(k-1), (eps_ref, lambda_ref), d];
     ``preview``: "window" (the set points of the next ``preview_steps`` stages, default all)
     or "ramp" (their least-squares line) instead of the set point held (offset-free laws);
-    ``blocks``: move blocking; ``constraint_horizon`` as for :func:`regulation_spec`."""
+    ``blocks``, ``block_offsets``, ``constraint_horizon``: as for :func:`regulation_spec`."""
     params = params or HeliParams.profile("paper")
     rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
                paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
         spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True, preview=preview,
                             preview_steps=preview_steps, blocks=blocks, **rig)
-        return _soft(_constrained(spec, constraint_horizon), soft_states)
+        return _soft(_shaped(spec, constraint_horizon, block_offsets), soft_states)
     _paper_bounds_only(rig)
     if preview is not None:
         raise InvalidInputError("a reference preview is an option of the offset-free tracking laws "
@@ -209,14 +217,17 @@ def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int
     u = np.full(2, U_BOUND)
     spec = tracking(lin.a, lin.b, lin.c, Q, R, horizon, -X_BOUND, X_BOUND, -u, u,
                     -X_BOUND[:3], X_BOUND[:3], terminal_cost=terminal_cost)
-    return _soft(_constrained(_blocked(spec, blocks), constraint_horizon), soft_states)
+    return _soft(_shaped(_blocked(spec, blocks), constraint_horizon, block_offsets), soft_states)
 
 
-def _constrained(spec: MPCSpec, stages: int | None) -> MPCSpec:
-    """``spec`` with its state bounds at the first ``stages`` stages only (None: unchanged)."""
-    if stages is None:
-        return spec
-    return dataclasses.replace(spec, state_stages=check_state_stages(stages, spec.N))
+def _shaped(spec: MPCSpec, stages: int | None, block_offsets: bool) -> MPCSpec:
+    """``spec`` with its bounds over the first ``stages`` stages only (None: all) and, with
+    ``block_offsets``, its blocks holding the moves' offsets from the LQR feedback."""
+    if block_offsets and spec.blocks is None:
+        raise InvalidInputError("block_offsets is an option of blocked laws: give blocks too")
+    if stages is not None:
+        spec = dataclasses.replace(spec, constraint_horizon=check_constraint_horizon(stages, spec.N))
+    return dataclasses.replace(spec, block_offsets=True) if block_offsets else spec
 
 
 def _blocked(spec: MPCSpec, blocks) -> MPCSpec:

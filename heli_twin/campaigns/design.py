@@ -8,9 +8,11 @@ over sampled parameters, and the scenario of its problem runs on the twin with t
 
 Blockings: ``none`` (a move per stage), ``first`` (the first move its own, the rest of the
 horizon one held move: blocks (1, N - 1)), or a pattern such as ``1+2+3`` (the cases of the horizon
-it sums to).  Previews (tracking only): ``none``, ``window``, ``ramp`` (MPCDesign.preview).
-Constraint horizons: ``all`` (the state bounds at every stage) or a number of stages N_c (the
-cases of the horizons longer than N_c; MPCDesign.constraint_horizon).
+it sums to); an ``o`` before it (``ofirst``, ``o1+2+3``) holds the moves' offsets from the LQR
+feedback instead of the moves (MPCDesign.block_offsets).  Previews (tracking only): ``none``,
+``window``, ``ramp`` (MPCDesign.preview).  Constraint horizons: ``all`` (the bounds at every
+stage) or a number of stages N_c (the cases of the horizons longer than N_c;
+MPCDesign.constraint_horizon).
 """
 
 from __future__ import annotations
@@ -48,9 +50,16 @@ DESIGN = ["problem", "ts_s", "horizon", "blocks", "preview", "constraint_horizon
           "solve_wall_s", "tree_build_wall_s", "tree_eval_median_us", "limit_reason"]
 
 
+def offsets_of(blocking: str) -> bool:
+    """Whether ``blocking`` holds the moves' offsets from the LQR feedback (``o`` before it)."""
+    return str(blocking).startswith("o") and str(blocking) != "o"
+
+
 def blocks_of(blocking: str, horizon: int) -> tuple[int, ...] | None:
     """The blocks of ``blocking`` at ``horizon`` (None: one move per stage); InvalidInputError for a
-    name that is none of none, first, or a pattern like 1+2+3."""
+    name that is none of none, first, or a pattern like 1+2+3 (each with an ``o`` before it)."""
+    if offsets_of(blocking):
+        blocking = blocking[1:]
     if blocking == "none":
         return None
     if blocking == "first":
@@ -59,7 +68,8 @@ def blocks_of(blocking: str, horizon: int) -> tuple[int, ...] | None:
         return tuple(int(w) for w in blocking.split("+"))
     except ValueError:
         raise InvalidInputError(f"a blocking is none, first, or stages per move joined by + (e.g. 1+2+3), "
-                                f"got {blocking!r}") from None
+                                f"with o before it for offset blocking (ofirst, o1+2+3), got "
+                                f"{blocking!r}") from None
 
 
 def constraint_horizon_of(text: str) -> int | None:
@@ -77,8 +87,10 @@ def _grid_point(problem: str, horizon: int, blocking: str, preview: str, nc: str
     """Whether (blocking, preview, constraint horizon) makes a law of its own at this problem and
     horizon."""
     blocks = blocks_of(blocking, horizon)
-    if blocking != "none" and (blocks is None or sum(blocks) != horizon or max(blocks) == 1):
+    if blocking not in ("none", "onone") and (blocks is None or sum(blocks) != horizon or max(blocks) == 1):
         return False  # no blocking ("first" at N = 1 or 2), or a pattern of another horizon
+    if offsets_of(blocking) and (blocks is None or blocks[0] != 1):
+        return False  # offset blocking: the first block is the applied move's own
     stages = constraint_horizon_of(nc)
     if stages is not None and stages >= horizon:
         return False  # the bounds at every stage: the "all" case
@@ -156,12 +168,13 @@ class DesignCampaign:
         blocks = blocks_of(case.get("blocking", "none"), case["horizon"])
         preview = case.get("preview", "none")
         nc = str(case.get("constraint_horizon", "all"))
+        offsets = offsets_of(case.get("blocking", "none")) and blocks is not None
         design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"], blocks=blocks,
-                                     preview=None if preview == "none" else preview,
+                                     block_offsets=offsets, preview=None if preview == "none" else preview,
                                      constraint_horizon=constraint_horizon_of(nc))
         row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
                "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],
-               "horizon": case["horizon"], "blocks": _blocks_text(blocks), "preview": preview,
+               "horizon": case["horizon"], "blocks": _blocks_text(blocks, offsets), "preview": preview,
                "constraint_horizon": constraint_horizon_of(nc), "limit_reason": ""}
         try:
             dparams = baselines.design_params(sc, params)
@@ -199,7 +212,8 @@ class DesignCampaign:
         return [{"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"],
                  "scenario": PROBLEMS[case["problem"]], "controller": "empc", "problem": case["problem"],
                  "ts_s": case["ts_s"], "horizon": case["horizon"],
-                 "blocks": _blocks_text(blocks_of(case.get("blocking", "none"), case["horizon"])),
+                 "blocks": _blocks_text(blocks_of(case.get("blocking", "none"), case["horizon"]),
+                                        offsets_of(case.get("blocking", "none"))),
                  "preview": case.get("preview", "none"),
                  "constraint_horizon": constraint_horizon_of(str(case.get("constraint_horizon", "all"))),
                  "status": "error",
@@ -216,7 +230,7 @@ class DesignCampaign:
                 "limits": {"solve_s": self.options["limit_s"], "max_regions": self.options["max_regions"]}}
 
     def table(self, summary: dict) -> str:
-        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'blocks':>7s} {'preview':>7s} {'N_c':>3s} "
+        head = (f"{'problem':10s} {'Ts s':>5s} {'N':>2s} {'blocks':>8s} {'preview':>7s} {'N_c':>3s} "
                 f"{'status':>6s} "
                 f"{'regions':>8s} {'solve s':>8s} {'IAE eps':>8s} {'IAE lam':>8s} {'pass':>5s}")
         lines = [head, "-" * len(head)]
@@ -226,7 +240,7 @@ class DesignCampaign:
 
         for law in summary["laws"]:
             lines.append(f"{law['problem']:10s} {law['ts_s']:5.2f} {law['horizon']:2d} "
-                         f"{str(law.get('blocks') or '-'):>7s} {str(law.get('preview') or 'none'):>7s} "
+                         f"{str(law.get('blocks') or '-'):>8s} {str(law.get('preview') or 'none'):>7s} "
                          f"{str(law.get('constraint_horizon') or 'all'):>3s} {law['status']:>6s} "
                          f"{f(law['regions'], '8d'):>8s} {f(law['solve_wall_s'], '8.1f'):>8s} "
                          f"{f(law['eps_iae_deg_s'], '8.1f'):>8s} {f(law['lam_iae_deg_s'], '8.1f'):>8s} "
@@ -239,9 +253,9 @@ class DesignCampaign:
         return [pareto_figure(rows, folder / "design_pareto.png")]
 
 
-def _blocks_text(blocks) -> str:
-    """A row's blocks: "1+5", or "" for a move per stage."""
-    return "" if blocks is None else "+".join(str(b) for b in blocks)
+def _blocks_text(blocks, offsets: bool = False) -> str:
+    """A row's blocks: "1+5" ("o1+5" with offset blocking), or "" for a move per stage."""
+    return "" if blocks is None else ("o" if offsets else "") + "+".join(str(b) for b in blocks)
 
 
 def _tree_eval_us(ctrl, seed: int) -> float:

@@ -189,22 +189,26 @@ def test_bad_blocks_and_previews_are_refused():
         problems.tracking_spec(LAB, preview="window")
 
 
-def _state_values(spec, theta, v):
-    """Cx z_k, k = 1..N, of the plan ``v`` (the unblocked decisions) from ``theta``: N x rows."""
+def _plan_values(spec, theta, v):
+    """(Cx z_k for k = 1..N, u_k for k = 0..N-1) of the plan ``v`` (the unblocked decisions) from
+    ``theta``: two N x rows arrays."""
     z = spec.theta_map @ theta if spec.theta_map is not None else theta
-    out = []
+    states, inputs = [], []
     for k in range(spec.N):
-        z = spec.Az @ z + spec.Bz @ v[2 * k:2 * k + 2]
-        out.append(spec.Cx @ z)
-    return np.array(out)
+        vk = v[2 * k:2 * k + 2]
+        inputs.append(spec.Cu_z @ z + spec.Cu_v @ vk)
+        z = spec.Az @ z + spec.Bz @ vk
+        states.append(spec.Cx @ z)
+    return np.array(states), np.array(inputs)
 
 
 @pytest.mark.parametrize("tracking", [False, True])
-def test_a_constraint_horizon_bounds_the_states_of_its_first_stages_only(tracking):
-    """With N_c = 2 of N = 5 the rows are the full problem's less the state bounds of stages 3..5:
-    every row is one of the full problem's, as many fewer as those bounds; a plan that breaks a
-    state bound at stage 1 or 2 is infeasible, and some that break them at later stages only are
-    feasible; N_c = N is the full problem row for row, and the cost does not change."""
+def test_a_constraint_horizon_bounds_its_first_stages_only(tracking):
+    """With N_c = 2 of N = 5 (blocks 1+1+3) the rows are the full problem's less the state bounds
+    of stages 3..5 and the input bounds of the third block: every row is one of the full
+    problem's, as many fewer as those bounds; a plan that breaks a bound of the first stages
+    (x_1, x_2, u_0, u_1) is infeasible, and some that break only later ones are feasible; N_c = N
+    is the full problem row for row, and the cost does not change."""
     make = problems.tracking_spec if tracking else problems.regulation_spec
     kw = dict(horizon=5, offset_free=True, lag=True, blocks=(1, 1, 3))
     full, short = make(LAB, **kw), make(LAB, constraint_horizon=2, **kw)
@@ -217,19 +221,21 @@ def test_a_constraint_horizon_bounds_the_states_of_its_first_stages_only(trackin
     for row in np.hstack([ps.G, ps.E, ps.W[:, None]]):
         assert np.min(np.abs(rows_f - row).max(axis=1)) == 0.0
     finite = np.isfinite(full.x_ub)
-    assert pf.G.shape[0] - ps.G.shape[0] == 2 * int(finite.sum()) * 3
+    assert pf.G.shape[0] - ps.G.shape[0] == 2 * int(finite.sum()) * 3 + 2 * 2
     T = full.block_map()
     rng = np.random.default_rng(3)
     seen = {"late": 0, "early": 0}
     for _ in range(400):
         theta = 0.3 * rng.uniform(pf.theta_lb, pf.theta_ub)
         vb = rng.normal(scale=2.0, size=pf.n)
-        over = np.abs(_state_values(full, theta, T @ vb))[:, finite] > full.x_ub[finite] + 1e-9
+        x, u = _plan_values(full, theta, T @ vb)
+        x_over = np.abs(x[:, finite]) > full.x_ub[finite] + 1e-9
+        u_over = (u > full.u_ub + 1e-9) | (u < full.u_lb - 1e-9)
         short_ok = bool(np.all(_rows(ps, theta, vb) <= 1e-9))
-        if over[:2].any():
+        if x_over[:2].any() or u_over[:2].any():
             seen["early"] += 1
             assert not short_ok
-        elif over[2:].any() and short_ok:
+        elif (x_over[2:].any() or u_over[2:].any()) and short_ok:
             seen["late"] += 1
             assert not np.all(_rows(pf, theta, vb) <= 1e-9)
     assert seen["late"] > 5 and seen["early"] > 5
@@ -248,16 +254,91 @@ def test_a_constraint_horizon_law_is_exact_and_covers_its_box():
 
 
 def test_bad_constraint_horizons_are_refused():
-    from controllers.mpc import check_state_stages
+    from controllers.mpc import check_constraint_horizon
     from heli_twin.baselines import MPCDesign
 
-    assert check_state_stages(None, 4) == 4 and check_state_stages(2, 4) == 2
+    assert check_constraint_horizon(None, 4) == 4 and check_constraint_horizon(2, 4) == 2
     for bad in (0, 5, 1.5, True):
         with pytest.raises(InvalidInputError, match="constraint horizon"):
-            check_state_stages(bad, 4)
+            check_constraint_horizon(bad, 4)
     with pytest.raises(InvalidInputError, match="longer than the horizon N = 4"):
         MPCDesign(horizon=4, constraint_horizon=5)
     with pytest.raises(InvalidInputError, match="longer than the horizon N = 6"):
         MPCDesign(blocks=(1, 5), constraint_horizon=7)
     with pytest.raises(InvalidInputError, match="constraint_horizon must be"):
         MPCDesign(constraint_horizon=0)
+
+
+@pytest.mark.parametrize("tracking", [False, True])
+def test_offset_blocking_plans_are_full_plans_with_the_offsets_held(tracking):
+    """Under offset blocking every plan is one of the full problem's, V = Mc C_b + Mth theta: each
+    move after the first is -K z_k plus its block's offset, the objectives differ by a term of
+    theta alone, and every row is one of the full problem's at V."""
+    make = problems.tracking_spec if tracking else problems.regulation_spec
+    kw = dict(horizon=6, offset_free=True, lag=True)
+    full = make(LAB, **kw)
+    blocked = make(LAB, blocks=(1, 2, 3), block_offsets=True, **kw)
+    pf, pb = full.condense(), blocked.condense()
+    assert pb.n == 3 * 2 and pb.p == pf.p
+    Mc, Mth = blocked._offset_map(blocked._prediction())
+    K = blocked.lqr_gain()
+    rng = np.random.default_rng(8)
+    theta = rng.uniform(pf.theta_lb, pf.theta_ub)
+    gaps = []
+    for _ in range(4):
+        cb = rng.normal(size=pb.n)
+        v = Mc @ cb + Mth @ theta
+        z, offsets = theta.copy(), []
+        for k in range(6):
+            offsets.append(v[2 * k:2 * k + 2] + (K @ z if k else 0.0))
+            z = full.Az @ z + full.Bz @ v[2 * k:2 * k + 2]
+        np.testing.assert_allclose(offsets[0], cb[:2], atol=1e-9)
+        for k, j in ((1, 1), (2, 1), (3, 2), (4, 2), (5, 2)):
+            np.testing.assert_allclose(offsets[k], cb[2 * j:2 * j + 2], atol=1e-8)
+        gaps.append(_objective(pf, theta, v) - _objective(pb, theta, cb))
+        rf, rb = _rows(pf, theta, v), _rows(pb, theta, cb)
+        assert all(np.min(np.abs(rf - x)) <= 1e-8 * (1 + abs(x)) for x in rb)
+    assert np.ptp(gaps) <= 1e-8 * (1 + abs(gaps[0]))  # the same objective up to a term of theta
+
+
+@pytest.mark.parametrize("tracking", [False, True])
+def test_the_unconstrained_offset_blocked_law_is_the_lqr_law(tracking):
+    """Where no bound is active an offset-blocked law moves as the full horizon's law (the LQR
+    law), whatever its blocks; a move-blocked law does not."""
+    make = problems.tracking_spec if tracking else problems.regulation_spec
+    kw = dict(horizon=6, offset_free=True, lag=True)
+
+    def first_gain(spec):
+        prob = spec.condense()
+        return -np.linalg.solve(prob.H, prob.F.T)[:2]
+
+    full = first_gain(make(LAB, **kw))
+    for blocks in ((1, 5), (1, 2, 3)):
+        np.testing.assert_allclose(first_gain(make(LAB, blocks=blocks, block_offsets=True, **kw)), full,
+                                   atol=1e-7 * np.abs(full).max())
+    moved = first_gain(make(LAB, blocks=(1, 5), **kw))
+    assert np.abs(moved - full).max() > 1e-3 * np.abs(full).max()
+
+
+def test_an_offset_blocked_law_is_exact_and_covers_its_box():
+    spec = problems.tracking_spec(LAB, horizon=6, offset_free=True, lag=True, soft_states=True,
+                                  paper_state_bounds=False, motor_volts=True, compensate=True, preview="ramp",
+                                  blocks=(1, 2, 3), block_offsets=True, constraint_horizon=2)
+    sol = solve(spec.condense(), progress=False)
+    assert sol.info["complete"] is True
+    prob = sol.problem
+    for th in np.random.default_rng(13).uniform(prob.theta_lb, prob.theta_ub, size=(300, prob.p)):
+        assert sol.locate(th) >= 0
+        np.testing.assert_allclose(sol.evaluate(th)[:2], exact(prob, th)[:2], atol=1e-7)
+
+
+def test_bad_offset_blockings_are_refused():
+    from heli_twin.baselines import MPCDesign
+
+    with pytest.raises(InvalidInputError, match="first block of one stage"):
+        spec = problems.regulation_spec(LAB, horizon=4, offset_free=True, blocks=(2, 2), block_offsets=True)
+        spec.condense()
+    with pytest.raises(InvalidInputError, match="give blocks too"):
+        problems.regulation_spec(LAB, horizon=4, offset_free=True, block_offsets=True)
+    with pytest.raises(InvalidInputError, match="first is one stage"):
+        MPCDesign(blocks=(3, 3), block_offsets=True)

@@ -127,6 +127,12 @@ def test_the_design_grid_gains_a_constraint_horizon_axis():
     for bad in ("0", "two"):
         with pytest.raises(InvalidInputError, match="all or a number of stages"):
             make("design", constraint_horizons=[bad])
+    # offset blocking: "o" before the pattern, only where the first block is one stage
+    camp = make("design", ts_s=[0.5], horizons=[4], problems=["regulation"],
+                blockings=["none", "o1+3", "o2+2", "ofirst"])
+    assert [c["blocking"] for c in camp.cases()] == ["none", "o1+3", "ofirst"]
+    row = camp.error_rows(camp.cases()[1], RuntimeError("x"))[0]
+    assert row["blocks"] == "o1+3"
 
 
 @pytest.mark.parametrize("argv, message", [

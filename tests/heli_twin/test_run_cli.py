@@ -85,7 +85,12 @@ def test_design_flags_run_a_preview_law_and_refuse_bad_combinations(tmp_path, ca
                           (["tracking", "--blocks", "1,2", "--horizon", "4"], "must sum to N"),
                           (["tracking", "--design", "paper", "--preview"], "offset-free laws"),
                           (["tracking", "--blocks", "1,x"], "whole numbers"),
-                          (["tracking", "--ts", "-1"], "positive number of seconds")):
+                          (["tracking", "--ts", "-1"], "positive number of seconds"),
+                          (["tracking", "--block-offsets"], "needs --blocks"),
+                          (["tracking", "--blocks", "2,4", "--block-offsets"], "first is one stage"),
+                          (["tracking", "--horizon", "4", "--constraint-horizon", "5"],
+                           "longer than the horizon"),
+                          (["tracking", "--constraint-horizon", "0"], "whole number of stages")):
         assert main([*argv, "--no-video", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and message in err, err
