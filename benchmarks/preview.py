@@ -25,9 +25,9 @@ from heli_twin.weights import Q, R
 TRACKING = (("today (N 2)", MPCDesign()),
             ("preview window, N 2", MPCDesign(preview="window")),
             ("preview window, N 4 in blocks 1+3", MPCDesign(horizon=4, blocks=(1, 3), preview="window")))
-#: the blocked law that sees 3 s ahead (N = 6 at Ts 0.5): the first two moves free, the last four
-#: stages one held move, the state bounds at the first two stages, the ramp preview (tracking)
-BLOCKED = MPCDesign(horizon=6, blocks=(1, 1, 4), constraint_horizon=2, preview="ramp")
+#: the blocked law that sees 3 s ahead (N = 6 at Ts 0.5): three blocks (1, 2, 3) of offsets from the
+#: LQR feedback, the bounds over the first two stages, the ramp preview (tracking)
+BLOCKED = MPCDesign(horizon=6, blocks=(1, 2, 3), block_offsets=True, constraint_horizon=2, preview="ramp")
 
 
 def _run(name: str, prof: HeliParams, design: MPCDesign, controller: str = "empc"):
@@ -72,8 +72,8 @@ def main() -> None:
             change = [100 * (rms[i] / base[i] - 1) for i in range(2)]
             print(f"  {label:36s} {_law(ctrl)}  RMS eps {rms[0]:5.2f} deg ({change[0]:+4.0f} %)  RMS lambda "
                   f"{rms[1]:5.2f} deg ({change[1]:+4.0f} %)  {cells}", flush=True)
-        print(f"-- the blocked law N = 6 (3 s) in blocks 1+1+4, N_c 2, ramp preview, on the {profile} "
-              "twin, beside today's (claims rows)")
+        print(f"-- the blocked law N = 6 (3 s), offsets in blocks 1+2+3, N_c 2, ramp preview, on the "
+              f"{profile} twin, beside today's (claims rows)")
         blocked, today = [], []
         for name in ("regulation", "tracking", "ads"):
             for design, out in ((MPCDesign(), today), (BLOCKED, blocked)):

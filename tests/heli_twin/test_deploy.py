@@ -57,13 +57,16 @@ def test_c_controller_step_reproduces_the_loop(name, tmp_path):
     assert np.ptp(traj.volts) > 1.0  # the run exercised the law
 
 
-@pytest.mark.parametrize("preview, horizon", [("window", 2), ("ramp", 2)])
-def test_c_step_of_a_preview_law_reads_the_coming_reference(preview, horizon, tmp_path):
-    """The tracking law with a reference preview: the C step, given the reference of the coming
-    stages at every sample, gives the Python controller's voltages to 1e-9 V over a whole run."""
+@pytest.mark.parametrize("kw", [dict(preview="window", horizon=2), dict(preview="ramp", horizon=2),
+                                dict(preview="ramp", horizon=6, blocks=(1, 5), block_offsets=True,
+                                     constraint_horizon=1)])
+def test_c_step_of_a_preview_law_reads_the_coming_reference(kw, tmp_path):
+    """The tracking law with a reference preview (and a 3 s law: offset blocking, constraint
+    horizon 1, 53 regions): the C step, given the reference of the coming stages at every sample, gives the
+    Python controller's voltages to 1e-9 V over a whole run."""
     from heli_twin.baselines import MPCDesign
 
-    design = MPCDesign(preview=preview, horizon=horizon)
+    design = MPCDesign(**kw)
     ex = deploy.export("tracking", tmp_path, prefix="prev", mpc_design=design)  # designed on the lab rig
     assert "#define prev_N_PREVIEW" in ex.header.read_text()
     so = compile_c([ex.source], tmp_path / "prev.so")
