@@ -707,6 +707,9 @@ def _preview_form(preview, steps, N: int, track: bool) -> tuple[str, int]:
         if steps is not None:
             raise InvalidInputError("preview_steps is for preview='window'; the ramp is fitted over the "
                                     "horizon")
+        if N < 2:  # a line through one set point has no slope: its box would have no interior
+            raise InvalidInputError("the ramp preview fits a line through the set points of the horizon's "
+                                    "stages: it needs N >= 2 (at N = 1 use preview='window')")
         return "ramp", N
     steps = N if steps is None else steps
     if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= N:

@@ -94,6 +94,8 @@ def _grid_point(problem: str, horizon: int, blocking: str, preview: str, nc: str
     stages = constraint_horizon_of(nc)
     if stages is not None and stages >= horizon:
         return False  # the bounds at every stage: the "all" case
+    if preview == "ramp" and horizon < 2:
+        return False  # a line through one set point (MPCDesign refuses it)
     return preview == "none" or PROBLEMS[problem] == "tracking"
 
 

@@ -187,6 +187,8 @@ def test_bad_blocks_and_previews_are_refused():
         problems.tracking_spec(LAB, offset_free=True, lag=True, preview="window", preview_steps=3)
     with pytest.raises(InvalidInputError, match="offset-free tracking"):
         problems.tracking_spec(LAB, preview="window")
+    with pytest.raises(InvalidInputError, match="needs N >= 2"):  # a line through one set point
+        problems.tracking_spec(LAB, horizon=1, offset_free=True, lag=True, preview="ramp")
 
 
 def _plan_values(spec, theta, v):

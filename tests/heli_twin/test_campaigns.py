@@ -101,12 +101,13 @@ def test_the_design_grid_gains_blocking_and_preview_axes():
     camp = make("design", ts_s=[0.5], horizons=[1, 2, 4], problems=["regulation", "tracking"],
                 blockings=["none", "first", "1+3"], previews=["none", "ramp"])
     grid = [(c["problem"], c["horizon"], c["blocking"], c["preview"]) for c in camp.cases()]
-    # a preview only where the set point moves; "first" only where it blocks (N 4: 1+3, as the
-    # pattern, which is a case of its own name); a pattern only at the horizon it sums to
+    # a preview only where the set point moves (a ramp from N 2: a line needs two set points);
+    # "first" only where it blocks (N 4: 1+3, as the pattern, which is a case of its own name); a
+    # pattern only at the horizon it sums to
     assert grid == [("regulation", 1, "none", "none"), ("regulation", 2, "none", "none"),
                     ("regulation", 4, "none", "none"), ("regulation", 4, "first", "none"),
                     ("regulation", 4, "1+3", "none"),
-                    ("tracking", 1, "none", "none"), ("tracking", 1, "none", "ramp"),
+                    ("tracking", 1, "none", "none"),
                     ("tracking", 2, "none", "none"), ("tracking", 2, "none", "ramp"),
                     ("tracking", 4, "none", "none"), ("tracking", 4, "none", "ramp"),
                     ("tracking", 4, "first", "none"), ("tracking", 4, "first", "ramp"),
