@@ -74,41 +74,78 @@ def _law_label(r: dict) -> str:
     return text
 
 
+MARKERS = {"none": "o", "window": "s", "ramp": "^"}  #: a law's marker: its preview
+KINDS = {"": ("one move per stage", "C0"), "moves": ("moves held in blocks", "C1"),
+         "offsets": ("offsets from LQR held in blocks", "C2")}  #: a law's colour: its blocking
+
+
+def _kind(r: dict) -> str:
+    blocks = str(r.get("blocks") or "")
+    return "" if not blocks else ("offsets" if blocks.startswith("o") else "moves")
+
+
 def pareto_figure(rows: list[dict], path: Path) -> Path:
-    """Regions against IAE for each problem, coloured by Ts, the paper's Ts = 0.5 s, N = 1 / 2 ringed."""
+    """Regions against IAE for each problem, the paper's Ts = 0.5 s, N = 1 / 2 ringed. Colour: Ts
+    when the grid has several, else the blocking; marker: the preview; hollow: a constraint
+    horizon shorter than N. The front's laws are labelled."""
     plt = _plt()
+    from matplotlib.lines import Line2D
+
     problems = sorted({r["problem"] for r in rows})
-    fig, axes = plt.subplots(1, len(problems), figsize=(5.5 * len(problems), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(problems), figsize=(6.2 * len(problems), 4.8), squeeze=False)
     ts_all = sorted({r["ts_s"] for r in rows})
     cmap = plt.get_cmap("viridis")
-    colour = {t: cmap(k / max(1, len(ts_all) - 1)) for k, t in enumerate(ts_all)}
+    by_ts = len(ts_all) > 1
+
+    def colour(r):
+        return cmap(ts_all.index(r["ts_s"]) / max(1, len(ts_all) - 1)) if by_ts else KINDS[_kind(r)][1]
+
     for ax, prob in zip(axes[0], problems):
         mine = [r for r in rows if r["problem"] == prob and r.get("status") == "ok"]
         key = "lam_iae_deg_s" if prob == "tracking" else "eps_iae_deg_s"
-        for t in ts_all:
-            pts = [(r["regions"], r[key], _law_label(r)) for r in mine if r["ts_s"] == t]
-            if pts:
-                ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=colour[t], s=40,
-                           label=f"Ts {t:g} s")
-                for x, y, text in pts:
-                    ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
+        for r in mine:
+            short = r.get("constraint_horizon") not in (None, "", "all")
+            c = colour(r)
+            mark = MARKERS.get(str(r.get("preview") or "none"), "o")
+            ax.scatter([r["regions"]], [r[key]], s=46, marker=mark, facecolors="none" if short else c,
+                       edgecolors=c, linewidths=1.4)
         paper_n = 2 if prob == "tracking" else 1
         for r in mine:
             if (abs(r["ts_s"] - 0.5) < 1e-12 and r["horizon"] == paper_n and not r.get("blocks")
                     and r.get("preview", "none") in ("none", None, "")
                     and r.get("constraint_horizon", "all") in ("all", None, "")):
-                ax.scatter([r["regions"]], [r[key]], s=180, facecolors="none", edgecolors="red",
-                           linewidths=1.5, label=f"paper (Ts 0.5, N {paper_n})")
-        # the Pareto front: no other law has fewer regions and a smaller IAE
-        front = sorted((r["regions"], r[key]) for r in mine if not _beaten(r, mine, key))
+                ax.scatter([r["regions"]], [r[key]], s=200, facecolors="none", edgecolors="red",
+                           linewidths=1.5)
+        # the Pareto front: no other law has fewer regions and a smaller IAE; its laws labelled
+        front = sorted((r for r in mine if not _beaten(r, mine, key)),
+                       key=lambda r: (r["regions"], r[key]))
         if front:
-            ax.step([p[0] for p in front], [p[1] for p in front], where="post", color="grey", lw=0.8)
+            ax.step([r["regions"] for r in front], [r[key] for r in front], where="post", color="grey",
+                    lw=0.8)
+        for r in front:
+            ax.annotate(_law_label(r) + (f", Ts {r['ts_s']:g}" if by_ts else ""), (r["regions"], r[key]),
+                        textcoords="offset points", xytext=(5, 4), fontsize=7)
         limited = [r for r in rows if r["problem"] == prob and r.get("status") != "ok"]
-        title = f"{prob}" + (f" ({len(limited)} not built)" if limited else "")
+        title = f"{prob}: {len(mine)} laws" + (f" ({len(limited)} over the limits)" if limited else "")
         axis = "travel" if prob == "tracking" else "elevation"
-        ax.set(xscale="log", yscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
+        ax.set(xscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
+        handles = [Line2D([], [], color="red", marker="o", ls="", mfc="none", ms=10,
+                          label=f"paper (Ts 0.5, N {paper_n})")]
+        if by_ts:
+            handles += [Line2D([], [], color=cmap(k / max(1, len(ts_all) - 1)), marker="o", ls="",
+                               label=f"Ts {t:g} s") for k, t in enumerate(ts_all)]
+        else:
+            kinds = sorted({_kind(r) for r in mine})
+            handles += [Line2D([], [], color=KINDS[k][1], marker="o", ls="", label=KINDS[k][0])
+                        for k in kinds]
+        previews = sorted({str(r.get("preview") or "none") for r in mine})
+        if previews != ["none"]:
+            handles += [Line2D([], [], color="grey", marker=MARKERS.get(p, "o"), ls="", label=f"preview {p}")
+                        for p in previews]
+        if any(r.get("constraint_horizon") not in (None, "", "all") for r in mine):
+            handles.append(Line2D([], [], color="grey", marker="o", mfc="none", ls="",
+                                  label="bounds over the first N_c stages"))
+        ax.legend(handles=handles, fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
