@@ -99,6 +99,8 @@ def _versus(today, blocked) -> str:
         return "no figure"
     if blocked <= today:
         return "no worse than today"
+    if blocked - today <= 1e-3 * abs(today):  # round-off of two runs, printed as it is
+        return f"equal to today within 0.1 % (+{blocked - today:.1e})"
     return f"worse than today by {blocked - today:.2f} ({100 * (blocked / today - 1):.1f} %)"
 
 
