@@ -261,9 +261,13 @@ class ObserverTuning:
 #: the rates and 300x in the disturbances holds regulation at rest within 0.3 deg and the ADS
 #: within 2.1 deg.  An elevation walk 10x faster (0.03) follows the ADS swing to 0.9-1.7 deg on
 #: rigs within the realistic spreads (0.003: 1.9-2.3), but brings back the limit cycle: 26 of
-#: 100 regulation runs ended 2.2-3.8 deg off (measured, robustness campaign, seed 11).
+#: 100 regulation runs ended 2.2-3.8 deg off (measured, robustness campaign, seed 11); 0.01 too
+#: (22 of 25 regulation runs passed, 24 with 0.003).  Twice as fast (0.006) is the walk kept: on
+#: 50 realistic rigs of seed 11, EMPC passed 184 of 200 runs against 179 with 0.003 (ADS 46
+#: against 42), and on 50 of seed 12, drawn after the choice, 179 against 168 (ADS 43 against
+#: 37; every scenario as well or better); the lab ADS claim 1.89 deg against 1.99.
 TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
-          "encoders": ObserverTuning(0.01, [0.003, 0.003, 0.003], 1e-4)}
+          "encoders": ObserverTuning(0.01, [0.006, 0.003, 0.003], 1e-4)}
 
 
 def observer(params: HeliParams, *, block: int, lag: bool = False):
