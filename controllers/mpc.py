@@ -110,15 +110,7 @@ class MPCSpec:
     def block_map(self) -> np.ndarray:
         """T of V = T V_b (N nv x blocks nv): each block's move over its stages (the Delta-u form:
         at its first stage only); the identity without ``blocks``."""
-        nv, N = self.Bz.shape[1], self.N
-        blocks = check_blocks(self.blocks, N)
-        T = np.zeros((N * nv, len(blocks) * nv))
-        start = 0
-        for j, size in enumerate(blocks):
-            for k in range(start, start + (1 if self.delta_u else size)):
-                T[k * nv:(k + 1) * nv, j * nv:(j + 1) * nv] = np.eye(nv)
-            start += size
-        return T
+        return _hold_map(check_blocks(self.blocks, self.N), self.Bz.shape[1], every_stage=not self.delta_u)
 
     def lqr_gain(self) -> np.ndarray:
         """K (nv x nz) of v = -K z, the first move of the one-stage problem with the terminal cost
@@ -139,14 +131,8 @@ class MPCSpec:
         Kbar = np.zeros((N * nv, N * pred.nz))
         for k in range(1, N):
             Kbar[k * nv:(k + 1) * nv, k * pred.nz:(k + 1) * pred.nz] = K
-        T = np.zeros((N * nv, len(blocks) * nv))
-        start = 0
-        for j, size in enumerate(blocks):  # c held over every stage of its block
-            for k in range(start, start + size):
-                T[k * nv:(k + 1) * nv, j * nv:(j + 1) * nv] = np.eye(nv)
-            start += size
         L = np.linalg.inv(np.eye(N * nv) + Kbar @ pred.V0)
-        return L @ T, -L @ Kbar @ pred.S0
+        return L @ _hold_map(blocks, nv, every_stage=True), -L @ Kbar @ pred.S0
 
     def condense(self) -> MPQP:
         if self.N < 1:
@@ -337,6 +323,18 @@ def check_blocks(blocks, N: int | None) -> tuple[int, ...]:
         raise InvalidInputError(f"blocks {out} hold the moves over {sum(out)} stages, but the horizon is "
                                 f"N = {N}: they must sum to N")
     return out
+
+
+def _hold_map(blocks: tuple[int, ...], nv: int, every_stage: bool) -> np.ndarray:
+    """(sum(blocks) nv x len(blocks) nv): block j's decision at every stage of the block, or at its
+    first stage only (``every_stage`` False: the Delta-u form's held input)."""
+    T = np.zeros((sum(blocks) * nv, len(blocks) * nv))
+    start = 0
+    for j, size in enumerate(blocks):
+        for k in range(start, start + (size if every_stage else 1)):
+            T[k * nv:(k + 1) * nv, j * nv:(j + 1) * nv] = np.eye(nv)
+        start += size
+    return T
 
 
 def check_constraint_horizon(stages, N: int) -> int:

@@ -151,7 +151,7 @@ class MPCDesign:
         fixed = self.horizon if self.horizon is not None else (sum(self.blocks) if self.blocks else None)
         if nc is not None and fixed is not None and nc > fixed:
             raise InvalidInputError(f"MPCDesign.constraint_horizon {nc} is longer than the horizon "
-                                    f"N = {fixed}: the state bounds can hold at N stages at most")
+                                    f"N = {fixed}: the bounds can hold over N stages at most")
 
     def horizon_of(self, tracking: bool) -> int:
         """The prediction horizon N of the tracking or regulation law of this design."""
