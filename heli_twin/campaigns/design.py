@@ -87,7 +87,7 @@ def _grid_point(problem: str, horizon: int, blocking: str, preview: str, nc: str
     """Whether (blocking, preview, constraint horizon) makes a law of its own at this problem and
     horizon."""
     blocks = blocks_of(blocking, horizon)
-    if blocking not in ("none", "onone") and (blocks is None or sum(blocks) != horizon or max(blocks) == 1):
+    if blocking != "none" and (blocks is None or sum(blocks) != horizon or max(blocks) == 1):
         return False  # no blocking ("first" at N = 1 or 2), or a pattern of another horizon
     if offsets_of(blocking) and (blocks is None or blocks[0] != 1):
         return False  # offset blocking: the first block is the applied move's own
