@@ -59,10 +59,11 @@ DISTURBANCE_BOUND = np.array([2.0, 2.0, 0.5])
 TRACKED = (0, 2)  #: the outputs with set points: eps and lambda
 LAG_BOUND = U_BOUND  #: |V_f|, |V_b| box of the lag states in theta [V]
 #: the design's pitch bound inside the rig's stops [rad]: the bound holds at the samples, and
-#: between them, under a 0.5 s hold, pitch swings further; 9 deg (the lab's 32 deg stops: 23 deg)
-#: kept pitch 0.5 deg inside the stops in the tracking runs of rigs within the realistic spreads
-#: (2 deg: 13 of 16 touched the stops)
-PITCH_MARGIN = math.radians(9.0)
+#: between them, under a 0.5 s hold, pitch swings further; 11 deg (the lab's 32 deg stops: 21 deg).
+#: 9 deg kept pitch 0.5 deg inside the stops in the tracking runs of 16 rigs within the realistic
+#: spreads (2 deg: 13 of 16 touched the stops); on 40 rigs of seed 12, 11 deg passed 113 of 120
+#: regulation, tracking and interference runs against 110 with 9 (interference 38 against 35)
+PITCH_MARGIN = math.radians(11.0)
 #: the states kept within their bounds between the samples too: elevation and pitch
 INTERSAMPLE_STATES = (1,)
 #: ... over the hold of the move the law applies (the next samples re-plan the later holds)
@@ -98,7 +99,7 @@ def _discrete(params: HeliParams, ts: float, lag: bool):
 
 def state_bound(params: HeliParams) -> np.ndarray:
     """|x| bounds of the design [rad, rad/s]: the paper's, with pitch kept PITCH_MARGIN inside
-    the rig's pitch stops where it has them (the lab's at 32 deg: 30 deg)."""
+    the rig's pitch stops where it has them (the lab's at 32 deg: 21 deg)."""
     xb = X_BOUND.copy()
     if params.pitch_limit_rad is not None:
         xb[1] = min(xb[1], params.pitch_limit_rad - PITCH_MARGIN)
