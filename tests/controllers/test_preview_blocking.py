@@ -220,8 +220,8 @@ def test_a_constraint_horizon_bounds_its_first_stages_only(tracking):
     np.testing.assert_array_equal(same.W, pf.W)
     np.testing.assert_array_equal(pf.H, ps.H)
     rows_f = np.hstack([pf.G, pf.E, pf.W[:, None]])
-    for row in np.hstack([ps.G, ps.E, ps.W[:, None]]):
-        assert np.min(np.abs(rows_f - row).max(axis=1)) == 0.0
+    for row in np.hstack([ps.G, ps.E, ps.W[:, None]]):  # to round-off: BLAS may sum in another order
+        assert np.min(np.abs(rows_f - row).max(axis=1)) <= 1e-12 * (1.0 + np.abs(row).max())
     finite = np.isfinite(full.x_ub)
     assert pf.G.shape[0] - ps.G.shape[0] == 2 * int(finite.sum()) * 3 + 2 * 2
     T = full.block_map()
