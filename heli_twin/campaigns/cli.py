@@ -51,8 +51,8 @@ def add_parser(sub) -> None:
                    help="design: comma-separated reference previews of the tracking laws: none, window, ramp "
                         "(default none)")
     p.add_argument("--constraint-horizons", default=None, dest="constraint_horizons",
-                   help="design: comma-separated constraint horizons: all (the state bounds at every stage) "
-                        "or a number of stages (default all)")
+                   help="design: comma-separated constraint horizons: all (the bounds at every stage) or "
+                        "a number of stages (default all)")
     p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
 
 

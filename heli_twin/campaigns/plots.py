@@ -69,7 +69,7 @@ def _law_label(r: dict) -> str:
         text += f" [{r['blocks']}]"
     if r.get("preview") not in (None, "", "none"):
         text += f" {r['preview']}"
-    if r.get("constraint_horizon") not in (None, "", "all"):
+    if _short(r):
         text += f" Nc{r['constraint_horizon']}"
     return text
 
@@ -80,8 +80,39 @@ KINDS = {"": ("one move per stage", "C0"), "moves": ("moves held in blocks", "C1
 
 
 def _kind(r: dict) -> str:
+    """The KINDS key of a law's blocking ("o1+2+3": offsets, see design.offsets_of)."""
+    from heli_twin.campaigns.design import offsets_of
+
     blocks = str(r.get("blocks") or "")
-    return "" if not blocks else ("offsets" if blocks.startswith("o") else "moves")
+    return "" if not blocks else ("offsets" if offsets_of(blocks) else "moves")
+
+
+def _short(r: dict) -> bool:
+    """Whether a law bounds fewer stages than its horizon (a constraint horizon)."""
+    return r.get("constraint_horizon") not in (None, "", "all")
+
+
+def _legend(mine: list[dict], paper_n: int, ts_all: list, cmap) -> list:
+    """The legend's handles: the paper's law, the colours (Ts, or the blockings), the previews'
+    markers and the hollow constraint-horizon marker, each only where the laws have it."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="red", marker="o", ls="", mfc="none", ms=10,
+                      label=f"paper (Ts 0.5, N {paper_n})")]
+    if len(ts_all) > 1:
+        handles += [Line2D([], [], color=cmap(k / max(1, len(ts_all) - 1)), marker="o", ls="",
+                           label=f"Ts {t:g} s") for k, t in enumerate(ts_all)]
+    else:
+        handles += [Line2D([], [], color=KINDS[k][1], marker="o", ls="", label=KINDS[k][0])
+                    for k in sorted({_kind(r) for r in mine})]
+    previews = sorted({str(r.get("preview") or "none") for r in mine})
+    if previews != ["none"]:
+        handles += [Line2D([], [], color="grey", marker=MARKERS.get(p, "o"), ls="", label=f"preview {p}")
+                    for p in previews]
+    if any(_short(r) for r in mine):
+        handles.append(Line2D([], [], color="grey", marker="o", mfc="none", ls="",
+                              label="bounds over the first N_c stages"))
+    return handles
 
 
 def pareto_figure(rows: list[dict], path: Path) -> Path:
@@ -89,8 +120,6 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
     when the grid has several, else the blocking; marker: the preview; hollow: a constraint
     horizon shorter than N. The front's laws are labelled."""
     plt = _plt()
-    from matplotlib.lines import Line2D
-
     problems = sorted({r["problem"] for r in rows})
     fig, axes = plt.subplots(1, len(problems), figsize=(6.2 * len(problems), 4.8), squeeze=False)
     ts_all = sorted({r["ts_s"] for r in rows})
@@ -104,16 +133,14 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         mine = [r for r in rows if r["problem"] == prob and r.get("status") == "ok"]
         key = "lam_iae_deg_s" if prob == "tracking" else "eps_iae_deg_s"
         for r in mine:
-            short = r.get("constraint_horizon") not in (None, "", "all")
             c = colour(r)
             mark = MARKERS.get(str(r.get("preview") or "none"), "o")
-            ax.scatter([r["regions"]], [r[key]], s=46, marker=mark, facecolors="none" if short else c,
+            ax.scatter([r["regions"]], [r[key]], s=46, marker=mark, facecolors="none" if _short(r) else c,
                        edgecolors=c, linewidths=1.4)
         paper_n = 2 if prob == "tracking" else 1
         for r in mine:
             if (abs(r["ts_s"] - 0.5) < 1e-12 and r["horizon"] == paper_n and not r.get("blocks")
-                    and r.get("preview", "none") in ("none", None, "")
-                    and r.get("constraint_horizon", "all") in ("all", None, "")):
+                    and r.get("preview", "none") in ("none", None, "") and not _short(r)):
                 ax.scatter([r["regions"]], [r[key]], s=200, facecolors="none", edgecolors="red",
                            linewidths=1.5)
         # the Pareto front: no other law has fewer regions and a smaller IAE; its laws labelled
@@ -129,23 +156,7 @@ def pareto_figure(rows: list[dict], path: Path) -> Path:
         title = f"{prob}: {len(mine)} laws" + (f" ({len(limited)} over the limits)" if limited else "")
         axis = "travel" if prob == "tracking" else "elevation"
         ax.set(xscale="log", xlabel="regions", ylabel=f"IAE {axis} [deg s]", title=title)
-        handles = [Line2D([], [], color="red", marker="o", ls="", mfc="none", ms=10,
-                          label=f"paper (Ts 0.5, N {paper_n})")]
-        if by_ts:
-            handles += [Line2D([], [], color=cmap(k / max(1, len(ts_all) - 1)), marker="o", ls="",
-                               label=f"Ts {t:g} s") for k, t in enumerate(ts_all)]
-        else:
-            kinds = sorted({_kind(r) for r in mine})
-            handles += [Line2D([], [], color=KINDS[k][1], marker="o", ls="", label=KINDS[k][0])
-                        for k in kinds]
-        previews = sorted({str(r.get("preview") or "none") for r in mine})
-        if previews != ["none"]:
-            handles += [Line2D([], [], color="grey", marker=MARKERS.get(p, "o"), ls="", label=f"preview {p}")
-                        for p in previews]
-        if any(r.get("constraint_horizon") not in (None, "", "all") for r in mine):
-            handles.append(Line2D([], [], color="grey", marker="o", mfc="none", ls="",
-                                  label="bounds over the first N_c stages"))
-        ax.legend(handles=handles, fontsize=7)
+        ax.legend(handles=_legend(mine, paper_n, ts_all, cmap), fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
