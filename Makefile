@@ -40,10 +40,13 @@ $(BROWSERSTAMP):
 run: setup
 	@$(PY) -m heli_twin.run all
 
+# the suite on TEST_WORKERS processes (pytest-xdist), a test file to a process: its module fixtures
+# are built once; TEST_WORKERS=0 runs it in this process
+TEST_WORKERS ?= 2
 test: setup
 	@$(PY) -m ruff check .
 	@$(PY) -m mypy
-	@$(PY) -m pytest -q
+	@$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the mpQP and numerics tests again on other arithmetic paths of this machine: an AVX2 machine
 # without AVX-512 (numpy's X86_V4 kernels off, OpenBLAS's Haswell kernels, numba for haswell),
