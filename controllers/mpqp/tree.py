@@ -13,11 +13,14 @@ the sequential search (and -1 outside them). A leaf tests only the rows of a reg
 cell (the box and the half-spaces on the way down) does not imply (:mod:`controllers.mpqp.cells`):
 the same answers from fewer rows, which lets leaves hold more regions (48) and the walk be
 shorter. A leaf of more regions that share one first move (the builder does not split those) is
-not searched: the walk returns its first region, whose move every region there gives, so the
-worst case of an evaluation is bounded by the leaves of 48 (:mod:`controllers.codegen.worst_case`).
-Seeded uniform samples order each leaf's regions (most of its cell's samples first),
-and the regions holding at least a tenth of them are tested before the walk, from a last leaf
-that no node reaches; the tree is built over the others.
+not searched: the walk returns its first region, whose move every region there gives. A leaf
+where no candidate hyperplane splits its regions better than SPLIT_SHARE holds more than 48 of
+them (the worst case of an evaluation is its leaves': :mod:`controllers.codegen.worst_case`).
+Seeded uniform samples order each leaf's regions (most of its cell's samples first) and each
+region's rows there (the rows that reject most of the leaf's other samples first, so a query
+leaves a region that does not hold it after a row or two: :func:`first_rows`), and the regions
+holding at least a tenth of them are tested before the walk, from a last leaf that no node
+reaches; the tree is built over the others.
 """
 
 from __future__ import annotations
@@ -368,7 +371,7 @@ class SearchTree:
                  "build_time_s": time.perf_counter() - t0}
         full = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
         item_start, item_rows, row_stats = cells.leaf_rows(full, TOL)
-        item_rows = first_rows(full, item_start, item_rows, builder.samples, builder.sample_region)
+        item_rows = first_rows(full, item_start, item_rows, builder.box_samples, builder.box_regions)
         tree = full._with_rows(item_start, item_rows, row_stats)
         tree.stats["first_regions"] = int(leaf_range[-1, 1] - leaf_range[-1, 0])
         tree.stats["build_time_s"] = time.perf_counter() - t0
@@ -394,7 +397,11 @@ class _Builder:
         self.poly_a = np.ascontiguousarray(stacked)
         self.poly_b = np.concatenate([b for _, b in polys]) if polys else np.zeros(0)
         self.poly_off = np.concatenate([[0], np.cumsum([b.size for _, b in polys])]).astype(np.int64)
-        self.samples, self.sample_region = _partition_samples(sol, rng)
+        #: uniform samples of the box and their regions (-1: in none), for the leaf rows' order;
+        #: those in a region order the regions and the leaves
+        self.box_samples, self.box_regions = _partition_samples(sol, rng)
+        inside = self.box_regions >= 0
+        self.samples, self.sample_region = self.box_samples[inside], self.box_regions[inside]
         self.hits = np.bincount(self.sample_region, minlength=len(sol)).astype(float)
         # the global order that breaks a leaf's ties (see _leaf): most samples first, then the
         # largest ball, then the index
@@ -506,35 +513,67 @@ class _Builder:
 
 def first_rows(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,
                sample_region: np.ndarray) -> np.ndarray:
-    """``item_rows`` (leaf rows of ``tree``'s items) with the rows of each region tested before
-    the walk (the last leaf) ordered by how many samples outside that region they reject, most
-    first, so a query in none of them leaves each after a row or two. A region holds theta only
-    when every row passes: the order changes no answer."""
+    """``item_rows`` (leaf rows of ``tree``'s items) with each leaf item's rows ordered by how
+    many of the samples that reach its leaf, outside its region, they reject, most first (ties in
+    the region's order), so a query in another region of the leaf leaves it after a row or two.
+    ``samples``: uniform in the box, ``sample_region`` their regions (-1: in none; a query there
+    tests every region of its leaf, so those samples count too).
+    The samples that reach the last leaf (tested before the walk) are all of them; those that
+    reach any other leaf are the ones outside the last leaf's regions, walked down the nodes. A
+    region holds theta only when every row passes: the order changes no answer."""
     out = np.array(item_rows, dtype=np.int64, copy=True)
     p = tree.region_ab.shape[1] - 1
-    lo, hi = tree.leaf_range[-1]
-    for k in range(lo, hi):
-        a, b = item_start[k], item_start[k + 1]
-        others = samples[sample_region != tree.leaf_items[k]]
-        if b - a < 2 or others.shape[0] == 0:
+    lr = np.asarray(tree.leaf_range, dtype=np.int64)
+    items = np.asarray(tree.leaf_items, dtype=np.int64)
+    n_leaves = lr.shape[0]
+    first = items[lr[-1, 0]:lr[-1, 1]]
+    walked = np.nonzero(~np.isin(sample_region, first))[0]
+    leaf_of = _sample_leaves(np.ascontiguousarray(samples[walked]), np.ascontiguousarray(tree.node_ab),
+                             np.ascontiguousarray(tree.child, dtype=np.int64))
+    order = np.argsort(leaf_of, kind="stable")
+    bounds = np.searchsorted(leaf_of[order], np.arange(n_leaves + 1))
+    for lf in range(n_leaves):
+        sidx = np.arange(len(samples)) if lf == n_leaves - 1 else walked[order[bounds[lf]:bounds[lf + 1]]]
+        if sidx.size == 0:
             continue
-        ab = tree.region_ab[out[a:b]]
-        rejects = (others @ ab[:, :p].T - ab[:, p] > TOL).sum(axis=0)
-        out[a:b] = out[a:b][np.argsort(-rejects, kind="stable")]
+        pts, regs = samples[sidx], sample_region[sidx]
+        for k in range(lr[lf, 0], lr[lf, 1]):
+            a, b = item_start[k], item_start[k + 1]
+            others = pts[regs != items[k]]
+            if b - a < 2 or others.shape[0] == 0:
+                continue
+            ab = tree.region_ab[out[a:b]]
+            rejects = (others @ ab[:, :p].T - ab[:, p] > TOL).sum(axis=0)
+            out[a:b] = out[a:b][np.argsort(-rejects, kind="stable")]
+    return out
+
+
+@njit(cache=True)
+def _sample_leaves(pts, node_ab, child):  # pragma: no cover - compiled
+    """The leaf each point's walk down the nodes reaches (the walk's own test, node by node)."""
+    n, p = pts.shape
+    out = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        node = 0
+        while node >= 0:
+            s = -node_ab[node, p]
+            for i in range(p):
+                s += node_ab[node, i] * pts[k, i]
+            node = child[node, 0] if s <= 0.0 else child[node, 1]
+        out[k] = -node - 1
     return out
 
 
 def _partition_samples(sol, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """(points, their regions): up to SAMPLES points drawn uniformly from the box, those that
-    lie in a region (the first one, as the sequential search finds it)."""
+    """(points, their regions): SAMPLES points drawn uniformly from the box and the region of
+    each (the first one, as the sequential search finds it; -1 outside every region)."""
     prob = sol.problem
     if len(sol) == 0 or not np.all(np.isfinite(prob.theta_lb) & np.isfinite(prob.theta_ub)):
         return np.zeros((0, prob.p)), np.zeros(0, dtype=np.int64)
     pts = rng.uniform(prob.theta_lb, prob.theta_ub, size=(SAMPLES, prob.p))
     ab = np.ascontiguousarray(np.hstack([sol.A, sol.b[:, None]]))
     hits = _sequential_hits(pts, ab, sol.offsets.astype(np.int64), TOL)
-    keep = hits >= 0
-    return np.ascontiguousarray(pts[keep]), hits[keep]
+    return np.ascontiguousarray(pts), hits
 
 
 @njit(cache=True)

@@ -50,7 +50,7 @@ def test_leaves_drop_a_large_share_of_rows(track_empc):
     st = tree.stats
     assert st["leaf_rows"] <= 0.7 * st["leaf_rows_full"]
     assert track_empc.tree.with_leaf_rows() is tree and tree.with_leaf_rows() is tree  # computed once
-    # every item keeps its rows in the region's order and only rows of its own region
+    # every item keeps only rows of its own region (ordered to reject early: see below)
     owner = np.repeat(tree.leaf_items, np.diff(tree.item_start))
     assert np.all((tree.item_rows >= tree.offsets[owner]) & (tree.item_rows < tree.offsets[owner + 1]))
 
@@ -116,3 +116,44 @@ def test_regions_holding_most_of_the_box_are_tested_before_the_walk(track_empc, 
     bad.save(tmp_path / "t.npz", sol)
     with pytest.raises(ArtifactError, match="consistent"):
         SearchTree.load(tmp_path / "t.npz", sol, track_empc.m)
+
+
+def _rows_tested(tree, pts) -> np.ndarray:
+    """Region rows each query tests in the leaves (the last leaf's, then the walk's leaf), in the
+    walk's order: the count the generated code's COUNT_ROW hook makes, less the nodes."""
+    p = tree.node_ab.shape[1] - 1
+    ab = tree.region_ab
+    last = tree.leaf_range.shape[0] - 1
+    out = np.zeros(len(pts), dtype=np.int64)
+    for q, th in enumerate(pts):
+        slack = ab[:, :p] @ th - ab[:, p]
+        for lf in (last, _leaf_of(tree, th)):
+            hit = False
+            for k in range(*tree.leaf_range[lf]):
+                rows = slack[tree.item_rows[tree.item_start[k]:tree.item_start[k + 1]]]
+                bad = np.nonzero(rows > TOL)[0]
+                out[q] += bad[0] + 1 if bad.size else rows.size
+                if not bad.size:
+                    hit = True
+                    break
+            if hit or tree.leaf_single[lf] >= 0:
+                break
+    return out
+
+
+def test_leaf_rows_are_ordered_to_reject_early(track_empc):
+    """Each leaf item's rows come ordered by how many of its leaf's build samples they reject: on
+    uniform points the build never saw, the same regions from fewer row tests than in the
+    regions' own order. This law (hard bounds, 14 % of its box outside every region): 31.9 rows a
+    query against 37.3, and 35.0 when only the regions tested before the walk were ordered (the
+    order before); the lab's default tracking law, 50 000 points: 25.9 against 29.0, p99 88
+    against 112."""
+    tree, sol = track_empc.tree.with_leaf_rows(), track_empc.solution
+    start = tree.item_start
+    plain = np.concatenate([np.sort(tree.item_rows[a:b]) for a, b in zip(start[:-1], start[1:])])
+    region_order = tree._with_rows(start, plain, {"rows_kept": plain.size, "rows_full": 0, "lps": 0})
+    rng = np.random.default_rng(21)
+    pts = rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(3000, sol.problem.p))
+    assert [tree.locate(th) for th in pts] == [region_order.locate(th) for th in pts]
+    ordered, plain_count = _rows_tested(tree, pts), _rows_tested(region_order, pts)
+    assert ordered.mean() <= 0.9 * plain_count.mean(), (ordered.mean(), plain_count.mean())
