@@ -38,7 +38,7 @@ from controllers.tolerances import ROW_TOL
 
 log = logging.getLogger(__name__)
 
-SCHEMA = "heli-twin.search-tree/4"
+SCHEMA = "heli-twin.search-tree/5"  #: 5: every leaf item's rows ordered to reject early
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
 LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
