@@ -22,16 +22,18 @@ from heli_twin.baselines import PREVIEWS, MPCDesign
 BASES = {"default": MPCDesign, "paper": MPCDesign.paper}
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The design flags of the MPC laws (``empc`` and ``mpc``; PID and LQR ignore them)."""
+def add_arguments(p: argparse.ArgumentParser, ts: bool = True) -> None:
+    """The design flags of the MPC laws (``empc`` and ``mpc``; PID and LQR ignore them); ``ts``
+    False leaves ``--ts`` to the caller (the campaigns' grid axis)."""
     g = p.add_argument_group("MPC design (empc, mpc)")
     g.add_argument("--design", choices=sorted(BASES), default="default",
                    help="default: the offset-free laws; paper: the paper's laws as printed")
     g.add_argument("--horizon", type=int, default=None, metavar="N",
                    help="prediction horizon in stages (default: 1 regulation, 2 tracking; the sum of "
                         "--blocks)")
-    g.add_argument("--ts", type=float, default=None, metavar="S",
-                   help="the law's sampling time [s] (default 0.5)")
+    if ts:
+        g.add_argument("--ts", type=float, default=None, metavar="S",
+                       help="the law's sampling time [s] (default 0.5)")
     g.add_argument("--blocks", default=None, metavar="1,2,3",
                    help="move blocking: stages each move is held over, summing to the horizon")
     g.add_argument("--constraint-horizon", type=int, default=None, metavar="NC", dest="constraint_horizon",

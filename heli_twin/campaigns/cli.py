@@ -5,9 +5,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+DESIGN_FLAGS = ("design", "horizon", "blocks", "constraint_horizon", "block_offsets", "preview", "soft")
+
 
 def add_parser(sub) -> None:
     """Add the ``campaign`` subcommand to the CLI's subparsers ``sub``."""
+    from heli_twin import design_cli
     from heli_twin.campaigns import CAMPAIGNS
     from heli_twin.params import PROFILES
 
@@ -54,6 +57,8 @@ def add_parser(sub) -> None:
                    help="design: comma-separated constraint horizons: all (the bounds at every stage) or "
                         "a number of stages (default all)")
     p.add_argument("--progress", action="store_true", default=None, help="a progress bar even off a terminal")
+    # robustness: the design of its MPC laws (--ts: one sampling time; the grid's axis above)
+    design_cli.add_arguments(p, ts=False)
 
 
 def options(args) -> dict:
@@ -73,6 +78,9 @@ def options(args) -> dict:
         opts["rig"] = rig_of(args.profile or ("lab" if args.campaign == "robustness" else "paper"),
                              args.params).to_dict()
     if args.campaign == "robustness":
+        design = _mpc_design(args)
+        if design is not None:
+            opts["mpc_design"] = design
         if args.scenarios:
             opts["scenarios"] = [s.strip() for s in args.scenarios.split(",") if s.strip()]
         if args.controllers:
@@ -88,13 +96,20 @@ def options(args) -> dict:
         if args.campaign != "design":
             raise InvalidInputError("--limit is an option of the design campaign")
         opts["limit_s"] = args.limit
+    if args.campaign == "design" and any(_given(args, f) for f in DESIGN_FLAGS):
+        raise InvalidInputError("--design, --horizon, --blocks, --block-offsets, --constraint-horizon, "
+                                "--preview and --soft/--hard are options of the robustness campaign (the "
+                                "design campaign's grid: --horizons, --blockings, --previews, "
+                                "--constraint-horizons)")
     grid = {"horizons": (args.horizons, int), "ts_s": (args.ts, float), "blockings": (args.blockings, str),
             "previews": (args.previews, str), "constraint_horizons": (args.constraint_horizons, str)}
     for key, (text, kind) in grid.items():
         if text is None:
             continue
+        if key == "ts_s" and args.campaign == "robustness":
+            continue  # the MPC laws' sampling time (_mpc_design)
         if args.campaign != "design":
-            raise InvalidInputError("--horizons, --ts, --blockings, --previews and --constraint-horizons are "
+            raise InvalidInputError("--horizons, --blockings, --previews and --constraint-horizons are "
                                     "options of the design campaign")
         try:
             opts[key] = [kind(w.strip()) for w in text.split(",") if w.strip()]
@@ -102,6 +117,32 @@ def options(args) -> dict:
             flag = key.replace("_s", "").replace("_", "-")
             raise InvalidInputError(f"--{flag} must be a comma-separated list, got {text!r}") from None
     return opts
+
+
+def _given(args, name: str) -> bool:
+    value = getattr(args, name, None)
+    return value is not None and not (name == "design" and value == "default")
+
+
+def _mpc_design(args) -> dict | None:
+    """The robustness campaign's MPC design from the design flags (None: the project's default)."""
+    import argparse
+    import dataclasses
+
+    from controllers.errors import InvalidInputError
+    from heli_twin import design_cli
+
+    if not any(_given(args, f) for f in DESIGN_FLAGS) and args.ts is None:
+        return None
+    ts = None
+    if args.ts is not None:
+        try:
+            ts = float(args.ts)
+        except ValueError:
+            raise InvalidInputError(f"--ts of the robustness campaign is one sampling time [s], got "
+                                    f"{args.ts!r}") from None
+    flags = argparse.Namespace(**{**vars(args), "ts": ts})
+    return dataclasses.asdict(design_cli.design_of(flags))
 
 
 def main(args) -> int:

@@ -50,6 +50,7 @@ SAMPLED = ["m_f_kg", "m_b_kg", "m_w_kg", "l_a_m", "l_w_m", "l_h_m", "k_f_n_per_v
            "encoder_elevation_counts", "encoder_pitch_counts", "encoder_travel_counts", "sensor_noise_deg",
            "noise_seed", "x0_eps_offset_deg", "x0_lambda_offset_deg", "push_scale"]
 CONTROLLERS = ("empc", "pid", "lqr", "mpc")
+MPC_CONTROLLERS = ("empc", "mpc")  #: the controllers an MPC design (``mpc_design``) applies to
 #: what the controllers of a case are designed on: the nominal rig, the rig identified from the
 #: case's own excitation log (heli_twin.identify), or the case's true rig (what perfect
 #: identification could reach)
@@ -140,11 +141,11 @@ class RobustnessCampaign:
     """``cases`` sampled plants x ``scenarios`` x ``controllers`` on the twin, designs nominal."""
 
     name = "robustness"
-    columns = KEY_COLUMNS + ["design"] + SAMPLED + IDENTIFIED + RUN_COLUMNS
+    columns = KEY_COLUMNS + ["design", "mpc_design"] + SAMPLED + IDENTIFIED + RUN_COLUMNS
 
     def __init__(self, cases: int = 100, seed: int = 0, profile: str = "lab", scenarios=None,
                  controllers=None, duration_s: float | None = None, spreads: str = DEFAULT_SPREADS,
-                 rig: dict | None = None, designs=("nominal",)) -> None:
+                 rig: dict | None = None, designs=("nominal",), mpc_design: dict | None = None) -> None:
         from heli_twin import baselines
         from heli_twin import scenarios as registry
         from heli_twin.params import PROFILES
@@ -169,7 +170,24 @@ class RobustnessCampaign:
             raise InvalidInputError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
         self.options = {"cases": cases, "seed": seed, "profile": profile, "scenarios": scenarios,
                         "controllers": controllers, "duration_s": duration_s, "spreads": spreads,
-                        "rig": checked_rig(rig), "designs": designs}
+                        "rig": checked_rig(rig), "designs": designs,
+                        "mpc_design": _checked_mpc_design(mpc_design, scenarios,
+                                                          self.nominal_of(profile, rig))}
+
+    @staticmethod
+    def nominal_of(profile: str, rig: dict | None):
+        return nominal_rig({"profile": profile, "rig": checked_rig(rig)})
+
+    def mpc_design(self, scenario):
+        """The design of the MPC laws (``empc``, ``mpc``) on ``scenario``: the project's default, or
+        the campaign's ``mpc_design`` (its preview on the tracking scenarios only)."""
+        from heli_twin import baselines
+        from heli_twin.design_cli import for_scenario
+
+        fields = self.options["mpc_design"]
+        if fields is None:
+            return baselines.DEFAULT_DESIGN
+        return for_scenario(_design_from(fields), scenario.tracking)
 
     @property
     def nominal(self):
@@ -186,7 +204,8 @@ class RobustnessCampaign:
 
         if "empc" in self.options["controllers"]:
             for s in self.options["scenarios"]:
-                baselines.make("empc", scenarios.get(s), params=self.nominal)
+                sc = scenarios.get(s)
+                baselines.make("empc", sc, params=self.nominal, design=self.mpc_design(sc))
 
     def run_case(self, case: dict) -> list[dict]:
         """Every scenario x controller on the case's twin; a run that raises is a row with its error."""
@@ -215,7 +234,9 @@ class RobustnessCampaign:
                 continue
             try:
                 sc = scenarios.get(row["scenario"])
-                ctrl = baselines.make(row["controller"], sc, params=design)
+                mpc = row["controller"] in MPC_CONTROLLERS
+                ctrl = baselines.make(row["controller"], sc, params=design,
+                                      design=self.mpc_design(sc) if mpc else None)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # outside-partition warnings: counted in the row
                     run_sc = scenario_for(sc, case, rig.elevation_min_rad)
@@ -234,7 +255,17 @@ class RobustnessCampaign:
         runs = [(d, s, c) for d in o["designs"] for s in o["scenarios"] for c in o["controllers"]]
         sampled = {k: case[k] for k in SAMPLED}
         return [{"case": case["case"], "row": i, "rows_in_case": len(runs), "seed": case["seed"],
-                 "scenario": s, "controller": c, "design": d, **sampled} for i, (d, s, c) in enumerate(runs)]
+                 "scenario": s, "controller": c, "design": d,
+                 "mpc_design": self._design_label(s) if c in MPC_CONTROLLERS else "", **sampled}
+                for i, (d, s, c) in enumerate(runs)]
+
+    def _design_label(self, scenario_name: str) -> str:
+        """The row's MPC design in a few words ("default", or e.g. "N6 o1+2+3 Nc2 ramp")."""
+        from heli_twin import scenarios
+
+        if self.options["mpc_design"] is None:
+            return "default"
+        return design_label(self.mpc_design(scenarios.get(scenario_name)))
 
     def error_rows(self, case: dict, exc: BaseException) -> list[dict]:
         return [{**row, "status": "error", "error": error_text(exc), "passed": False}
@@ -264,6 +295,7 @@ class RobustnessCampaign:
             identified["wall_s_median"] = float(np.median(walls)) if walls else None
         return {"pass_rate": pass_rates(rows), "pass_rate_by_scenario": by_scenario, "medians": medians,
                 "designs": self.options["designs"], "identification": identified,
+                "mpc_design": {n: self._design_label(n) for n in self.options["scenarios"]},
                 "calibrated_of_oracle": _kept(rows),
                 "invalid_plant_cases": len(invalid),
                 "spreads": self.options["spreads"],
@@ -278,6 +310,9 @@ class RobustnessCampaign:
         head = (f"{'controller':16s} {'passed':>10s} " + " ".join(f"{s:>14s}" for s in scen)
                 + f" | {'settled':>7s} {'bounds':>7s} {'<=24 V':>7s}")
         lines = [head, "-" * len(head)]
+        labels = summary.get("mpc_design") or {}
+        if any(v != "default" for v in labels.values()):
+            lines.insert(0, "MPC laws (empc, mpc): " + "; ".join(f"{s} {v}" for s, v in labels.items()))
         for c, d in summary["pass_rate"].items():
             cells = []
             for s in scen:
@@ -341,3 +376,64 @@ def _side_by_side(summary: dict) -> str:
                  if kept and kept["share"] is not None else "")
         lines.append(f"{n:10s} " + " ".join(f"{c:>16s}" for c in cells) + f"   {share}")
     return "\n".join(lines)
+
+
+def _design_from(fields: dict):
+    """The MPCDesign of a campaign's ``mpc_design`` option (plain values, as JSON keeps them)."""
+    from heli_twin.baselines import MPCDesign
+
+    fields = dict(fields)
+    if fields.get("blocks") is not None:
+        fields["blocks"] = tuple(int(b) for b in fields["blocks"])
+    return MPCDesign(**fields)
+
+
+def _checked_mpc_design(fields: dict | None, scenario_names, nominal) -> dict | None:
+    """``fields`` as plain values (a worker rebuilds the design from them), checked: every field an
+    MPCDesign field, and the law of each scenario specified (not solved) on the nominal rig."""
+    from heli_twin import baselines, scenarios
+
+    if fields is None:
+        return None
+    known = {f.name for f in dataclasses.fields(baselines.MPCDesign)}
+    if not isinstance(fields, dict) or set(fields) - known:
+        extra = sorted(set(fields) - known) if isinstance(fields, dict) else fields
+        raise InvalidInputError(f"mpc_design takes MPCDesign fields ({', '.join(sorted(known))}), "
+                                f"not {extra}")
+    try:
+        design = _design_from(fields)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"mpc_design: {exc}") from None
+    from heli_twin.design_cli import for_scenario
+
+    for name in scenario_names:
+        sc = scenarios.get(name)
+        law = for_scenario(design, sc.tracking)
+        baselines.mpc_spec(sc, baselines.design_params(sc, nominal), law)
+    out = dataclasses.asdict(design)
+    if out["blocks"] is not None:
+        out["blocks"] = list(out["blocks"])
+    return out
+
+
+def design_label(design) -> str:
+    """An MPC design in a few words: horizon, blocking (o: offsets), constraint horizon, preview,
+    sampling time where not the default's ("default" for the project's own)."""
+    from heli_twin.baselines import DEFAULT_DESIGN
+
+    if design == DEFAULT_DESIGN:
+        return "default"
+    words = [f"N{design.horizon}"] if design.horizon is not None else []
+    if design.blocks is not None:
+        words.append(("o" if design.block_offsets else "") + "+".join(str(b) for b in design.blocks))
+    if design.constraint_horizon is not None:
+        words.append(f"Nc{design.constraint_horizon}")
+    if design.preview is not None:
+        words.append(design.preview)
+    if design.ts_s != DEFAULT_DESIGN.ts_s:
+        words.append(f"Ts {design.ts_s:g} s")
+    if design.offset_free != DEFAULT_DESIGN.offset_free:
+        words.append("paper")
+    if design.soft_states is not None:
+        words.append("soft" if design.soft_states else "hard")
+    return " ".join(words) or "custom"

@@ -142,6 +142,9 @@ def test_the_design_grid_gains_a_constraint_horizon_axis():
     (["--out", "{blocker}/x"], "cannot write the campaign's results"),
     (["--limit", "5"], "--limit is an option of the design campaign"),
     (["--spreads", "narrow"], "unknown spreads 'narrow'; choose one of wide, realistic"),
+    (["--ts", "0.5,1"], "--ts of the robustness campaign is one sampling time"),
+    (["--horizon", "6", "--blocks", "1,2"], "they must sum to N"),
+    (["--horizons", "1,2"], "options of the design campaign"),
 ])
 def test_bad_options_fail_before_any_work_with_one_line(tmp_path, argv, message):
     blocker = tmp_path / "file"
@@ -226,3 +229,24 @@ def test_calibrate_identifies_the_case_rig_and_reports_its_errors():
     assert params.m_w == rig.m_w  # the weighed counterweight, as measured
     assert row["id_t_g_Nm"] == params.t_g and row["id_motor_tau_s"] == params.motor_tau_s
     assert row["id_t_g_err_pct"] == pytest.approx(100 * (row["id_t_g_Nm"] / rig.t_g - 1), abs=1e-9)
+
+
+def test_robustness_runs_the_mpc_design_it_is_given():
+    """``mpc_design`` (the CLI's --horizon, --ts, --blocks, ...) is the design of the campaign's MPC
+    laws on every case, rebuilt from plain options on each worker and named in each row."""
+    from heli_twin import baselines, scenarios
+
+    camp = make("robustness", cases=1, duration_s=2.0, scenarios=["regulation"], controllers=["empc", "pid"],
+                mpc_design={"ts_s": 1.0})
+    sc = scenarios.get("regulation")
+    assert camp.mpc_design(sc) == baselines.MPCDesign(ts_s=1.0)
+    assert make("robustness", **camp.options).mpc_design(sc) == camp.mpc_design(sc)  # as a worker has it
+    rows = {r["controller"]: r for r in camp.run_case(camp.cases()[0])}
+    assert rows["empc"]["status"] == "ok" and rows["empc"]["mpc_design"] == "Ts 1 s"
+    assert rows["pid"]["mpc_design"] == ""
+    default = make("robustness", cases=1, scenarios=["regulation"], controllers=["empc"])
+    assert default.mpc_design(sc) == baselines.DEFAULT_DESIGN and default.options["mpc_design"] is None
+    with pytest.raises(InvalidInputError, match="MPCDesign fields"):
+        make("robustness", mpc_design={"horizont": 2})
+    with pytest.raises(InvalidInputError, match="preview"):  # checked on the nominal rig's spec
+        make("robustness", scenarios=["tracking"], mpc_design={"preview": "ramp", "horizon": 1})
