@@ -176,7 +176,7 @@ class DesignCampaign:
                                      constraint_horizon=constraint_horizon_of(nc))
         row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
                "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],
-               "horizon": case["horizon"], "blocks": _blocks_text(blocks, offsets), "preview": preview,
+               "horizon": case["horizon"], "blocks": blocks_text(blocks, offsets), "preview": preview,
                "constraint_horizon": constraint_horizon_of(nc), "limit_reason": ""}
         try:
             dparams = baselines.design_params(sc, params)
@@ -214,7 +214,7 @@ class DesignCampaign:
         return [{"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"],
                  "scenario": PROBLEMS[case["problem"]], "controller": "empc", "problem": case["problem"],
                  "ts_s": case["ts_s"], "horizon": case["horizon"],
-                 "blocks": _blocks_text(blocks_of(case.get("blocking", "none"), case["horizon"]),
+                 "blocks": blocks_text(blocks_of(case.get("blocking", "none"), case["horizon"]),
                                         offsets_of(case.get("blocking", "none"))),
                  "preview": case.get("preview", "none"),
                  "constraint_horizon": constraint_horizon_of(str(case.get("constraint_horizon", "all"))),
@@ -255,7 +255,7 @@ class DesignCampaign:
         return [pareto_figure(rows, folder / "design_pareto.png")]
 
 
-def _blocks_text(blocks, offsets: bool = False) -> str:
+def blocks_text(blocks, offsets: bool = False) -> str:
     """A row's blocks: "1+5" ("o1+5" with offset blocking), or "" for a move per stage."""
     return "" if blocks is None else ("o" if offsets else "") + "+".join(str(b) for b in blocks)
 

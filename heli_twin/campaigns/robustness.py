@@ -170,13 +170,8 @@ class RobustnessCampaign:
             raise InvalidInputError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
         self.options = {"cases": cases, "seed": seed, "profile": profile, "scenarios": scenarios,
                         "controllers": controllers, "duration_s": duration_s, "spreads": spreads,
-                        "rig": checked_rig(rig), "designs": designs,
-                        "mpc_design": _checked_mpc_design(mpc_design, scenarios,
-                                                          self.nominal_of(profile, rig))}
-
-    @staticmethod
-    def nominal_of(profile: str, rig: dict | None):
-        return nominal_rig({"profile": profile, "rig": checked_rig(rig)})
+                        "rig": checked_rig(rig), "designs": designs, "mpc_design": None}
+        self.options["mpc_design"] = _checked_mpc_design(mpc_design, scenarios, self.nominal)
 
     def mpc_design(self, scenario):
         """The design of the MPC laws (``empc``, ``mpc``) on ``scenario``: the project's default, or
@@ -423,9 +418,11 @@ def design_label(design) -> str:
 
     if design == DEFAULT_DESIGN:
         return "default"
+    from heli_twin.campaigns.design import blocks_text
+
     words = [f"N{design.horizon}"] if design.horizon is not None else []
     if design.blocks is not None:
-        words.append(("o" if design.block_offsets else "") + "+".join(str(b) for b in design.blocks))
+        words.append(blocks_text(design.blocks, design.block_offsets))
     if design.constraint_horizon is not None:
         words.append(f"Nc{design.constraint_horizon}")
     if design.preview is not None:
