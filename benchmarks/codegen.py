@@ -53,6 +53,7 @@ def _run_thetas(ctrl) -> np.ndarray:
         return first_move(theta)
 
     law.first_move = record
+    law.compiled_call = False  # the compiled call locates theta in its kernel, past first_move
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         loop.run(sc, law, plant="twin")
