@@ -18,7 +18,7 @@ where no candidate hyperplane splits its regions better than SPLIT_SHARE holds m
 them (the worst case of an evaluation is its leaves': :mod:`controllers.codegen.worst_case`).
 Seeded uniform samples order each leaf's regions (most of its cell's samples first) and each
 region's rows there (the rows that reject most of the leaf's other samples first, so a query
-leaves a region that does not hold it after a row or two: :func:`first_rows`), and the regions
+leaves a region that does not hold it after a row or two: :func:`reject_first`), and the regions
 holding at least a tenth of them are tested before the walk, from a last leaf that no node
 reaches; the tree is built over the others.
 """
@@ -371,7 +371,7 @@ class SearchTree:
                  "build_time_s": time.perf_counter() - t0}
         full = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
         item_start, item_rows, row_stats = cells.leaf_rows(full, TOL)
-        item_rows = first_rows(full, item_start, item_rows, builder.box_samples, builder.box_regions)
+        item_rows = reject_first(full, item_start, item_rows, builder.box_samples, builder.box_regions)
         tree = full._with_rows(item_start, item_rows, row_stats)
         tree.stats["first_regions"] = int(leaf_range[-1, 1] - leaf_range[-1, 0])
         tree.stats["build_time_s"] = time.perf_counter() - t0
@@ -436,7 +436,7 @@ class _Builder:
         """The regions a query tests before the walk, in order: each that holds at least
         FIRST_SHARE of the samples (the tracking law has two with 29 % each). A query in one
         of them is answered after its rows alone; any other leaves it after one or two (its
-        rows are ordered by how many samples they reject, see :func:`first_rows`), and the tree
+        rows are ordered by how many samples they reject, see :func:`reject_first`), and the tree
         is built over the remaining regions. Only for partitions larger than a leaf."""
         if len(self.sol) <= self.leaf_size or self.sample_region.size == 0:
             return np.zeros(0, dtype=np.int64)
@@ -511,7 +511,7 @@ class _Builder:
         return idx
 
 
-def first_rows(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,
+def reject_first(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,
                sample_region: np.ndarray) -> np.ndarray:
     """``item_rows`` (leaf rows of ``tree``'s items) with each leaf item's rows ordered by how
     many of the samples that reach its leaf, outside its region, they reject, most first (ties in
@@ -550,16 +550,17 @@ def first_rows(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.
 
 @njit(cache=True)
 def _sample_leaves(pts, node_ab, child):  # pragma: no cover - compiled
-    """The leaf each point's walk down the nodes reaches (the walk's own test, node by node)."""
+    """The leaf each point's walk down the nodes reaches (the walk's own test, :func:`_slack`)."""
     n, p = pts.shape
+    flat = node_ab.ravel()
+    even = np.empty((p + 1) // 2)
+    odd = np.empty((p + 1) // 2)
     out = np.empty(n, dtype=np.int64)
     for k in range(n):
         node = 0
         while node >= 0:
-            s = -node_ab[node, p]
-            for i in range(p):
-                s += node_ab[node, i] * pts[k, i]
-            node = child[node, 0] if s <= 0.0 else child[node, 1]
+            left = _slack(flat, node * (p + 1), pts[k], even, odd) <= 0.0
+            node = child[node, 0] if left else child[node, 1]
         out[k] = -node - 1
     return out
 
