@@ -1,11 +1,15 @@
-"""A steady-state Kalman filter for offset-free control: state and constant disturbance.
+"""A steady-state Kalman filter for offset-free control: state and disturbance.
 
 The model, at the sample period of the sensors (not the controller's period):
 
-    x+ = A x + B u + B_d d + w,   d+ = d + w_d,   y = C x + v
+    x+ = A x + B u + B_d d + w,   [d; h]+ = A_d [d; h] + w_d,   y = C x + v
 
-with w, w_d, v white (covariances ``Qw`` over the augmented state [x, d], ``Rv``).
-The filter keeps the filtered estimate a = [x^, d^] after each sample:
+with w, w_d, v white (covariances ``Qw`` over the augmented state [x, d, h], ``Rv``).  d is
+the disturbance the law reads (its theta block); by default it is constant (A_d = I, a random
+walk) and there is no h.  A disturbance of known shape adds hidden states h and their
+dynamics (``disturbance_dynamics``): an oscillator at a known frequency makes the estimate
+follow a sinusoid without lag (the internal-model principle), where a random walk lags it.
+The filter keeps the filtered estimate a = [x^, d^, h^] after each sample:
 
     a_k = Phi a_{k-1} + Gamma u_{k-1} + L y_k,   Phi = (I - L C_a) A_a,  Gamma = (I - L C_a) B_a
 
@@ -26,7 +30,8 @@ from controllers.errors import InvalidInputError, ShapeError
 class KalmanObserver:
     """Estimates [x, d] of the model above from samples of y (all or ``outputs`` of them)."""
 
-    def __init__(self, A, B, Bd, C, Qw, Rv, *, outputs=None, block: int = 1) -> None:
+    def __init__(self, A, B, Bd, C, Qw, Rv, *, outputs=None, block: int = 1,
+                 disturbance_dynamics=None) -> None:
         A, B, Bd, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, C))
         n, m = B.shape
         nd = Bd.shape[1]
@@ -35,10 +40,16 @@ class KalmanObserver:
             raise ShapeError(f"KalmanObserver needs A {n}x{n}, B_d and C with {n} rows/columns; "
                              f"got A {A.shape}, "
                              f"B_d {Bd.shape}, C {C.shape}")
-        na = n + nd
-        Aa = np.block([[A, Bd], [np.zeros((nd, n)), np.eye(nd)]])
-        Ba = np.vstack([B, np.zeros((nd, m))])
-        Ca = np.hstack([C, np.zeros((ny, nd))])
+        Ad = np.eye(nd) if disturbance_dynamics is None else np.atleast_2d(
+            np.asarray(disturbance_dynamics, dtype=float))
+        nw = Ad.shape[0] - nd  # hidden states of the disturbance model
+        if Ad.shape[0] != Ad.shape[1] or nw < 0 or not np.all(np.isfinite(Ad)):
+            raise ShapeError(f"disturbance_dynamics must be a finite square matrix over [d, h], at least "
+                             f"{nd}x{nd} (d has {nd} entries), got shape {Ad.shape}")
+        na = n + nd + nw
+        Aa = np.block([[A, Bd, np.zeros((n, nw))], [np.zeros((nd + nw, n)), Ad]])
+        Ba = np.vstack([B, np.zeros((nd + nw, m))])
+        Ca = np.hstack([C, np.zeros((ny, nd + nw))])
         Qw, Rv = np.asarray(Qw, dtype=float), np.asarray(Rv, dtype=float)
         if Qw.shape != (na, na) or Rv.shape != (ny, ny):
             raise ShapeError(f"Qw must be {na}x{na} and Rv {ny}x{ny}, got {Qw.shape} and {Rv.shape}")
@@ -51,6 +62,8 @@ class KalmanObserver:
         ImLC = np.eye(na) - self.L @ Ca
         self.Phi, self.Gamma = ImLC @ Aa, ImLC @ Ba
         self.n, self.nd, self.m, self.ny = n, nd, m, ny
+        self.nw = nw  #: hidden states of the disturbance model (after d in the estimate)
+        self.na = na  #: entries of the estimate [x^, d^, h^]
         self.outputs = None if outputs is None else np.asarray(outputs, dtype=int)
         self._pinv_c = np.linalg.pinv(C)
         self._block = max(1, int(block))
@@ -144,13 +157,13 @@ class KalmanObserver:
 
     def adopt(self, a: np.ndarray, u: np.ndarray, buf: np.ndarray) -> None:
         """Keep the state in the caller's arrays from now on (their current values copied in):
-        ``a`` (n + nd), ``u`` (m), ``buf`` (block x ny), float64.  A compiled caller then reads and
+        ``a`` (na = n + nd + nw), ``u`` (m), ``buf`` (block x ny), float64.  A compiled caller then reads and
         folds them in place (:mod:`controllers.step_kernel`)."""
         a[:], u[:], buf[:] = self._a, self._u, self._buf
         self._a, self._u, self._buf = a, u, buf
 
     def fold_arrays(self) -> tuple[np.ndarray, ...]:
-        """(a, u, buf, powers, sum_gamma, gain_row): the filter's state (a = [x^, d^], the held input
+        """(a, u, buf, powers, sum_gamma, gain_row): the filter's state (a = [x^, d^, h^], the held input
         u, the buffered samples), updated in place for the filter's life, and the matrices of one
         fold (see :meth:`_fold`), for a compiled caller that folds and reads the estimate in one
         call (:mod:`controllers.step_kernel`): it folds the first :attr:`pending` rows of ``buf``
@@ -158,6 +171,6 @@ class KalmanObserver:
         return self._a, self._u, self._buf, self._pow, self._sum_g, self._gain_row
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
-        """(x^, d^) after the last sample."""
+        """(x^, d^) after the last sample (d^: the disturbance the law reads, without h^)."""
         self._fold()
-        return self._a[:self.n].copy(), self._a[self.n:].copy()
+        return self._a[:self.n].copy(), self._a[self.n:self.n + self.nd].copy()

@@ -119,6 +119,10 @@ class MPCDesign:
     #: blocking; the first block must be one stage): where no bound is active the law is the LQR
     #: law, as today's; see controllers.mpc.MPCSpec.block_offsets
     block_offsets: bool = False
+    #: where the scenario runs the ADS, the observer models its swing: an oscillator at the ADS's
+    #: frequency (which the lab sets) in the elevation disturbance, so the estimate follows the
+    #: sinusoid without lag (offset-free laws; see heli_twin.mpc_problems.observer)
+    ads_model: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
@@ -170,7 +174,7 @@ class MPCDesign:
     def paper(cls) -> MPCDesign:
         """The paper's laws as printed: P = Q for tracking, no observer, no lag, hard bounds."""
         return cls(terminal_cost="q", offset_free=False, lag=False, compensate=False, intersample=0,
-                   motor_volts=False, paper_state_bounds=True, soft_states=False)
+                   motor_volts=False, paper_state_bounds=True, soft_states=False, ads_model=False)
 
     @classmethod
     def sampled(cls) -> MPCDesign:
@@ -243,7 +247,8 @@ def law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: M
     obs = None
     if "d" in sizes:
         block = params.samples_per_period(period_s, "the law's period")
-        obs = observer(params, lag=sizes["x"] > 6, block=block)
+        ads_hz = scenario.ads.freq_hz if design.ads_model and scenario.ads is not None else None
+        obs = observer(params, lag=sizes["x"] > 6, block=block, periodic_hz=ads_hz)
     ref = None
     if "ref" in sizes or "preview" in sizes or "ramp" in sizes:
         ref = scenario.reference

@@ -192,7 +192,7 @@ def _observer_step(prefix: str, real: str, params: HeliParams, ctrl, v_op: float
 def _observer_header(P: str, params: HeliParams, ctrl, v_op: float) -> str:
     """The step's declarations: the caller-owned state (the estimate and the held input)."""
     obs = ctrl.observer
-    na = obs.n + obs.nd
+    na = obs.na
     sizes = dict(ctrl.layout)
     reads = "eps and lambda are read" if "ref" in sizes else "unused, may be NULL"
     if ctrl.preview_steps:
@@ -201,7 +201,8 @@ def _observer_header(P: str, params: HeliParams, ctrl, v_op: float) -> str:
     preview = (f"#define {P}_N_PREVIEW {ctrl.preview_steps} /* previewed stages of the reference */\n"
                if ctrl.preview_steps else "")
     return _common_header(P, params, _every(ctrl, params), v_op) + preview + f"""\
-#define {P}_N_EST {na} /* observer [x^, d^]: {obs.n} states, {obs.nd} disturbances */
+#define {P}_N_EST {na} /* observer [x^, d^{', h^' if obs.nw else ''}]: {obs.n} states, {obs.nd} disturbances{
+    f', {obs.nw} hidden states of the disturbance model' if obs.nw else ''} */
 
 typedef struct {{
   {P}_real a[{na}];   /* Kalman filter estimate [x^, d^] after the last sample */
@@ -252,7 +253,7 @@ def _observer_source(P: str, real: str, ctrl, compensate: bool) -> str:
     from heli_twin.compensation import MAX_PITCH_RAD
 
     obs = ctrl.observer
-    na = obs.n + obs.nd
+    na = obs.na
     theta = _observer_theta(P, ctrl.layout, obs.n)
     cu = np.asarray(ctrl.spec.Cu_theta)
     ramp = ""

@@ -3,7 +3,7 @@
     --design default|paper   the base design: the project's offset-free laws, or the paper's laws
                              exactly as printed (P = Q for tracking, no observer, no lag, hard bounds)
     --horizon N  --ts S  --blocks 1,2,3 [--block-offsets]  --constraint-horizon NC
-    --preview [window|ramp]  --soft | --hard
+    --preview [window|ramp]  --soft | --hard  --no-ads-model
 
 Each flag replaces one field of the base :class:`heli_twin.baselines.MPCDesign`; a bad value or
 combination (a preview on regulation or on the paper's design, blocks that do not sum to the
@@ -45,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser, ts: bool = True) -> None:
     g.add_argument("--preview", nargs="?", const="window", default=None, choices=PREVIEWS,
                    help="the tracking law sees the coming set points (window: each stage's; ramp: their "
                         "least-squares line, 4 parameters whatever the horizon)")
+    g.add_argument("--no-ads-model", dest="ads_model", action="store_false", default=None,
+                   help="the observer does not model the ADS's swing (the paper's constant disturbance; "
+                        "by default an oscillator at the ADS's frequency where a scenario runs it)")
     soft = g.add_mutually_exclusive_group()
     soft.add_argument("--soft", dest="soft", action="store_const", const=True, default=None,
                       help="state bounds as an exact penalty (the law covers its whole box)")
@@ -87,6 +90,8 @@ def design_of(args) -> MPCDesign:
         changes["preview"] = args.preview
     if getattr(args, "soft", None) is not None:
         changes["soft_states"] = args.soft
+    if getattr(args, "ads_model", None) is False:
+        changes["ads_model"] = False
     return dataclasses.replace(base, **changes) if changes else base
 
 

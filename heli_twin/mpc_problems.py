@@ -267,17 +267,30 @@ class ObserverTuning:
 #: 50 realistic rigs of seed 11, EMPC passed 184 of 200 runs against 179 with 0.003 (ADS 46
 #: against 42), and on 50 of seed 12, drawn after the choice, 179 against 168 (ADS 43 against
 #: 37; every scenario as well or better); the lab ADS claim 1.89 deg against 1.99.
+#: The lag states' walk (encoders): 1e-3 V per sample, 10x the first tuning's, lets the filter
+#: correct the thrusts from the measured motion on a rig whose lag is not the design's 0.1 s.  On
+#: 100 realistic rigs of seed 11 (lag 0.05-0.15 s) EMPC passed 99 interference runs against 96
+#: (3e-4: 96, 3e-3: 99, 1e-2: 54) and 98 / 88 / 90 regulation, tracking and ADS runs against
+#: 99 / 88 / 91; the rigs it had failed on have lags of 0.13-0.15 s.
 TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
-          "encoders": ObserverTuning(0.01, [0.006, 0.003, 0.003], 1e-4)}
+          "encoders": ObserverTuning(0.01, [0.006, 0.003, 0.003], 1e-3)}
+#: the walk of the ADS oscillator's states [rad/s^2 per sqrt(s)] (:func:`periodic_elevation`).
+#: A constant offset (a gravity torque the design model does not know) looks like a slow
+#: sinusoid to the filter until a period has passed, and a fast oscillator takes it up and swings
+#: it: on 100 realistic rigs of seed 11, EMPC passed 99 of 100 ADS runs with 0.001, 98 with
+#: 0.002, 96 with 0.003 and 0.005, 84 with 0.01 (without the oscillator: 90)
+ADS_MODEL_WALK = 0.001
 
 
-def observer(params: HeliParams, *, block: int, lag: bool = False):
+def observer(params: HeliParams, *, block: int, lag: bool = False, periodic_hz: float | None = None):
     """The steady-state Kalman filter of the offset-free laws, at the sensors' sample rate.
 
     Measures the three encoder angles (the first three entries of the loop's measurement);
     noise: quantization of the profile's encoders (uniform, variance res^2 / 12) or of
     DESIGN_ENCODERS when the profile is ideal.  ``block``: samples per controller period
-    (``params.samples_per_period`` of the law's period).
+    (``params.samples_per_period`` of the law's period).  ``periodic_hz``: the frequency of a
+    sinusoidal elevation disturbance the filter models (the ADS's, :func:`periodic_elevation`),
+    or None for the constant disturbances alone.
     """
     from controllers.observer import KalmanObserver
 
@@ -294,4 +307,33 @@ def observer(params: HeliParams, *, block: int, lag: bool = False):
     q[3:6] = (tune.accel * ts) ** 2  # rate increments
     q[6:n] = tune.lag ** 2
     q[n:] = tune.drift ** 2 * ts
-    return KalmanObserver(a, b, bd, c, np.diag(q), rv, outputs=(0, 1, 2), block=block)
+    if periodic_hz is None:
+        return KalmanObserver(a, b, bd, c, np.diag(q), rv, outputs=(0, 1, 2), block=block)
+    ad, qd = periodic_elevation(periodic_hz, ts, q[n:], ADS_MODEL_WALK)
+    qa = np.zeros((n + ad.shape[0], n + ad.shape[0]))
+    qa[:n, :n] = np.diag(q[:n])
+    qa[n:, n:] = qd
+    return KalmanObserver(a, b, bd, c, qa, rv, outputs=(0, 1, 2), block=block, disturbance_dynamics=ad)
+
+
+def periodic_elevation(freq_hz: float, ts: float, walk: np.ndarray, walk_s: float) -> tuple[np.ndarray, ...]:
+    """(A_d, Q_d) of the disturbance [d_eps, d_p, d_lambda, s1, s2] at the sample period ``ts`` [s]:
+    d_eps = c + s1, with c a random walk (``walk[0]``, the variance per sample of the plain
+    model's, as ``walk[1:]`` of d_p and d_lambda) and (s1, s2) an oscillator at ``freq_hz`` whose
+    states walk by ``walk_s`` [rad/s^2 per sqrt(s)].  The law reads d_eps, d_p, d_lambda; s1 and
+    s2 are the hidden states h of :class:`controllers.observer.KalmanObserver`."""
+    if not (math.isfinite(freq_hz) and 0 < freq_hz < 0.5 / ts):
+        raise InvalidInputError(f"the ADS frequency must lie in (0, {0.5 / ts:g}) Hz (below the sample "
+                                f"rate's Nyquist), got {freq_hz!r}")
+    w = 2 * math.pi * freq_hz * ts
+    co, si = math.cos(w), math.sin(w)
+    ad = np.eye(5)
+    ad[0, 3:] = [co - 1.0, -si]  # d_eps+ = c + s1+ = d_eps - s1 + (co s1 - si s2)
+    ad[3:, 3:] = [[co, -si], [si, co]]
+    qd = np.diag(np.concatenate([walk, [0.0, 0.0]]))
+    qs = walk_s ** 2 * ts
+    kick = np.zeros(5)
+    kick[[0, 3]] = 1.0  # a kick of s1 moves d_eps with it
+    qd += qs * np.outer(kick, kick)
+    qd[4, 4] += qs
+    return ad, qd

@@ -433,4 +433,6 @@ def design_label(design) -> str:
         words.append("paper")
     if design.soft_states is not None:
         words.append("soft" if design.soft_states else "hard")
+    if design.offset_free and not design.ads_model:
+        words.append("no ADS model")
     return " ".join(words) or "custom"

@@ -1,6 +1,8 @@
 """Offset-free MPC: the target calculation, the Kalman observer, the augmented laws against daqp,
 soft state bounds as an exact penalty, and the tracking law's LQR terminal cost."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -143,3 +145,54 @@ def test_observe_many_equals_observe():
     # observe_many folds its samples in as they arrive, observe by blocks: the same to round-off
     for a, b in zip(obs[0].estimate(), obs[1].estimate()):
         np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-14)
+
+
+def test_ads_oscillator_follows_a_sinusoidal_disturbance_without_lag():
+    """Fed the model's own outputs under the ADS's swing (0.26 rad/s^2 at 0.05 Hz on elevation,
+    lab profile, 500 Hz), the filter that models it (periodic_hz) follows the swing with a
+    fraction of the error of the constant-disturbance filter, which lags it; both read 3
+    disturbances, the oscillator's two states are hidden."""
+    lab = HeliParams.profile("lab")
+    plain, swing = problems.observer(lab, block=1), problems.observer(lab, block=1, periodic_hz=0.05)
+    assert (plain.nw, swing.nw, swing.nd, swing.na) == (0, 2, 3, plain.na + 2)
+    a, _, bd = problems._discrete(lab, lab.sample_period_s, lag=False)
+    x = np.zeros(6)
+    errors = {id(plain): [], id(swing): []}
+    for k in range(60_000):  # 120 s: two periods to settle, then four measured
+        d = np.array([0.1 + 0.26 * np.sin(2 * np.pi * 0.05 * k * lab.sample_period_s), 0.0, 0.0])
+        for obs in (plain, swing):
+            obs.observe(x[:3])
+            if k >= 20_000 and k % 50 == 0:
+                errors[id(obs)].append(obs.estimate()[1][0] - d[0])
+        x = a @ x + bd @ d
+    plain_err, swing_err = (np.abs(errors[id(o)]).max() for o in (plain, swing))
+    assert plain_err > 0.05 * 0.26  # the walk lags the swing (measured: 10 % of it)
+    assert swing_err < 0.3 * plain_err  # measured: a fifth of the walk's error
+
+
+def test_ads_model_checks_its_inputs():
+    lab = HeliParams.profile("lab")
+    with pytest.raises(InvalidInputError, match="ADS frequency"):
+        problems.observer(lab, block=1, periodic_hz=300.0)
+    with pytest.raises(InvalidInputError, match="ADS frequency"):
+        problems.observer(lab, block=1, periodic_hz=float("nan"))
+    a, b = np.eye(2), np.ones((2, 1))
+    with pytest.raises(ShapeError, match="disturbance_dynamics"):
+        KalmanObserver(a, b, np.ones((2, 1)), np.eye(2)[:1], np.eye(3), np.eye(1),
+                       disturbance_dynamics=np.eye(2)[:1])
+
+
+def test_only_the_ads_scenario_law_models_the_ads():
+    """The offset-free law of the ads scenario carries the oscillator (hidden states in the
+    estimate, none in theta); the other scenarios and --no-ads-model do not."""
+    from heli_twin import baselines, scenarios
+
+    lab = HeliParams.profile("lab")
+    period = baselines.DEFAULT_DESIGN.period_s
+    hidden = {name: baselines.law_parts(scenarios.get(name), lab, period, baselines.DEFAULT_DESIGN)[2].nw
+              for name in ("ads", "regulation", "interference")}
+    assert hidden == {"ads": 2, "regulation": 0, "interference": 0}
+    off = dataclasses.replace(baselines.DEFAULT_DESIGN, ads_model=False)
+    assert baselines.law_parts(scenarios.get("ads"), lab, period, off)[2].nw == 0
+    spec, _, obs = baselines.law_parts(scenarios.get("ads"), lab, period, baselines.DEFAULT_DESIGN)
+    assert dict(spec.layout)["d"] == obs.nd == 3
