@@ -46,8 +46,8 @@ def add_arguments(p: argparse.ArgumentParser, ts: bool = True) -> None:
                    help="the tracking law sees the coming set points (window: each stage's; ramp: their "
                         "least-squares line, 4 parameters whatever the horizon)")
     g.add_argument("--no-ads-model", dest="ads_model", action="store_false", default=None,
-                   help="the observer does not model the ADS's swing (the paper's constant disturbance; "
-                        "by default an oscillator at the ADS's frequency where a scenario runs it)")
+                   help="the observer models the ADS's swing as a constant disturbance, as any other (by "
+                        "default: an oscillator at the ADS's frequency where a scenario runs it)")
     soft = g.add_mutually_exclusive_group()
     soft.add_argument("--soft", dest="soft", action="store_const", const=True, default=None,
                       help="state bounds as an exact penalty (the law covers its whole box)")

@@ -157,15 +157,15 @@ def test_ads_oscillator_follows_a_sinusoidal_disturbance_without_lag():
     assert (plain.nw, swing.nw, swing.nd, swing.na) == (0, 2, 3, plain.na + 2)
     a, _, bd = problems._discrete(lab, lab.sample_period_s, lag=False)
     x = np.zeros(6)
-    errors = {id(plain): [], id(swing): []}
+    errors: list[list[float]] = [[], []]  # the plain filter's, the oscillator's
     for k in range(60_000):  # 120 s: two periods to settle, then four measured
         d = np.array([0.1 + 0.26 * np.sin(2 * np.pi * 0.05 * k * lab.sample_period_s), 0.0, 0.0])
-        for obs in (plain, swing):
+        for obs, err in zip((plain, swing), errors):
             obs.observe(x[:3])
             if k >= 20_000 and k % 50 == 0:
-                errors[id(obs)].append(obs.estimate()[1][0] - d[0])
+                err.append(obs.estimate()[1][0] - d[0])
         x = a @ x + bd @ d
-    plain_err, swing_err = (np.abs(errors[id(o)]).max() for o in (plain, swing))
+    plain_err, swing_err = (np.abs(err).max() for err in errors)
     assert plain_err > 0.05 * 0.26  # the walk lags the swing (measured: 10 % of it)
     assert swing_err < 0.3 * plain_err  # measured: a fifth of the walk's error
 
