@@ -89,7 +89,8 @@ class ExplicitMPC(MPCLaw):
         self._fast = FastStep(self.layout, self.observer, self.theta_box, self._cu, self._u_prev, self.tree)
         self._u_prev = self._fast.u_prev  # one array, which both paths update in place
         y = np.zeros(self.nx if self.observer is None else 1)
-        self._fast.warm(y, np.zeros(self.ny) if self.ny else None)
+        n_ref = self.ny * max(self.preview_steps, 1)  # the set point now, or its previewed rows
+        self._fast.warm(y, np.zeros(n_ref) if n_ref else None)
 
     def _load_or_build_tree(self) -> SearchTree:
         path = None if self.cache_path is None else self.cache_path.with_suffix(".tree.npz")
@@ -182,7 +183,11 @@ class ExplicitMPC(MPCLaw):
             count = -1
         else:
             count = ob.pending
-        code = step(y, self._reference(t) if self.ny else fast.no_ref, count, *fast.args)
+        if self.preview_steps:  # the window's set points (a ramp law takes the numpy path)
+            ref = self.preview(t).reshape(-1)
+        else:
+            ref = self._reference(t) if self.ny else fast.no_ref
+        code = step(y, ref, count, *fast.args)
         if code < 0:
             self._fast_error(code, y)
         elif ob is not None:

@@ -27,10 +27,13 @@ from controllers.mpqp import evaluate_into
 from controllers.tolerances import ROW_TOL as TOL  # the search tree's row slack (SearchTree.evaluate)
 
 #: theta's sources, per entry (``slots``): >= 0 an entry of the state (the observer's [x^, d^],
-#: or y without an observer); U_PREV - k the applied input u(k-1)[k]; REF - k the reference[k]
+#: or y without an observer); U_PREV - k the applied input u(k-1)[k]; REF - k the reference
+#: argument's entry k (the set point now, or the previewed set points row by row)
 U_PREV, REF = -1, -1_000_000
 NOT_FINITE = -100  #: the kernel's code for a measurement with NaN or inf
-BLOCKS = ("x", "d", "u_prev", "ref")  #: the blocks of theta that :func:`step` assembles
+#: the blocks of theta that :func:`step` assembles (a law has "ref", the set point now, or
+#: "preview", the set points of its coming stages: the kernel's reference argument holds either)
+BLOCKS = ("x", "d", "u_prev", "ref", "preview")
 
 
 #: the header of the static ints: sizes, then the offsets of each part in the static reals and
@@ -127,7 +130,10 @@ class FastStep:
                 slots += range(observer.n, observer.n + size)
             elif name == "u_prev":
                 slots += [U_PREV - k for k in range(size)]
-            elif name == "ref":
+            elif name in ("ref", "preview"):
+                if any(k <= REF for k in slots):
+                    raise InvalidInputError("theta holds both the set point and its preview: the compiled "
+                                            "call reads one reference array")
                 slots += [REF - k for k in range(size)]
             else:
                 raise InvalidInputError(f"the compiled call assembles theta of the blocks {BLOCKS}, not "

@@ -104,10 +104,14 @@ class MPCDesign:
     #: into the stops), the tracking laws on a rig with pitch stops bound the stops only (soft, the
     #: law then covers its box)
     paper_state_bounds: bool | None = None
-    #: reference preview of the tracking laws (offset-free): None (the set point held over the
-    #: horizon, as the paper), "window" (the set points of the coming stages) or "ramp" (their
-    #: least-squares line: 4 parameters whatever the horizon); see controllers.mpc.offset_free
-    preview: str | None = None
+    #: reference preview of the tracking laws (the regulation laws have none): "window" (the set
+    #: points of the coming stages: the references are known ahead), "ramp" (their least-squares
+    #: line: 4 parameters whatever the horizon), None (the set point held over the horizon, as
+    #: the paper), or "auto": the window for the offset-free laws, none for the others (see
+    #: :meth:`preview_of`, controllers.mpc.offset_free).  On 100 realistic lab rigs the window
+    #: passed 98 tracking runs against 88 held (seed 11) and 96 against 94 (seed 12), at 1 091
+    #: regions against 1 084 (docs/preview.md)
+    preview: str | None = "auto"
     #: move blocking: stages each move is held over, summing to the horizon (None: one per stage);
     #: with horizon None the horizon is their sum
     blocks: tuple[int, ...] | None = None
@@ -134,10 +138,10 @@ class MPCDesign:
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidInputError(f"MPCDesign.intersample must be a whole number of instants >= 0, got "
                                     f"{self.intersample!r}")
-        if self.preview is not None and self.preview not in PREVIEWS:
-            raise InvalidInputError(f"MPCDesign.preview must be one of {PREVIEWS} or None, got "
+        if self.preview not in (*PREVIEWS, None, "auto"):
+            raise InvalidInputError(f"MPCDesign.preview must be one of {PREVIEWS}, 'auto' or None, got "
                                     f"{self.preview!r}")
-        if self.preview is not None and not self.offset_free:
+        if self.preview in PREVIEWS and not self.offset_free:
             raise InvalidInputError("a reference preview is an option of the offset-free laws; the paper's "
                                     "design holds the set point over the horizon")
         if self.blocks is not None:
@@ -156,6 +160,14 @@ class MPCDesign:
         if nc is not None and fixed is not None and nc > fixed:
             raise InvalidInputError(f"MPCDesign.constraint_horizon {nc} is longer than the horizon "
                                     f"N = {fixed}: the bounds can hold over N stages at most")
+
+    def preview_of(self, tracking: bool) -> str | None:
+        """The reference preview of the tracking (or regulation) law of this design."""
+        if not tracking:
+            return None
+        if self.preview == "auto":
+            return "window" if self.offset_free else None
+        return self.preview
 
     def horizon_of(self, tracking: bool) -> int:
         """The prediction horizon N of the tracking or regulation law of this design."""
@@ -180,7 +192,7 @@ class MPCDesign:
     def sampled(cls) -> MPCDesign:
         """The offset-free laws with the paper's bounds at the samples only, hard (the default
         before the rig's own bounds): for comparisons."""
-        return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False)
+        return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False, preview=None)
 
 
 DEFAULT_DESIGN = MPCDesign()
@@ -231,11 +243,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     opts["constraint_horizon"] = None if nc is None else min(nc, opts["horizon"])
     opts["block_offsets"] = design.block_offsets
     if scenario.tracking:
-        return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview, **opts)
-    if design.preview is not None:
-        raise InvalidInputError(f"a reference preview is an option of the tracking laws; {scenario.name!r} "
-                                f"is a regulation scenario (its set point never moves)")
-    return regulation_spec(params, terminal_cost="lqr", **opts)
+        return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview_of(True), **opts)
+    return regulation_spec(params, terminal_cost="lqr", **opts)  # its set point never moves: no preview
 
 
 def law_parts(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDesign):

@@ -3,7 +3,7 @@
     --design default|paper   the base design: the project's offset-free laws, or the paper's laws
                              exactly as printed (P = Q for tracking, no observer, no lag, hard bounds)
     --horizon N  --ts S  --blocks 1,2,3 [--block-offsets]  --constraint-horizon NC
-    --preview [window|ramp]  --soft | --hard  --no-ads-model
+    --preview [window|ramp|none]  --soft | --hard  --no-ads-model
 
 Each flag replaces one field of the base :class:`heli_twin.baselines.MPCDesign`; a bad value or
 combination (a preview on regulation or on the paper's design, blocks that do not sum to the
@@ -42,9 +42,10 @@ def add_arguments(p: argparse.ArgumentParser, ts: bool = True) -> None:
     g.add_argument("--block-offsets", action="store_true", default=None, dest="block_offsets",
                    help="the blocks hold each move's offset from the LQR feedback, not the move (the first "
                         "block one stage): where no bound is active the law is the LQR's")
-    g.add_argument("--preview", nargs="?", const="window", default=None, choices=PREVIEWS,
-                   help="the tracking law sees the coming set points (window: each stage's; ramp: their "
-                        "least-squares line, 4 parameters whatever the horizon)")
+    g.add_argument("--preview", nargs="?", const="window", default=None, choices=(*PREVIEWS, "none"),
+                   help="the tracking law sees the coming set points (window, the default: each stage's; "
+                        "ramp: their least-squares line, 4 parameters whatever the horizon; none: the set "
+                        "point held over the horizon, as the paper)")
     g.add_argument("--no-ads-model", dest="ads_model", action="store_false", default=None,
                    help="the observer models the ADS's swing as a constant disturbance, as any other (by "
                         "default: an oscillator at the ADS's frequency where a scenario runs it)")
@@ -83,7 +84,9 @@ def design_of(args) -> MPCDesign:
         changes["block_offsets"] = True
     if getattr(args, "constraint_horizon", None) is not None:
         changes["constraint_horizon"] = args.constraint_horizon
-    if getattr(args, "preview", None) is not None:
+    if getattr(args, "preview", None) == "none":
+        changes["preview"] = None
+    elif getattr(args, "preview", None) is not None:
         if not base.offset_free:
             raise InvalidInputError("--preview is an option of the offset-free laws: not with --design "
                                     "paper, whose tracking law holds the set point over the horizon")
@@ -97,4 +100,4 @@ def design_of(args) -> MPCDesign:
 
 def for_scenario(design: MPCDesign, tracking: bool) -> MPCDesign:
     """The design of one scenario's law in ``all``: a preview only where the set point moves."""
-    return design if tracking or design.preview is None else dataclasses.replace(design, preview=None)
+    return design if tracking or design.preview in (None, "auto") else dataclasses.replace(design, preview=None)

@@ -284,15 +284,18 @@ def _law_info(ctrl, name: str, out_dir: Path) -> dict | None:
 
 def _checked_design(args, names: list[str], rig, single: bool = False) -> dict:
     """Per scenario, the MPCDesign of its laws from the design flags, checked (the law's spec is
-    built, not solved) before any simulation; ``single``: a preview on a regulation scenario is
-    an error (in ``all`` it applies to the tracking laws only)."""
+    built, not solved) before any simulation; ``single``: ``--preview`` on a regulation scenario
+    is an error (in ``all`` it applies to the tracking laws only, as the default's does)."""
     from heli_twin import baselines
 
     design = design_cli.design_of(args)
     out = {}
     for name in names:
         sc = SCENARIOS.get(name)
-        out[name] = design if single else design_cli.for_scenario(design, sc.tracking)
+        if single and not sc.tracking and getattr(args, "preview", None) not in (None, "none"):
+            raise InvalidInputError(f"a reference preview is an option of the tracking laws; {name!r} is a "
+                                    f"regulation scenario (its set point never moves)")
+        out[name] = design_cli.for_scenario(design, sc.tracking)
         if design != baselines.DEFAULT_DESIGN:
             baselines.mpc_spec(sc, baselines.design_params(sc, rig), out[name])
     return out

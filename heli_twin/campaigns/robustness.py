@@ -425,8 +425,8 @@ def design_label(design) -> str:
         words.append(blocks_text(design.blocks, design.block_offsets))
     if design.constraint_horizon is not None:
         words.append(f"Nc{design.constraint_horizon}")
-    if design.preview is not None:
-        words.append(design.preview)
+    if design.preview_of(True) != DEFAULT_DESIGN.preview_of(True) and design.offset_free:
+        words.append(design.preview_of(True) or "no preview")
     if design.ts_s != DEFAULT_DESIGN.ts_s:
         words.append(f"Ts {design.ts_s:g} s")
     if design.offset_free != DEFAULT_DESIGN.offset_free:

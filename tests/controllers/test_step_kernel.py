@@ -122,3 +122,24 @@ def test_a_copied_law_keeps_its_state_its_own(offset_free):
             law.observer.observe(y)
             law(y)
     law.reset()
+
+
+def test_compiled_call_of_a_preview_law_in_the_loop():
+    """The default tracking law sees its coming set points (theta's ``preview`` block): the
+    compiled call reads them as its reference array and runs the lab tracking run of the numpy
+    path, through the first elevation step (12.5 s), to round-off."""
+    from heli_twin import baselines, loop
+    from heli_twin.params import HeliParams
+    from heli_twin.scenarios import SCENARIOS
+
+    sc = SCENARIOS.get("tracking")
+    law = baselines.make("empc", sc, params=HeliParams.profile("lab"))
+    assert "preview" in dict(law.layout) and law._fast is not None
+    runs = {}
+    for compiled in (True, False):
+        law.compiled_call = compiled
+        runs[compiled] = loop.run(sc, law, plant="twin", profile="lab", duration_s=15.0)
+    law.compiled_call = True
+    assert np.abs(np.degrees(runs[True].ref[:, 0])).max() > 7.0  # the run met a step
+    assert np.abs(runs[True].x - runs[False].x).max() < 1e-9  # rad, rad/s
+    assert np.abs(runs[True].volts - runs[False].volts).max() < 1e-9  # V

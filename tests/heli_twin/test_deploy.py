@@ -35,8 +35,12 @@ def test_c_controller_step_reproduces_the_loop(name, tmp_path):
     """A whole run on the lab twin (encoders; the offset-free law with its Kalman filter and the
     thrust-projection map): the C step fed the same encoder angles gives the Python controller's
     motor voltages to 1e-9 V."""
-    # designed on the paper's model (the laws the loop tests solve already), run on the lab rig
-    ex = deploy.export(name, tmp_path, prefix=f"step_{name}", design=HeliParams.profile("paper"))
+    # designed on the paper's model (the laws the loop tests solve already), run on the lab rig;
+    # the tracking law with the set point held (the default's preview: the test below)
+    from heli_twin.baselines import MPCDesign
+
+    ex = deploy.export(name, tmp_path, prefix=f"step_{name}", design=HeliParams.profile("paper"),
+                       mpc_design=MPCDesign(preview=None))
     so = compile_c([ex.source], tmp_path / f"{name}.so")
     lab = HeliParams.profile("lab")
     sc = scenarios.get(name)

@@ -57,7 +57,7 @@ def test_tracking_follows_both_axes_on_the_twin():
 def test_explicit_offset_free_tracking_equals_online():
     sc = scenarios.get("tracking")
     empc, mpc = baselines.make("empc", sc), baselines.make("mpc", sc)
-    assert dict(empc.layout) == {"x": 6, "u_prev": 2, "ref": 2, "d": 3}
+    assert dict(empc.layout) == {"x": 6, "u_prev": 2, "preview": 4, "d": 3}  # the coming set points
     prob = empc.problem
     rng = np.random.default_rng(4)
     pts = [th for th in rng.uniform(prob.theta_lb, prob.theta_ub, size=(20_000, prob.p))
