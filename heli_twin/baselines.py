@@ -243,7 +243,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     opts["constraint_horizon"] = None if nc is None else min(nc, opts["horizon"])
     opts["block_offsets"] = design.block_offsets
     if scenario.tracking:
-        return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview_of(True), **opts)
+        return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview_of(True),
+                             **opts)
     return regulation_spec(params, terminal_cost="lqr", **opts)  # its set point never moves: no preview
 
 

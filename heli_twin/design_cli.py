@@ -100,4 +100,6 @@ def design_of(args) -> MPCDesign:
 
 def for_scenario(design: MPCDesign, tracking: bool) -> MPCDesign:
     """The design of one scenario's law in ``all``: a preview only where the set point moves."""
-    return design if tracking or design.preview in (None, "auto") else dataclasses.replace(design, preview=None)
+    if tracking or design.preview in (None, "auto"):
+        return design
+    return dataclasses.replace(design, preview=None)
