@@ -267,13 +267,15 @@ class ObserverTuning:
 #: 50 realistic rigs of seed 11, EMPC passed 184 of 200 runs against 179 with 0.003 (ADS 46
 #: against 42), and on 50 of seed 12, drawn after the choice, 179 against 168 (ADS 43 against
 #: 37; every scenario as well or better); the lab ADS claim 1.89 deg against 1.99.
-#: The lag states' walk (encoders): 1e-3 V per sample, 10x the first tuning's, lets the filter
+#: The lag states' walk (encoders): 2e-3 V per sample, 20x the first tuning's, lets the filter
 #: correct the thrusts from the measured motion on a rig whose lag is not the design's 0.1 s.  On
-#: 100 realistic rigs of seed 11 (lag 0.05-0.15 s) EMPC passed 99 interference runs against 96
-#: (3e-4: 96, 3e-3: 99, 1e-2: 54) and 98 / 88 / 90 regulation, tracking and ADS runs against
-#: 99 / 88 / 91; the rigs it had failed on have lags of 0.13-0.15 s.
+#: 100 realistic rigs of seed 11 (lag 0.05-0.15 s), set point held and no ADS model, 1e-3 passed
+#: 99 interference runs against 96 (3e-4: 96, 3e-3: 99, 1e-2: 100 but ADS 54); the rigs it had
+#: failed on have lags of 0.13-0.15 s.  With the preview and the ADS model, 2e-3 against 1e-3
+#: passed 394 / 394 of 400 runs (seed 11: regulation 100 against 98), 388 / 384 (seed 12) and, on
+#: seed 13, drawn after the choice, 390 / 385 (every scenario as well or better).
 TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
-          "encoders": ObserverTuning(0.01, [0.006, 0.003, 0.003], 1e-3)}
+          "encoders": ObserverTuning(0.01, [0.006, 0.003, 0.003], 2e-3)}
 #: the walk of the ADS oscillator's states [rad/s^2 per sqrt(s)] (:func:`periodic_elevation`).
 #: A constant offset (a gravity torque the design model does not know) looks like a slow
 #: sinusoid to the filter until a period has passed, and a fast oscillator takes it up and swings
