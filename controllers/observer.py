@@ -28,7 +28,8 @@ from controllers.errors import InvalidInputError, ShapeError
 
 
 class KalmanObserver:
-    """Estimates [x, d] of the model above from samples of y (all or ``outputs`` of them)."""
+    """Estimates [x, d] (and the hidden states h) of the model above from samples of y (all or
+    ``outputs`` of them)."""
 
     def __init__(self, A, B, Bd, C, Qw, Rv, *, outputs=None, block: int = 1,
                  disturbance_dynamics=None) -> None:

@@ -205,7 +205,7 @@ def _observer_header(P: str, params: HeliParams, ctrl, v_op: float) -> str:
     f', {obs.nw} hidden states of the disturbance model' if obs.nw else ''} */
 
 typedef struct {{
-  {P}_real a[{na}];   /* Kalman filter estimate [x^, d^] after the last sample */
+  {P}_real a[{na}];   /* Kalman filter estimate [x^, d^, ...] after the last sample */
   {P}_real u[2];      /* input held since the last law evaluation, relative to V_op [V]; u(k-1) */
   long k;             /* samples since PREFIX_init */
   int region;         /* region of the last evaluation (-1: outside, nearest region's law) */

@@ -18,7 +18,7 @@ def _step_functions(ex, so, prefix):
     real = ctypes.c_double
 
     obs = ex.controller.observer
-    state = ("z", real * 6) if obs is None else ("a", real * (obs.n + obs.nd))
+    state = ("z", real * 6) if obs is None else ("a", real * obs.na)
 
     class Ctrl(ctypes.Structure):
         _fields_ = [state, ("u", real * 2), ("k", ctypes.c_long), ("region", ctypes.c_int)]
