@@ -21,7 +21,7 @@ from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
 from controllers.mpqp import ExplicitSolution, SearchTree, npz_path, solve
-from controllers.step_kernel import NOT_FINITE, FastStep, step
+from controllers.step_kernel import NOT_FINITE, FastStep
 
 log = logging.getLogger(__name__)
 SEARCHES = ("tree", "sequential")
@@ -184,10 +184,10 @@ class ExplicitMPC(MPCLaw):
         else:
             count = ob.pending
         if self.preview_steps:  # the window's set points (a ramp law takes the numpy path)
-            ref = self.preview(t).reshape(-1)
+            ref = np.ascontiguousarray(self.preview(t).reshape(-1))
         else:
-            ref = self._reference(t) if self.ny else fast.no_ref
-        code = step(y, ref, count, *fast.args)
+            ref = np.ascontiguousarray(self._reference(t)) if self.ny else fast.no_ref
+        code = fast.call(y, ref, count, *fast.args)  # exactly the types it was compiled for
         if code < 0:
             self._fast_error(code, y)
         elif ob is not None:

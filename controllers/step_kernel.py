@@ -10,7 +10,8 @@ call into compiled code that allocates nothing touches far less, and a call of f
 less again (numba's dispatcher types and unpacks each one: a cold call of 19 arrays cost 8-10 us
 more than one of 6 in the loop).  So :class:`FastStep` packs what the call reads into two
 static arrays and one working array that the observer's state and the law's u(k-1) live in
-(:meth:`KalmanObserver.adopt`), and :func:`step` takes eight arguments.  It gives the same
+(:meth:`KalmanObserver.adopt`), :func:`step` takes eight arguments, and the law calls the
+compiled version's entry point past the dispatcher (:func:`entry_point`).  It gives the same
 input as the Python path to round-off (its sums run in another order).
 ``ExplicitMPC.__call__`` calls :func:`step` with a :class:`FastStep`'s arguments whenever it
 searches with the tree (in its own frame: a cold call pays for each Python frame); the Python
@@ -38,16 +39,34 @@ BLOCKS = ("x", "d", "u_prev", "ref", "preview")
 
 #: the header of the static ints: sizes, then the offsets of each part in the static reals and
 #: in the working array (see FastStep)
-P, M, NA, NY, BLOCK, BOX, CU, POW, SUM_G, GAIN, SLOTS, A, U_OBS, BUF, U_PREV_AT, OUT, SCRATCH = range(17)
-HEADER = 17
+#: (ONE: the one-sample recursion [Phi | Gamma | L], row by row, beside the box and cu)
+P, M, NA, NY, BLOCK, BOX, CU, POW, SUM_G, GAIN, SLOTS, A, U_OBS, BUF, U_PREV_AT, OUT, SCRATCH, ONE = range(18)
+HEADER = 18
 
 
 @njit(cache=True)
 def _fold(work, count, sr, si, scratch):  # pragma: no cover - compiled
     """a <- Phi^k a + S_k u + [Phi^(k-1) L .. L] y_1..k for the k = ``count`` buffered samples
-    (KalmanObserver._fold, loop by loop)."""
+    (KalmanObserver._fold, loop by loop).  One sample (the loop's call: the held ones are folded
+    before it) reads one compact block, [Phi | Gamma | L] row by row, instead of rows of three
+    arrays far apart: on cold caches each distant row is a miss."""
     na, m, ny, block = si[NA], si[M], si[NY], si[BLOCK]
     a, u, buf = si[A], si[U_OBS], si[BUF]
+    if count == 1:
+        width = na + m + ny
+        for r in range(na):
+            row = si[ONE] + r * width
+            v = 0.0
+            for c in range(na):
+                v += sr[row + c] * work[a + c]
+            for c in range(m):
+                v += sr[row + na + c] * work[u + c]
+            for c in range(ny):
+                v += sr[row + na + m + c] * work[buf + c]
+            scratch[r] = v
+        for r in range(na):
+            work[a + r] = scratch[r]
+        return
     pw = si[POW] + count * na * na
     sg = si[SUM_G] + (count - 1) * na * m
     gain = si[GAIN]
@@ -112,6 +131,22 @@ def step(y, ref, count, work, sr, si, tree_f, tree_g):  # pragma: no cover - com
     return code
 
 
+def entry_point(dispatcher, args: tuple):
+    """The compiled version of ``dispatcher`` for ``args``' types, called without the dispatcher.
+
+    A cold call (the loop steps the twin for a whole hold between two controller calls, and a
+    shared machine's cache is gone by then) spends 5-10 us in numba's dispatcher alone: typing
+    each argument and looking the version up.  The version's entry point skips both.  It unboxes
+    its arguments as that version's types without checking their layout, so its callers pass
+    exactly those types.  Where numba keeps no such version (a numba that no longer exposes
+    ``overloads``), the dispatcher itself."""
+    try:
+        sig = tuple(dispatcher.typeof_pyval(a) for a in args)
+        return dispatcher.overloads[sig].entry_point
+    except (AttributeError, KeyError, TypeError):  # pragma: no cover - another numba's internals
+        return dispatcher
+
+
 class FastStep:
     """The compiled controller call of one explicit law with a search tree (see the module).
 
@@ -142,16 +177,17 @@ class FastStep:
         cu = np.ascontiguousarray(cu, dtype=np.float64)
         if observer is None:
             na, ny, block = 0, 1, 1
-            parts = [np.zeros(0)] * 3
+            parts = [np.zeros(0)] * 4
         else:
             _, _, buf, powers, sum_g, gain_row = observer.fold_arrays()
             na, (block, ny) = powers.shape[1], buf.shape
-            parts = [powers.ravel(), sum_g.ravel(), gain_row.ravel()]
+            one = np.hstack([powers[1], sum_g[0], gain_row[:, (block - 1) * ny:]])  # [Phi | Gamma | L]
+            parts = [one.ravel(), powers.ravel(), sum_g.ravel(), gain_row.ravel()]
         reals = [np.concatenate(box).astype(np.float64), cu.ravel(), *parts]
         starts = np.concatenate([[0], np.cumsum([r.size for r in reals])]).astype(np.int64)
         sizes = [na, m, block * ny, m, m, max(na, 3 * p + 2) + m]  # a, u_obs, buf, u_prev, out, scratch
         at = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        header = [p, m, na, ny, block, *starts[:5], 0, *at[:6]]
+        header = [p, m, na, ny, block, starts[0], starts[1], *starts[3:6], 0, *at[:6], starts[2]]
         header[SLOTS] = HEADER
         self.static_reals = np.ascontiguousarray(np.concatenate(reals))
         self.static_ints = np.ascontiguousarray(np.concatenate([header, slots]), dtype=np.int64)
@@ -167,6 +203,9 @@ class FastStep:
         self.no_ref = np.zeros(0)
         #: ``step``'s arguments after (y, ref, count), in its order
         self.args = (self.work, self.static_reals, self.static_ints, self.tree_f, self.tree_g)
+        #: what runs :func:`step`: the dispatcher until :meth:`warm`, then its compiled entry
+        #: point (the caller passes y and ref as float64 C-contiguous vectors, count an int)
+        self.call = step
 
     @staticmethod
     def supports(layout) -> bool:
@@ -175,6 +214,7 @@ class FastStep:
 
     def warm(self, y: np.ndarray, ref: np.ndarray | None) -> None:
         """Load (or compile) the kernel for these argument types, on a copy of the working array:
-        no state changes."""
-        step(y, self.no_ref if ref is None else ref, -1 if self.observer is None else 0, self.work.copy(),
-             *self.args[1:])
+        no state changes.  Then :attr:`call` is the compiled version's own entry point."""
+        head = (y, self.no_ref if ref is None else ref, -1 if self.observer is None else 0)
+        step(*head, self.work.copy(), *self.args[1:])
+        self.call = entry_point(step, (*head, *self.args))

@@ -74,6 +74,34 @@ def test_compiled_call_with_observer_in_the_loop(offset_free):
     assert np.abs(runs[True].volts - runs[False].volts).max() < 1e-9  # V
 
 
+def test_entry_point_and_the_one_sample_fold(offset_free):
+    """The call runs the compiled version's own entry point (not numba's dispatcher) and gives the
+    numpy path's input to round-off, whether it folds one sample (the loop's call: the compact
+    [Phi | Gamma | L] block) or several (the powers)."""
+    from controllers.step_kernel import step
+
+    _, law = offset_free
+    entry = law._fast.call
+    assert entry is not step and callable(entry)
+    ys = np.random.default_rng(3).normal(scale=0.05, size=(8, 3))  # rad
+    outs = {}
+    for name in ("entry", "dispatch", "numpy"):
+        law._fast.call = step if name == "dispatch" else entry
+        law.compiled_call = name != "numpy"
+        law.reset()
+        u = []
+        for k, y in enumerate(ys):
+            for _ in range(k % 3):  # 0, 1 or 2 samples buffered before the call's own
+                law.observer.observe(y * 0.9)
+            u.append(law(y, 0.5 * k))
+        outs[name] = np.array(u)
+    law._fast.call, law.compiled_call = entry, True
+    law.reset()
+    assert np.abs(outs["entry"] - outs["dispatch"]).max() == 0.0  # the same compiled code
+    assert np.abs(outs["entry"] - outs["numpy"]).max() < 1e-9  # V
+    assert np.abs(outs["entry"]).max() > 1e-3  # the inputs move: the comparison means something
+
+
 def test_bad_measurement_keeps_the_observer_samples(offset_free):
     _, law = offset_free
     ob = law.observer
