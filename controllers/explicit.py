@@ -89,7 +89,7 @@ class ExplicitMPC(MPCLaw):
         self._fast = FastStep(self.layout, self.observer, self.theta_box, self._cu, self._u_prev, self.tree)
         self._u_prev = self._fast.u_prev  # one array, which both paths update in place
         y = np.zeros(self.nx if self.observer is None else 1)
-        n_ref = self.ny * max(self.preview_steps, 1)  # the set point now, or its previewed rows
+        n_ref = sum(size for name, size in self.layout if name in ("ref", "preview", "ramp"))
         self._fast.warm(y, np.zeros(n_ref) if n_ref else None)
 
     def _load_or_build_tree(self) -> SearchTree:
@@ -183,8 +183,9 @@ class ExplicitMPC(MPCLaw):
             count = -1
         else:
             count = ob.pending
-        if self.preview_steps:  # the window's set points (a ramp law takes the numpy path)
-            ref = np.ascontiguousarray(self.preview(t).reshape(-1))
+        if self.preview_steps:  # the window's set points, or the ramp's (r_0, slope) through them
+            window = self.preview(t)
+            ref = np.ascontiguousarray((window if self._ramp is None else self._ramp @ window).reshape(-1))
         else:
             ref = np.ascontiguousarray(self._reference(t)) if self.ny else fast.no_ref
         code = fast.call(y, ref, count, *fast.args)  # exactly the types it was compiled for

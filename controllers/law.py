@@ -72,10 +72,11 @@ class MPCLaw:
         #: the law's parameter box: theta is clamped to it (O(p)) before the law reads it
         self.theta_box = (np.asarray(spec.theta_lb, dtype=float), np.asarray(spec.theta_ub, dtype=float))
         self._cu = np.asarray(spec.Cu_theta, dtype=float)  # u = Cu theta + v_0
+        self._ramp: np.ndarray | None = None  #: (r_0, slope) = _ramp @ [r_1..r_N] for a ramp law
         if "ramp" in sizes:
             from controllers.mpc import ramp_weights
 
-            self._ramp = np.vstack(ramp_weights(spec.N))  # (r_0, slope) = W @ [r_1..r_N]
+            self._ramp = np.vstack(ramp_weights(spec.N))
         self._u_prev = np.zeros(self.m)
         if observer is not None:
             self.observe = observer.observe  # the loop feeds every sample straight to the filter
@@ -108,6 +109,7 @@ class MPCLaw:
             elif name == "preview":
                 blocks.append(self.preview(t).reshape(-1))
             elif name == "ramp":
+                assert self._ramp is not None  # set with the layout
                 blocks.append((self._ramp @ self.preview(t)).reshape(-1))
             elif name == "d":
                 blocks.append(d)

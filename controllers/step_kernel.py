@@ -34,7 +34,7 @@ U_PREV, REF = -1, -1_000_000
 NOT_FINITE = -100  #: the kernel's code for a measurement with NaN or inf
 #: the blocks of theta that :func:`step` assembles (a law has "ref", the set point now, or
 #: "preview", the set points of its coming stages: the kernel's reference argument holds either)
-BLOCKS = ("x", "d", "u_prev", "ref", "preview")
+BLOCKS = ("x", "d", "u_prev", "ref", "preview", "ramp")
 
 
 #: the header of the static ints: sizes, then the offsets of each part in the static reals and
@@ -165,7 +165,7 @@ class FastStep:
                 slots += range(observer.n, observer.n + size)
             elif name == "u_prev":
                 slots += [U_PREV - k for k in range(size)]
-            elif name in ("ref", "preview"):
+            elif name in ("ref", "preview", "ramp"):
                 if any(k <= REF for k in slots):
                     raise InvalidInputError("theta holds both the set point and its preview: the compiled "
                                             "call reads one reference array")

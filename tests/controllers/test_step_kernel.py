@@ -152,17 +152,22 @@ def test_a_copied_law_keeps_its_state_its_own(offset_free):
     law.reset()
 
 
-def test_compiled_call_of_a_preview_law_in_the_loop():
-    """The default tracking law sees its coming set points (theta's ``preview`` block): the
-    compiled call reads them as its reference array and runs the lab tracking run of the numpy
-    path, through the first elevation step (12.5 s), to round-off."""
+@pytest.mark.parametrize("preview", ["window", "ramp"])
+def test_compiled_call_of_a_preview_law_in_the_loop(preview):
+    """The default tracking law sees its coming set points (theta's ``preview`` block), a ramp
+    law the least-squares line through them (``ramp``): the compiled call reads them as its
+    reference array and runs the lab tracking run of the numpy path, through the first
+    elevation step (12.5 s), to round-off."""
     from heli_twin import baselines, loop
     from heli_twin.params import HeliParams
     from heli_twin.scenarios import SCENARIOS
 
     sc = SCENARIOS.get("tracking")
-    law = baselines.make("empc", sc, params=HeliParams.profile("lab"))
-    assert "preview" in dict(law.layout) and law._fast is not None
+    law = baselines.make("empc", sc, params=HeliParams.profile("lab"),
+                         design=baselines.MPCDesign(preview=preview))
+    blocks = dict(law.layout)
+    assert ("preview" in blocks) == (preview == "window") and ("ramp" in blocks) == (preview == "ramp")
+    assert law._fast is not None  # the compiled call, not the numpy path
     runs = {}
     for compiled in (True, False):
         law.compiled_call = compiled
