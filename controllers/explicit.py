@@ -21,7 +21,7 @@ from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
 from controllers.mpqp import ExplicitSolution, SearchTree, npz_path, solve
-from controllers.step_kernel import NOT_FINITE, FastStep
+from controllers.step_kernel import NOT_FINITE, REF_BLOCKS, FastStep
 
 log = logging.getLogger(__name__)
 SEARCHES = ("tree", "sequential")
@@ -89,7 +89,7 @@ class ExplicitMPC(MPCLaw):
         self._fast = FastStep(self.layout, self.observer, self.theta_box, self._cu, self._u_prev, self.tree)
         self._u_prev = self._fast.u_prev  # one array, which both paths update in place
         y = np.zeros(self.nx if self.observer is None else 1)
-        n_ref = sum(size for name, size in self.layout if name in ("ref", "preview", "ramp"))
+        n_ref = sum(size for name, size in self.layout if name in REF_BLOCKS)
         self._fast.warm(y, np.zeros(n_ref) if n_ref else None)
 
     def _load_or_build_tree(self) -> SearchTree:
@@ -185,10 +185,11 @@ class ExplicitMPC(MPCLaw):
             count = ob.pending
         if self.preview_steps:  # the window's set points, or the ramp's (r_0, slope) through them
             window = self.preview(t)
-            ref = np.ascontiguousarray((window if self._ramp is None else self._ramp @ window).reshape(-1))
+            ref = (window if self._ramp is None else self._ramp @ window).reshape(-1)
         else:
-            ref = np.ascontiguousarray(self._reference(t)) if self.ny else fast.no_ref
-        code = fast.call(y, ref, count, *fast.args)  # exactly the types it was compiled for
+            ref = self._reference(t) if self.ny else fast.no_ref
+        # float64 and C-contiguous, y above and ref by _reference: the types it was compiled for
+        code = fast.call(y, ref, count, *fast.args)
         if code < 0:
             self._fast_error(code, y)
         elif ob is not None:

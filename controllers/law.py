@@ -119,7 +119,8 @@ class MPCLaw:
 
     def _reference(self, t: float) -> np.ndarray:
         assert self.reference is not None  # checked at construction
-        ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
+        # contiguous, so the compiled call reads it as it was compiled for (controllers.step_kernel)
+        ref = np.ascontiguousarray(self.reference(t), dtype=float).reshape(-1)
         if ref.size != self.ny:
             raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
         return ref

@@ -13,9 +13,9 @@ static arrays and one working array that the observer's state and the law's u(k-
 (:meth:`KalmanObserver.adopt`), :func:`step` takes eight arguments, and the law calls the
 compiled version's entry point past the dispatcher (:func:`entry_point`).  It gives the same
 input as the Python path to round-off (its sums run in another order).
-``ExplicitMPC.__call__`` calls :func:`step` with a :class:`FastStep`'s arguments whenever it
-searches with the tree (in its own frame: a cold call pays for each Python frame); the Python
-path stays as the reference (``ExplicitMPC.call_python``).
+``ExplicitMPC.__call__`` calls :func:`step` (``FastStep.call``) with a :class:`FastStep`'s
+arguments whenever it searches with the tree (in its own frame: a cold call pays for each
+Python frame); the Python path stays as the reference (``ExplicitMPC.call_python``).
 """
 
 from __future__ import annotations
@@ -32,9 +32,11 @@ from controllers.tolerances import ROW_TOL as TOL  # the search tree's row slack
 #: argument's entry k (the set point now, or the previewed set points row by row)
 U_PREV, REF = -1, -1_000_000
 NOT_FINITE = -100  #: the kernel's code for a measurement with NaN or inf
-#: the blocks of theta that :func:`step` assembles (a law has "ref", the set point now, or
-#: "preview", the set points of its coming stages: the kernel's reference argument holds either)
-BLOCKS = ("x", "d", "u_prev", "ref", "preview", "ramp")
+#: the reference blocks of theta, of which a law has one: "ref" (the set point now), "preview"
+#: (the set points of its coming stages) or "ramp" (the line through them): the kernel's
+#: reference argument holds it
+REF_BLOCKS = ("ref", "preview", "ramp")
+BLOCKS = ("x", "d", "u_prev", *REF_BLOCKS)  #: the blocks of theta that :func:`step` assembles
 
 
 #: the header of the static ints: sizes, then the offsets of each part in the static reals and
@@ -165,7 +167,7 @@ class FastStep:
                 slots += range(observer.n, observer.n + size)
             elif name == "u_prev":
                 slots += [U_PREV - k for k in range(size)]
-            elif name in ("ref", "preview", "ramp"):
+            elif name in REF_BLOCKS:
                 if any(k <= REF for k in slots):
                     raise InvalidInputError("theta holds both the set point and its preview: the compiled "
                                             "call reads one reference array")

@@ -38,6 +38,24 @@ def test_compiled_call_equals_numpy_path(name, request):
     np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12)
 
 
+def test_a_strided_reference_reads_as_the_numpy_path(track_empc):
+    """A reference may return a strided view; the compiled version's entry point reads its arrays
+    as C-contiguous, so the law hands it a contiguous copy: the same inputs as the numpy path."""
+    law = track_empc
+    own = law.reference
+    store = np.radians([5.0, 99.0, 0.0, 99.0, -20.0, 99.0])
+    law.reference = lambda t: store[::2]  # every other entry: a strided view
+    assert not law.reference(0.0).flags.c_contiguous
+    xs = np.random.default_rng(9).uniform(-0.05, 0.05, (30, 6))
+    try:
+        fast, _ = _inputs(law, xs, True)
+        slow, _ = _inputs(law, xs, False)
+    finally:
+        law.reference = own
+    np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12)
+    assert np.abs(fast).max() > 1e-3  # V: the set point moves the inputs
+
+
 def test_compiled_call_errors(reg_empc, track_empc):
     with pytest.raises(InvalidInputError, match="finite"):
         reg_empc(np.array([0.0, np.nan, 0, 0, 0, 0]))
