@@ -17,6 +17,11 @@ where u_{k-1} is the input held over the last sample (the controller's zero-orde
 Samples are buffered and folded in one product per batch (at the end of :meth:`observe_many`,
 at :meth:`estimate`, or when a hold's length ``block`` of them is buffered), which equals the
 sample-by-sample recursion to round-off.
+
+``lead`` samples: d^ (and h^) are the disturbance model's prediction that far ahead, from the
+filtered estimate (the filter runs in those coordinates, see :meth:`KalmanObserver._lead_coordinates`).
+A law that holds its input for a period compensates the disturbance it will meet over the
+hold; for a random walk the prediction is the estimate itself.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ class KalmanObserver:
     ``outputs`` of them)."""
 
     def __init__(self, A, B, Bd, C, Qw, Rv, *, outputs=None, block: int = 1,
-                 disturbance_dynamics=None) -> None:
+                 disturbance_dynamics=None, lead: int = 0) -> None:
         A, B, Bd, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Bd, C))
         n, m = B.shape
         nd = Bd.shape[1]
@@ -62,6 +67,9 @@ class KalmanObserver:
         self.L = P @ Ca.T @ np.linalg.inv(Ca @ P @ Ca.T + Rv)  #: the Kalman gain (filtered form)
         ImLC = np.eye(na) - self.L @ Ca
         self.Phi, self.Gamma = ImLC @ Aa, ImLC @ Ba
+        self.lead = _lead_samples(lead)  #: samples ahead the disturbance estimate is predicted
+        if self.lead and not np.array_equal(Ad, np.eye(nd + nw)):  # a random walk predicts itself
+            self._lead_coordinates(np.linalg.matrix_power(Ad, self.lead), n)
         self.n, self.nd, self.m, self.ny = n, nd, m, ny
         self.nw = nw  #: hidden states of the disturbance model (after d in the estimate)
         self.na = na  #: entries of the estimate [x^, d^, h^]
@@ -82,6 +90,21 @@ class KalmanObserver:
         self._a = np.zeros(na)
         self._u = np.zeros(m)
         self._started = False
+
+    def _lead_coordinates(self, Ad_lead: np.ndarray, n: int) -> None:
+        """Run the filter in the coordinates z = T a, T = diag(I, A_d^lead): its [d, h] block is
+        then the disturbance model's prediction ``lead`` samples ahead, so d^ is the disturbance
+        the law will meet over its hold, not the one it met (a random walk's prediction is
+        itself).  The same filter (Phi_z = T Phi T^-1, Gamma_z = T Gamma, L_z = T L): every
+        caller that reads the estimate, compiled ones and the C export included, reads the
+        prediction without a change."""
+        if np.linalg.cond(Ad_lead) > 1e12:
+            raise InvalidInputError("lead: the disturbance model's transition over the lead is singular, "
+                                    "so the filter cannot run on its prediction; use lead=0")
+        T = np.eye(self.Phi.shape[0])
+        T[n:, n:] = Ad_lead
+        Ti = np.linalg.inv(T)
+        self.Phi, self.Gamma, self.L = T @ self.Phi @ Ti, T @ self.Gamma, T @ self.L
 
     def reset(self) -> None:
         self._a[:] = 0.0  # in place: a compiled caller holds these arrays (see fold_arrays)
@@ -175,3 +198,9 @@ class KalmanObserver:
         """(x^, d^) after the last sample (d^: the disturbance the law reads, without h^)."""
         self._fold()
         return self._a[:self.n].copy(), self._a[self.n:self.n + self.nd].copy()
+
+
+def _lead_samples(lead) -> int:
+    if isinstance(lead, bool) or not isinstance(lead, (int, np.integer)) or lead < 0:
+        raise InvalidInputError(f"lead must be a whole number of samples >= 0, got {lead!r}")
+    return int(lead)

@@ -282,6 +282,11 @@ TUNING = {"ideal": ObserverTuning(2.0, [1.0, 0.03, 0.01], 1e-4),
 #: it: on 100 realistic rigs of seed 11, EMPC passed 99 of 100 ADS runs with 0.001, 98 with
 #: 0.002, 96 with 0.003 and 0.005, 84 with 0.01 (without the oscillator: 90)
 ADS_MODEL_WALK = 0.001
+#: the ADS law reads the elevation disturbance predicted one controller period ahead (by the
+#: oscillator), not the one estimated now: on the ADS runs of 100 realistic rigs of seed 12, the
+#: 7 that ended 2.0-2.6 deg off (the verdict allows 2) and 3 that passed, all 10 passed with a
+#: lead of 0.5 s (final errors 0.17-1.46 deg), 7 with 1 s, 9 with 0.75 s, none with 2 s
+ADS_LEAD = True
 
 
 def observer(params: HeliParams, *, block: int, lag: bool = False, periodic_hz: float | None = None):
@@ -292,7 +297,9 @@ def observer(params: HeliParams, *, block: int, lag: bool = False, periodic_hz: 
     DESIGN_ENCODERS when the profile is ideal.  ``block``: samples per controller period
     (``params.samples_per_period`` of the law's period).  ``periodic_hz``: the frequency of a
     sinusoidal elevation disturbance the filter models (the ADS's, :func:`periodic_elevation`),
-    or None for the constant disturbances alone.
+    or None for the constant disturbances alone.  With it the law reads the disturbance
+    predicted one controller period ahead (``lead=block``): the input it computes is held that
+    long (:data:`ADS_LEAD`).
     """
     from controllers.observer import KalmanObserver
 
@@ -315,7 +322,8 @@ def observer(params: HeliParams, *, block: int, lag: bool = False, periodic_hz: 
     qa = np.zeros((n + ad.shape[0], n + ad.shape[0]))
     qa[:n, :n] = np.diag(q[:n])
     qa[n:, n:] = qd
-    return KalmanObserver(a, b, bd, c, qa, rv, outputs=(0, 1, 2), block=block, disturbance_dynamics=ad)
+    return KalmanObserver(a, b, bd, c, qa, rv, outputs=(0, 1, 2), block=block, disturbance_dynamics=ad,
+                          lead=block if ADS_LEAD else 0)
 
 
 def periodic_elevation(freq_hz: float, ts: float, walk: np.ndarray, walk_s: float) -> tuple[np.ndarray, ...]:

@@ -170,6 +170,45 @@ def test_ads_oscillator_follows_a_sinusoidal_disturbance_without_lag():
     assert swing_err < 0.3 * plain_err  # measured: a fifth of the walk's error
 
 
+def test_the_ads_filter_reads_the_swing_one_hold_ahead(monkeypatch):
+    """The ADS filter's d^ is the oscillator's prediction one controller period (a block of
+    samples) ahead of the filter without a lead, at every estimate, and its x^ is the same: the
+    filter runs in the predicted coordinates, so the compiled call and the C export read it
+    unchanged."""
+    lab = HeliParams.profile("lab")
+    block = 250  # 0.5 s at 500 Hz
+    ahead = problems.observer(lab, block=block, periodic_hz=0.05)
+    monkeypatch.setattr(problems, "ADS_LEAD", False)
+    now = problems.observer(lab, block=block, periodic_hz=0.05)
+    assert (ahead.lead, now.lead) == (block, 0)
+    ad = problems.periodic_elevation(0.05, lab.sample_period_s, np.zeros(3), problems.ADS_MODEL_WALK)[0]
+    step = np.linalg.matrix_power(ad, block)
+    rng = np.random.default_rng(4)
+    checked = 0
+    for k in range(1500):
+        y, u = rng.normal(0.0, 0.02, 3), rng.normal(0.0, 1.0, 2)  # rad, V
+        for obs in (now, ahead):
+            obs.observe(y)
+            if k % 250 == 0:
+                obs.set_input(u)
+        if k % 97 == 0:
+            (x_now, d_now), (x_ahead, d_ahead) = now.estimate(), ahead.estimate()
+            np.testing.assert_allclose(x_ahead, x_now, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(d_ahead, (step @ now._a[now.n:])[:3], rtol=0, atol=1e-9)
+            checked += np.abs(d_ahead - d_now).max() > 1e-6  # the prediction is not the estimate
+    assert checked >= 10
+
+
+def test_a_random_walk_predicts_itself_and_bad_leads_raise():
+    a, b, c = np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.0], [0.1]]), np.eye(2)[:1]
+    args = (a, b, np.array([[0.0], [0.1]]), c, np.eye(3), np.eye(1))  # a double integrator, d on its rate
+    plain, led = KalmanObserver(*args), KalmanObserver(*args, lead=7)
+    assert led.lead == 7 and np.array_equal(led.Phi, plain.Phi) and np.array_equal(led.L, plain.L)
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(InvalidInputError, match="lead"):
+            KalmanObserver(*args, lead=bad)
+
+
 def test_ads_model_checks_its_inputs():
     lab = HeliParams.profile("lab")
     with pytest.raises(InvalidInputError, match="ADS frequency"):
