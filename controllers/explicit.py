@@ -21,7 +21,7 @@ from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
 from controllers.mpqp import ExplicitSolution, SearchTree, npz_path, solve
-from controllers.step_kernel import NOT_FINITE, REF_BLOCKS, FastStep
+from controllers.step_kernel import NOT_FINITE, FastStep
 
 log = logging.getLogger(__name__)
 SEARCHES = ("tree", "sequential")
@@ -88,9 +88,7 @@ class ExplicitMPC(MPCLaw):
             return
         self._fast = FastStep(self.layout, self.observer, self.theta_box, self._cu, self._u_prev, self.tree)
         self._u_prev = self._fast.u_prev  # one array, which both paths update in place
-        y = np.zeros(self.nx if self.observer is None else 1)
-        n_ref = sum(size for name, size in self.layout if name in REF_BLOCKS)
-        self._fast.warm(y, np.zeros(n_ref) if n_ref else None)
+        self._fast.warm(np.zeros(self.nx if self.observer is None else 1))
 
     def _load_or_build_tree(self) -> SearchTree:
         path = None if self.cache_path is None else self.cache_path.with_suffix(".tree.npz")
@@ -183,12 +181,8 @@ class ExplicitMPC(MPCLaw):
             count = -1
         else:
             count = ob.pending
-        if self.preview_steps:  # the window's set points, or the ramp's (r_0, slope) through them
-            window = self.preview(t)
-            ref = (window if self._ramp is None else self._ramp @ window).reshape(-1)
-        else:
-            ref = self._reference(t) if self.ny else fast.no_ref
-        # float64 and C-contiguous, y above and ref by _reference: the types it was compiled for
+        ref = self.reference_block(t) if self.ny else fast.no_ref
+        # float64 and C-contiguous, y above and ref by reference_block: the types it was compiled for
         code = fast.call(y, ref, count, *fast.args)
         if code < 0:
             self._fast_error(code, y)

@@ -104,13 +104,8 @@ class MPCLaw:
                 blocks.append(x)
             elif name == "u_prev":
                 blocks.append(self._u_prev)
-            elif name == "ref":
-                blocks.append(self._reference(t))
-            elif name == "preview":
-                blocks.append(self.preview(t).reshape(-1))
-            elif name == "ramp":
-                assert self._ramp is not None  # set with the layout
-                blocks.append((self._ramp @ self.preview(t)).reshape(-1))
+            elif name in ("ref", "preview", "ramp"):
+                blocks.append(self.reference_block(t))
             elif name == "d":
                 blocks.append(d)
         theta = np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0], dtype=float)
@@ -124,6 +119,15 @@ class MPCLaw:
         if ref.size != self.ny:
             raise ShapeError(f"reference must have {self.ny} entries, got {ref.size}")
         return ref
+
+    def reference_block(self, t: float) -> np.ndarray:
+        """theta's reference block at ``t``: the set point now, the set points of the coming
+        stages row by row (``preview``), or the ramp's (r_0, slope) through them; float64 and
+        C-contiguous (the compiled call reads it as such)."""
+        if not self.preview_steps:
+            return self._reference(t)
+        window = self.preview(t)
+        return (window if self._ramp is None else self._ramp @ window).reshape(-1)
 
     def preview(self, t: float) -> np.ndarray:
         """The reference at the coming stages, t + k period_s for k = 1..preview_steps (rows)."""

@@ -214,9 +214,11 @@ class FastStep:
         """Whether theta of ``layout`` is built of blocks this call assembles (x, d, u_prev, ref)."""
         return all(name in BLOCKS for name, _ in layout)
 
-    def warm(self, y: np.ndarray, ref: np.ndarray | None) -> None:
-        """Load (or compile) the kernel for these argument types, on a copy of the working array:
-        no state changes.  Then :attr:`call` is the compiled version's own entry point."""
-        head = (y, self.no_ref if ref is None else ref, -1 if self.observer is None else 0)
+    def warm(self, y: np.ndarray) -> None:
+        """Load (or compile) the kernel for a measurement like ``y`` and a reference of theta's
+        reference slots, on a copy of the working array: no state changes.  Then :attr:`call` is
+        the compiled version's own entry point."""
+        n_ref = int(np.sum(self.static_ints[HEADER:] <= REF))
+        head = (y, np.zeros(n_ref) if n_ref else self.no_ref, -1 if self.observer is None else 0)
         step(*head, self.work.copy(), *self.args[1:])
         self.call = entry_point(step, (*head, *self.args))
