@@ -2,11 +2,15 @@
 Bemporad 2003), stored as flat arrays and walked by a numba kernel.
 
 Each internal node holds a hyperplane a'theta = b taken from the facets of its
-regions; a region goes to the left child if it lies in a'theta <= b, to the right
-if in a'theta >= b, to both if the hyperplane cuts it (decided exactly by LPs
-from the region's interior point).  The hyperplane of a node is, of the few
-candidates that split its regions' interior balls most evenly, the one whose exact
-split leaves the fewest regions on its larger side.  A node becomes a leaf when
+regions (or a coordinate hyperplane); a region goes to the left child if its part in the
+node's cell (the box and the turns on the way down) lies in a'theta <= b, to the right if
+in a'theta >= b, to both if the hyperplane cuts that part (decided exactly by LPs over the
+region and the cell, from a point inside both that each split carries down). A region that
+a hyperplane cuts only outside the cell goes to one side: on the lab tracking law (p 17)
+this took the largest leaf from 533 regions to 242 and the regions a query's leaf holds
+from a median of 99 to 41. The hyperplane of a node is, of the few candidates that split its
+regions' interior points most evenly, the one whose exact split leaves the fewest regions on
+its larger side.  A node becomes a leaf when
 its regions share one first-move law or are few; at a leaf the point is checked
 against each region's half-spaces, so ``locate`` returns the same regions as
 the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
@@ -38,15 +42,17 @@ from controllers.tolerances import ROW_TOL
 
 log = logging.getLogger(__name__)
 
-SCHEMA = "heli-twin.search-tree/5"  #: 5: every leaf item's rows ordered to reject early
+SCHEMA = "heli-twin.search-tree/6"  #: 6: split within the node's cell (5: rows ordered to reject early)
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
 LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
+EXACT_FACETS, EXACT_AXES = 3, 2  #: of those and the coordinate hyperplanes, the best estimated split exactly
 SPLIT_SHARE = 0.9  #: a node splits when its best hyperplane leaves at most this share on one side
 FIRST_SHARE = 0.1  #: a region holding this share of the samples is tested before the walk
 MAX_FIRST = 4
 SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
 MAX_DEPTH = 64
+MAX_NODES = 2048  #: nodes a tree may have (see _Builder._grow)
 TOL = ROW_TOL  #: region-row slack of the walk and the leaves (controllers.tolerances)
 
 
@@ -418,8 +424,7 @@ class _Builder:
         first = self._first_regions()
         rest = np.setdiff1d(np.arange(len(self.sol)), first)
         outside = ~np.isin(self.sample_region, first)  # the samples the walk still sees
-        root = (self._leaf(rest, np.nonzero(outside)[0]) if rest.size <= self.leaf_size
-                else self._grow(rest, np.nonzero(outside)[0], 0))
+        root = self._grow(rest, np.nonzero(outside)[0])
         if root < 0:  # the whole partition is one leaf: a node that always goes left
             self.nodes.append(np.concatenate([np.zeros(p), [1.0]]))
             self.children.append([root, root])
@@ -455,60 +460,99 @@ class _Builder:
     def _same_law(self, items: np.ndarray) -> bool:
         return _same_first_move(self.first_move, items)
 
-    def _sides(self, items: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
-        """Per region of ``items``: -1 it lies in a'x <= b, +1 in a'x >= b, 0 the hyperplane cuts
-        it (exact LPs, see :func:`_sides`)."""
-        sides, lps = _sides(self.poly_a, self.poly_b, self.poly_off, self.sol.center, items.astype(np.int64),
-                            np.ascontiguousarray(a, dtype=np.float64), float(b))
+    def _sides(self, items: np.ndarray, cell: np.ndarray, points: np.ndarray, a: np.ndarray,
+               b: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(sides, left points, right points): per region of ``items``, -1 it lies in a'x <= b
+        within the node's ``cell`` (rows [a | b] of a'x <= b), +1 in a'x >= b, 0 the hyperplane
+        cuts it there (exact LPs from ``points``, see :func:`_sides`)."""
+        p = self.p
+        sides, left, right, lps = _sides(self.poly_a, self.poly_b, self.poly_off,
+                                         np.ascontiguousarray(cell[:, :p]), np.ascontiguousarray(cell[:, p]),
+                                         np.ascontiguousarray(points), items.astype(np.int64),
+                                         np.ascontiguousarray(a, dtype=np.float64), float(b))
         self.lps += int(lps)
-        return sides
+        return sides, left, right
 
-    def _ranked_candidates(self, items: np.ndarray) -> list[np.ndarray]:
-        """Up to three facet hyperplanes of sampled regions, best estimated balance first, then two
-        coordinate hyperplanes through the median of the regions' centres: any hyperplane is
-        correct (the regions it cuts go to both sides), and these split clusters of thin regions
-        that every facet cuts."""
+    def _ranked_candidates(self, items: np.ndarray, points: np.ndarray) -> list[np.ndarray]:
+        """EXACT_FACETS facet hyperplanes of sampled regions, best estimated balance first, then
+        EXACT_AXES coordinate hyperplanes through the median of the regions' points in the cell:
+        any hyperplane is correct (the regions it cuts go to both sides), and these split
+        clusters of thin regions that every facet cuts."""
         sol, p = self.sol, self.p
         picks = self.rng.choice(items, size=min(items.size, 8), replace=False)
         cand = np.vstack([self.region_ab[sol.offsets[i]:sol.offsets[i + 1]] for i in picks])
         if cand.shape[0] > N_CANDIDATES:
             cand = cand[self.rng.choice(cand.shape[0], N_CANDIDATES, replace=False)]
-        axes = np.hstack([np.eye(p), np.median(sol.center[items], axis=0)[:, None]])
-        return ([cand[k] for k in self._by_balance(items, cand)[:3]]
-                + [axes[k] for k in self._by_balance(items, axes)[:2]])
+        axes = np.hstack([np.eye(p), np.median(points, axis=0)[:, None]])
+        return ([cand[k] for k in self._by_balance(items, points, cand)[:EXACT_FACETS]]
+                + [axes[k] for k in self._by_balance(items, points, axes)[:EXACT_AXES]])
 
-    def _by_balance(self, items: np.ndarray, cand: np.ndarray) -> np.ndarray:
-        """Candidates ordered by their estimated split: the signed distance of each region's
-        Chebyshev ball to each candidate (a ball the hyperplane crosses proves a cut, so the
-        estimate counts it on both sides)."""
+    def _by_balance(self, items: np.ndarray, points: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """Candidates ordered by their estimated split: the signed distance to each candidate of a
+        ball of the region's Chebyshev radius around its point in the cell (a ball the hyperplane
+        crosses is counted on both sides)."""
         p = self.p
-        score = self.sol.center[items] @ cand[:, :p].T - cand[:, p]  # (regions x candidates)
+        score = points @ cand[:, :p].T - cand[:, p]  # (regions x candidates)
         rad = self.sol.radius[items][:, None]
         cut = (np.abs(score) <= rad).sum(axis=0)
         left = (score < -rad).sum(axis=0)
         balance = np.maximum(left, items.size - left - cut) + cut
         return np.argsort(balance, kind="stable")
 
-    def _grow(self, items: np.ndarray, sidx: np.ndarray, depth: int) -> int:
-        if items.size <= self.leaf_size or depth >= MAX_DEPTH or self._same_law(items):
-            return self._leaf(items, sidx)
+    def _grow(self, items: np.ndarray, sidx: np.ndarray) -> int:
+        """The tree over ``items`` (``sidx``: the samples that reach it): the root's index, or a
+        leaf's code (< 0) where it is one leaf. Grown largest node first (ties: the one more
+        samples reach), each node split by :meth:`_split`, until the nodes number MAX_NODES: the
+        pending ones become leaves then. Without the cap a law whose regions no hyperplane
+        separates well grows a tree as large as its build is slow (the paper's tracking law, 6 147
+        regions: over 14 000 nodes after 340 s and still growing; 7 171 nodes took 372 s)."""
+        import heapq
+
         p = self.p
-        best = None  # (regions on the larger side, hyperplane, left, right): the exact split
-        for a_b in self._ranked_candidates(items):
-            sides = self._sides(items, a_b[:p], float(a_b[p]))
-            li, ri = items[sides <= 0], items[sides >= 0]
-            if best is None or max(li.size, ri.size) < best[0]:
-                best = (max(li.size, ri.size), a_b, li, ri)
+        root = [0]
+        # (priority..., sequence, items, samples, depth, cell, points, parent node, side)
+        heap = [(-items.size, -sidx.size, 0, items, sidx, 0, np.zeros((0, p + 1)), self.sol.center[items],
+                 -1, 0)]
+        seq = 1
+        while heap:
+            _, _, _, items, sidx, depth, cell, points, parent, side = heapq.heappop(heap)
+            split = None
+            if (items.size > self.leaf_size and depth < MAX_DEPTH and len(self.nodes) < MAX_NODES
+                    and not self._same_law(items)):
+                split = self._split(items, cell, points)
+            if split is None:
+                ref = self._leaf(items, sidx)
+            else:
+                a_b, sides, lp, rp = split
+                ref = len(self.nodes)
+                self.nodes.append(a_b)
+                self.children.append([0, 0])
+                left = self.samples[sidx] @ a_b[:p] - a_b[p] <= 0  # the walk's turn, near enough
+                for k, (mask, pts, turn, row) in enumerate(((sides <= 0, lp, left, a_b),
+                                                            (sides >= 0, rp, ~left, -a_b))):
+                    heapq.heappush(heap, (-int(mask.sum()), -int(turn.sum()), seq, items[mask], sidx[turn],
+                                          depth + 1, np.vstack([cell, row]), pts[mask], ref, k))
+                    seq += 1
+            if parent < 0:
+                root[0] = ref
+            else:
+                self.children[parent][side] = ref
+        return root[0]
+
+    def _split(self, items: np.ndarray, cell: np.ndarray, points: np.ndarray):
+        """(hyperplane, sides, left points, right points) of the best candidate split of
+        ``items`` in ``cell`` (rows [a | b] of a'x <= b; ``points[k]`` strictly inside region
+        ``items[k]`` and the cell), or None where none leaves at most SPLIT_SHARE on one side."""
+        p = self.p
+        best = None  # (regions on the larger side, hyperplane, sides, left points, right points)
+        for a_b in self._ranked_candidates(items, points):
+            sides, lp, rp = self._sides(items, cell, points, a_b[:p], float(a_b[p]))
+            size = max(int((sides <= 0).sum()), int((sides >= 0).sum()))
+            if best is None or size < best[0]:
+                best = (size, a_b, sides, lp, rp)
         if best is None or best[0] > SPLIT_SHARE * items.size:
-            return self._leaf(items, sidx)  # no hyperplane tried splits well enough
-        _, a_b, li, ri = best
-        left = self.samples[sidx] @ a_b[:p] - a_b[p] <= 0  # the walk's turn, near enough
-        idx = len(self.nodes)
-        self.nodes.append(a_b)
-        self.children.append([0, 0])
-        self.children[idx][0] = self._grow(li, sidx[left], depth + 1)
-        self.children[idx][1] = self._grow(ri, sidx[~left], depth + 1)
-        return idx
+            return None
+        return best[1:]
 
 
 def reject_first(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,
@@ -599,34 +643,71 @@ def _sequential_hits(pts, ab, offsets, tol):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _sides(poly_a, poly_b, poly_off, centers, items, a, b):  # pragma: no cover - compiled
-    """(sides, LPs solved): per region, -1 when max a'x over it is <= b + TOL, +1 when min a'x
-    is >= b - TOL, else 0.  The interior point decides one of the two at once where it lies
-    more than TOL off the hyperplane (the LP from it would stop at its first step), so a cut
-    region costs one LP, not two."""
-    sides = np.zeros(items.size, dtype=np.int64)
+def _interior_toward(x, y, a, target):  # pragma: no cover - compiled
+    """The point of the segment from x (strictly inside a convex set) to y (in its closure) where
+    a'z reaches ``target`` (x itself where it is past it already): strictly inside too."""
+    ax, ay = a @ x, a @ y
+    if (ay >= ax and ax >= target) or (ay <= ax and ax <= target) or ay == ax:
+        return x.copy()
+    s = min(max((target - ax) / (ay - ax), 0.0), 1.0)
+    return x + s * (y - x)
+
+
+@njit(cache=True)
+def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pragma: no cover
+    """(sides, left points, right points, LPs solved): per region of ``items``, -1 when max a'x
+    over the region *within the node's cell* (the box and ``cell_a x <= cell_b``, the turns on the
+    way down) is <= b + TOL, +1 when the min is >= b - TOL, else 0 (cut). ``points[k]`` lies
+    strictly inside region ``items[k]`` and the cell; the LPs start there. A region cut outside
+    the cell only goes to one side, so a deep node carries fewer regions than when the whole
+    region decided. For each side a region goes to, a point strictly inside it and that side's
+    cell: the region's point where it lies there, else the point of the segment to the LP's
+    extreme point halfway past the hyperplane. Where the start point decides one side by more
+    than TOL (the LP from it would stop at its first step), a cut costs one LP, not two."""
+    n, p = items.size, a.size
+    nc = cell_a.shape[0]
+    sides = np.zeros(n, dtype=np.int64)
+    left_pts = points.copy()
+    right_pts = points.copy()
     neg = -a
     lps = 0
-    for k in range(items.size):
+    for k in range(n):
         i = items[k]
-        rows = poly_a[poly_off[i]:poly_off[i + 1]]
-        rhs = poly_b[poly_off[i]:poly_off[i + 1]]
-        center = centers[i]
-        at = 0.0
-        for j in range(a.size):
-            at += a[j] * center[j]
+        nr = poly_off[i + 1] - poly_off[i]
+        rows = np.empty((nr + nc, p))
+        rhs = np.empty(nr + nc)
+        rows[:nr] = poly_a[poly_off[i]:poly_off[i + 1]]
+        rhs[:nr] = poly_b[poly_off[i]:poly_off[i + 1]]
+        rows[nr:] = cell_a
+        rhs[nr:] = cell_b
+        x = points[k]
+        at = a @ x
+        hi_ok = False  # the max LP found a point past the hyperplane (the right side's point)
         if at <= b + TOL:  # may lie below: max a'x
             lps += 1
-            st, x = dense_lp.lp_max(rows, rhs, a, center, 500, b + TOL)
-            if st == dense_lp.OPTIMAL and a @ x <= b + TOL:
+            st, y = dense_lp.lp_max(rows, rhs, a, x, 500, b + TOL)
+            if st == dense_lp.OPTIMAL and a @ y <= b + TOL:
                 sides[k] = -1
+                if at >= b:  # the point is on the hyperplane's far side within TOL: one inside
+                    lps += 1
+                    st2, y2 = dense_lp.lp_max(rows, rhs, neg, x, 500, -b + TOL)
+                    if st2 == dense_lp.OPTIMAL and a @ y2 < b:
+                        left_pts[k] = _interior_toward(x, y2, a, 0.5 * (b + a @ y2))
                 continue
+            if st == dense_lp.OPTIMAL:
+                right_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
+                hi_ok = True
         if at >= b - TOL:  # may lie above: min a'x
             lps += 1
-            st, x = dense_lp.lp_max(rows, rhs, neg, center, 500, -b + TOL)
-            if st == dense_lp.OPTIMAL and a @ x >= b - TOL:
+            st, y = dense_lp.lp_max(rows, rhs, neg, x, 500, -b + TOL)
+            if st == dense_lp.OPTIMAL and a @ y >= b - TOL:
                 sides[k] = 1
-    return sides, lps
+                if at <= b and not hi_ok:
+                    right_pts[k] = x.copy()  # within TOL of the hyperplane: near enough
+                continue
+            if st == dense_lp.OPTIMAL:
+                left_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
+    return sides, left_pts, right_pts, lps
 
 
 def _flat(sol, m: int) -> tuple[np.ndarray, np.ndarray]:

@@ -66,6 +66,31 @@ def test_cells_are_the_half_spaces_on_the_way_down(track_empc):
         assert np.all(cell[:, :p] @ th - cell[:, p] <= 1e-12)
 
 
+def test_every_region_a_leaf_holds_meets_its_cell(track_empc):
+    """The builder splits a node's regions by their parts in the node's cell: a region that a
+    hyperplane cuts only outside the cell goes to one side. So each region a leaf holds has
+    room in the leaf's cell (a ball of radius > -TOL: a hyperplane within TOL of a region still
+    keeps it), and the leaves hold fewer regions than whole-region splits gave."""
+    from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
+
+    tree, sol = track_empc.tree, track_empc.solution
+    p = sol.problem.p
+    lo, hi = sol.problem.theta_lb, sol.problem.theta_ub
+    leaf_cells = cells.leaf_cells(tree.node_ab, tree.child, tree.leaf_range.shape[0])
+    radii = []
+    for lf in range(tree.leaf_range.shape[0] - 1):  # the last leaf is tested before the walk
+        cell = leaf_cells[lf]
+        for r in tree.leaf_items[tree.leaf_range[lf, 0]:tree.leaf_range[lf, 1]]:
+            ab = np.vstack([tree.region_ab[tree.offsets[r]:tree.offsets[r + 1]], cell])
+            ab = ab / np.linalg.norm(ab[:, :p], axis=1, keepdims=True)
+            status, _, radius = chebyshev_ball(np.ascontiguousarray(ab[:, :p]), np.ascontiguousarray(ab[:, p]),
+                                               lo, hi, 1e3)
+            assert status == OPTIMAL
+            radii.append(radius)
+    radii = np.array(radii)
+    assert radii.size > 200 and radii.min() > -TOL, (radii.size, radii.min())
+
+
 def test_rows_the_cell_implies_go_and_the_others_stay():
     """In the box [-1, 1]^2 split by a node y <= 0.25, a region stated by x <= 0.5 (twice),
     x <= 0.8, x <= 2, -x <= 0.5, y <= 0.5, -y <= 0.5: the box implies x <= 2 at both leaves, the
