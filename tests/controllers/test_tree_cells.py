@@ -83,8 +83,8 @@ def test_every_region_a_leaf_holds_meets_its_cell(track_empc):
         for r in tree.leaf_items[tree.leaf_range[lf, 0]:tree.leaf_range[lf, 1]]:
             ab = np.vstack([tree.region_ab[tree.offsets[r]:tree.offsets[r + 1]], cell])
             ab = ab / np.linalg.norm(ab[:, :p], axis=1, keepdims=True)
-            status, _, radius = chebyshev_ball(np.ascontiguousarray(ab[:, :p]), np.ascontiguousarray(ab[:, p]),
-                                               lo, hi, 1e3)
+            a, b = np.ascontiguousarray(ab[:, :p]), np.ascontiguousarray(ab[:, p])
+            status, _, radius = chebyshev_ball(a, b, lo, hi, 1e3)
             assert status == OPTIMAL
             radii.append(radius)
     radii = np.array(radii)
