@@ -33,7 +33,7 @@ import logging
 import time
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from controllers import artifact
 from controllers.errors import ArtifactError
@@ -653,7 +653,7 @@ def _interior_toward(x, y, a, target):  # pragma: no cover - compiled
     return x + s * (y - x)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pragma: no cover
     """(sides, left points, right points, LPs solved): per region of ``items``, -1 when max a'x
     over the region *within the node's cell* (the box and ``cell_a x <= cell_b``, the turns on the
@@ -663,16 +663,15 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
     region decided. For each side a region goes to, a point strictly inside it and that side's
     cell: the region's point where it lies there, else the point of the segment to the LP's
     extreme point halfway past the hyperplane. Where the start point decides one side by more
-    than TOL (the LP from it would stop at its first step), a cut costs one LP, not two. The
-    regions are shared among the cores (numba threads); the result does not depend on how."""
+    than TOL (the LP from it would stop at its first step), a cut costs one LP, not two."""
     n, p = items.size, a.size
     nc = cell_a.shape[0]
     sides = np.zeros(n, dtype=np.int64)
     left_pts = points.copy()
     right_pts = points.copy()
     neg = -a
-    lps = np.zeros(n, dtype=np.int64)
-    for k in prange(n):
+    lps = 0
+    for k in range(n):
         i = items[k]
         nr = poly_off[i + 1] - poly_off[i]
         rows = np.empty((nr + nc, p))
@@ -685,12 +684,12 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
         at = a @ x
         hi_ok = False  # the max LP found a point past the hyperplane (the right side's point)
         if at <= b + TOL:  # may lie below: max a'x
-            lps[k] += 1
+            lps += 1
             st, y = dense_lp.lp_max(rows, rhs, a, x, 500, b + TOL)
             if st == dense_lp.OPTIMAL and a @ y <= b + TOL:
                 sides[k] = -1
                 if at >= b:  # the point is on the hyperplane's far side within TOL: one inside
-                    lps[k] += 1
+                    lps += 1
                     st2, y2 = dense_lp.lp_max(rows, rhs, neg, x, 500, -b + TOL)
                     if st2 == dense_lp.OPTIMAL and a @ y2 < b:
                         left_pts[k] = _interior_toward(x, y2, a, 0.5 * (b + a @ y2))
@@ -699,7 +698,7 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
                 right_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
                 hi_ok = True
         if at >= b - TOL:  # may lie above: min a'x
-            lps[k] += 1
+            lps += 1
             st, y = dense_lp.lp_max(rows, rhs, neg, x, 500, -b + TOL)
             if st == dense_lp.OPTIMAL and a @ y >= b - TOL:
                 sides[k] = 1
@@ -708,7 +707,7 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
                 continue
             if st == dense_lp.OPTIMAL:
                 left_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
-    return sides, left_pts, right_pts, lps.sum()
+    return sides, left_pts, right_pts, lps
 
 
 def _flat(sol, m: int) -> tuple[np.ndarray, np.ndarray]:
