@@ -7,11 +7,11 @@ node's cell (the box and the turns on the way down) lies in a'theta <= b, to the
 in a'theta >= b, to both if the hyperplane cuts that part (decided exactly by LPs over the
 region and the cell, from a point inside both that each split carries down). A region that
 a hyperplane cuts only outside the cell goes to one side: on the lab tracking law (p 17)
-this took the largest leaf from 533 regions to 242 and the regions a query's leaf holds
-from a median of 99 to 41. The hyperplane of a node is, of the few candidates that split its
+this took the largest leaf from 533 regions to 244 and the regions a query's leaf holds
+from a median of 99 to 43. The hyperplane of a node is, of the few candidates that split its
 regions' interior points most evenly, the one whose exact split leaves the fewest regions on
-its larger side.  A node becomes a leaf when
-its regions share one first-move law or are few; at a leaf the point is checked
+its larger side. The largest node is split first, up to MAX_NODES nodes. A node becomes a leaf
+when its regions share one first-move law or are few; at a leaf the point is checked
 against each region's half-spaces, so ``locate`` returns the same regions as
 the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
 cell (the box and the half-spaces on the way down) does not imply (:mod:`controllers.mpqp.cells`):
