@@ -7,8 +7,8 @@ node's cell (the box and the turns on the way down) lies in a'theta <= b, to the
 in a'theta >= b, to both if the hyperplane cuts that part (decided exactly by LPs over the
 region and the cell, from a point inside both that each split carries down). A region that
 a hyperplane cuts only outside the cell goes to one side: on the lab tracking law (p 17)
-this took the largest leaf from 533 regions to 244 and the regions a query's leaf holds
-from a median of 99 to 43. The hyperplane of a node is, of the few candidates that split its
+this took the largest leaf from 533 regions to 215 and the regions a query's leaf holds
+from a median of 99 to 42. The hyperplane of a node is, of the few candidates that split its
 regions' interior points most evenly, the one whose exact split leaves the fewest regions on
 its larger side. The largest node is split first, up to MAX_NODES nodes. A node becomes a leaf
 when its regions share one first-move law or are few; at a leaf the point is checked
@@ -29,6 +29,7 @@ reaches; the tree is built over the others.
 
 from __future__ import annotations
 
+import heapq
 import logging
 import time
 
@@ -506,10 +507,8 @@ class _Builder:
         pending ones become leaves then. Without the cap a law whose regions no hyperplane
         separates well grows a tree as large as its build is slow (the paper's tracking law, 6 147
         regions: over 14 000 nodes after 340 s and still growing; 7 171 nodes took 372 s)."""
-        import heapq
-
         p = self.p
-        root = [0]
+        root = 0
         # (priority..., sequence, items, samples, depth, cell, points, parent node, side)
         heap = [(-items.size, -sidx.size, 0, items, sidx, 0, np.zeros((0, p + 1)), self.sol.center[items],
                  -1, 0)]
@@ -534,10 +533,10 @@ class _Builder:
                                           depth + 1, np.vstack([cell, row]), pts[mask], ref, k))
                     seq += 1
             if parent < 0:
-                root[0] = ref
+                root = ref
             else:
                 self.children[parent][side] = ref
-        return root[0]
+        return root
 
     def _split(self, items: np.ndarray, cell: np.ndarray, points: np.ndarray):
         """(hyperplane, sides, left points, right points) of the best candidate split of
@@ -682,7 +681,6 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
         rhs[nr:] = cell_b
         x = points[k]
         at = a @ x
-        hi_ok = False  # the max LP found a point past the hyperplane (the right side's point)
         if at <= b + TOL:  # may lie below: max a'x
             lps += 1
             st, y = dense_lp.lp_max(rows, rhs, a, x, 500, b + TOL)
@@ -696,14 +694,11 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
                 continue
             if st == dense_lp.OPTIMAL:
                 right_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
-                hi_ok = True
         if at >= b - TOL:  # may lie above: min a'x
             lps += 1
             st, y = dense_lp.lp_max(rows, rhs, neg, x, 500, -b + TOL)
             if st == dense_lp.OPTIMAL and a @ y >= b - TOL:
-                sides[k] = 1
-                if at <= b and not hi_ok:
-                    right_pts[k] = x.copy()  # within TOL of the hyperplane: near enough
+                sides[k] = 1  # its point stays (within TOL of the hyperplane where no LP moved it)
                 continue
             if st == dense_lp.OPTIMAL:
                 left_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
