@@ -644,12 +644,13 @@ def _sequential_hits(pts, ab, offsets, tol):  # pragma: no cover - compiled
 @njit(cache=True)
 def _interior_toward(x, y, a, target):  # pragma: no cover - compiled
     """The point of the segment from x (strictly inside a convex set) to y (in its closure) where
-    a'z reaches ``target`` (x itself where it is past it already): strictly inside too."""
+    a'z reaches ``target`` (x itself where a'x is at the target or beyond it, seen from y):
+    strictly inside too."""
     ax, ay = a @ x, a @ y
-    if (ay >= ax and ax >= target) or (ay <= ax and ax <= target) or ay == ax:
+    s = 0.0 if ay == ax else (target - ax) / (ay - ax)
+    if s <= 0.0:
         return x.copy()
-    s = min(max((target - ax) / (ay - ax), 0.0), 1.0)
-    return x + s * (y - x)
+    return x + min(s, 1.0) * (y - x)
 
 
 @njit(cache=True)
