@@ -41,12 +41,13 @@ run: setup
 	@$(PY) -m heli_twin.run all
 
 # the suite on TEST_WORKERS processes (pytest-xdist), a test file to a process: its module fixtures
-# are built once; TEST_WORKERS=0 runs it in this process
+# are built once; the files go out in tests/conftest.py's order (the longest first);
+# TEST_WORKERS=0 runs it in this process
 TEST_WORKERS ?= 2
 test: setup
 	@$(PY) -m ruff check .
 	@$(PY) -m mypy
-	@$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	@$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 # the mpQP and numerics tests again on other arithmetic paths of this machine: an AVX2 machine
 # without AVX-512 (numpy's X86_V4 kernels off, OpenBLAS's Haswell kernels, numba for haswell),
