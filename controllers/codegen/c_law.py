@@ -195,7 +195,7 @@ def _source(P: str, real: str, p: int, clamp: bool, n_bounds: int, data: str, n_
 #define {P}_COUNT_ROW() ((void)0)
 #endif
 """ + (_clamp_code(P, p, n_bounds) if clamp else "") + _law_code(P, p, clamp) + _rows_code(P, p, real)
-            + _locate_code(P, p, n_leaves) + _evaluate_code(P, p, n_leaves))
+            + _locate_code(P, p, n_leaves, real) + _evaluate_code(P, p, n_leaves))
 
 
 def _clamp_code(P: str, p: int, n_bounds: int) -> str:
@@ -309,19 +309,50 @@ static {P}_real {P}_slack(const {P}_real *ab, const {P}_real *t)
 """
 
 
-def _locate_code(P: str, p: int, n_leaves: int) -> str:
+def _fetch_code(P: str, p: int, real: str) -> str:
+    """A hint to fetch a row into the cache (GCC and clang; nothing elsewhere: the same answers).
+
+    A leaf's regions are tested in turn, each on its first kept row, a row in a 1.4 MB table (the
+    lab tracking law) that the search reaches in no order a hardware prefetcher follows; asking
+    for the row of the region a few places on lets those misses overlap. On the lab tracking law
+    (10^6 uniform theta, this project's 2-core machine, two interleaved runs of the same day): max
+    18.9 to 11.9 us and 14.3 to 11.7 us, p99 1.25 to 0.91 us and 0.94 to 0.90 us; 2 to 8 places
+    on gave about the same, 4 is taken. Fetching both children's rows on the walk did not help."""
+    per_line = 64 // (8 if real == "double" else 4)  # reals in a 64-byte cache line
+    points = sorted({*range(0, p + 1, per_line), p})  # and b, the last: a row may straddle one more line
+    fetches = " ".join(f"__builtin_prefetch(ab + {k});" for k in points)
+    return f"""
+#ifndef {P}_AHEAD
+#define {P}_AHEAD 4 /* regions of a leaf ahead of the test whose first row is fetched */
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+static void {P}_fetch_row(const {P}_real *ab) {{ {fetches} }}
+#else
+static void {P}_fetch_row(const {P}_real *ab) {{ (void)ab; }}
+#endif
+"""
+
+
+def _locate_code(P: str, p: int, n_leaves: int, real: str) -> str:
     """The regions tested before the walk (the last leaf, which no node reaches), the walk down
     the tree, the leaf's region tests and the leaf's nearest region: as the Python tree."""
     p1 = p + 1
-    return f"""
-/* the first region of leaf lf whose rows (those its cell does not imply) theta satisfies */
+    return _fetch_code(P, p, real) + f"""
+/* the first region of leaf lf whose rows (those its cell does not imply) theta satisfies; the
+   first row of the region {P}_AHEAD places on is fetched meanwhile */
 static int {P}_leaf(int lf, const {P}_real *theta)
 {{
   int k;
-  for (k = (int){P}_leaf_start[lf]; k < (int){P}_leaf_start[lf + 1]; ++k) {{
+  const int last = (int){P}_leaf_start[lf + 1];
+  for (k = (int){P}_leaf_start[lf]; k < last; ++k) {{
     const int r = (int){P}_leaf_items[k], end = (int){P}_item_start[k + 1];
     const {P}_real *ab = {P}_region_ab + (long)(int){P}_region_start[r] * {p1};
     int j = (int){P}_item_start[k];
+    if (k + {P}_AHEAD < last) {{
+      const int k2 = k + {P}_AHEAD;
+      {P}_fetch_row({P}_region_ab + ((long)(int){P}_region_start[(int){P}_leaf_items[k2]]
+                                     + (int){P}_item_rows[(int){P}_item_start[k2]]) * {p1});
+    }}
     while (j < end && {P}_slack(ab + (int){P}_item_rows[j] * {p1}, theta) <= {P}_TOL) ++j;
     if (j == end) return r;
   }}
