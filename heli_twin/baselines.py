@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -233,7 +234,7 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     stops_only = scenario.tracking and params.pitch_limit_rad is not None
     paper = design.paper_state_bounds if design.paper_state_bounds is not None else not stops_only
     soft = design.soft_states if design.soft_states is not None else (not scenario.tracking or not paper)
-    opts = dict(offset_free=design.offset_free, lag=lag, soft_states=soft, ts=design.period_s)
+    opts: dict[str, Any] = dict(offset_free=design.offset_free, lag=lag, soft_states=soft, ts=design.period_s)
     if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
                     compensate=design.compensate, paper_state_bounds=paper)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -105,7 +106,8 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     hold = _Hold(sim, sensors, controller, rec, v_op, params.v_max, ts)
     observe = hold.observe
     u, mapped = (0.0, 0.0), _held_map(hold.input_map, (0.0, 0.0))
-    times, events = [], []
+    times: list = []
+    events = []
     pending = list(scenario.disturbances)  # sorted by start time
     t_wall = time.perf_counter()
     k = 0
@@ -185,7 +187,8 @@ class _Hold:
         self.read = getattr(sim, "state_into", None) or (
             lambda out: out.__setitem__(slice(None), sim.state()))
         self.advance = getattr(sim, "sample_step", None) or (lambda a, b: sim.step((a, b), ts))
-        self.hold_samples = getattr(sim, "hold_samples", None)
+        #: the plant's stepping of a whole hold in one call (the twin's), or None
+        self.hold_samples: Callable | None = getattr(sim, "hold_samples", None)
         self.ads_on = False
         self.clip = 0
 
@@ -223,6 +226,7 @@ class _Hold:
         state's).  The same numbers as sample by sample."""
         xs, volts, held = self.rec.xs, self.rec.volts, self.rec.held
         v_op, v_max, v_plant = self.v_op, self.v_max, self.v_plant
+        assert self.hold_samples is not None  # samples() comes here only for such a plant
         if mapped is None:
             v0, v1, clipped = amplifier(v_op, u, v_max)
             volts[k:stop, 0], volts[k:stop, 1] = v0, v1

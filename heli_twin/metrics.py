@@ -57,7 +57,7 @@ def axis_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, disturbance_start:
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     err = y - r
     overshoot = 0.0
-    settle = 0.0
+    settle: float | None = 0.0  # None: a step that never settles within the run
     offset = 0.0
     k_dist = len(t) if disturbance_start is None else int(np.searchsorted(t, disturbance_start))
     for s, e in _judged(r, dt, preview_s):

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -180,8 +181,8 @@ def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: i
     blocks hold the moves' offsets from the LQR feedback, not the moves); ``constraint_horizon``:
     the bounds over the first that many stages only (None: all; see MPCSpec.constraint_horizon)."""
     params = params or HeliParams.profile("paper")
-    rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
-               paper_state_bounds=paper_state_bounds)
+    rig: dict[str, Any] = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
+                               paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
         spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, **rig)
         return _soft(_shaped(spec, constraint_horizon, block_offsets), soft_states)
@@ -204,8 +205,8 @@ def tracking_spec(params: HeliParams | None = None, ts: float = TS, horizon: int
     or "ramp" (their least-squares line) instead of the set point held (offset-free laws);
     ``blocks``, ``block_offsets``, ``constraint_horizon``: as for :func:`regulation_spec`."""
     params = params or HeliParams.profile("paper")
-    rig = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
-               paper_state_bounds=paper_state_bounds)
+    rig: dict[str, Any] = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
+                               paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
         spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=True, preview=preview,
                             preview_steps=preview_steps, blocks=blocks, **rig)

@@ -24,6 +24,7 @@ import sys
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 from controllers.errors import ArtifactError
 
@@ -148,7 +149,7 @@ METRIC_COLUMNS = (
 
 def metric(run: dict, path: tuple[str, ...]):
     """The value at ``path`` in one run's metrics (None where the run has none)."""
-    value = run
+    value: Any = run
     for key in path:
         value = value.get(key) if isinstance(value, dict) else None
     return value

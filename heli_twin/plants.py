@@ -28,7 +28,9 @@ class Plant(Protocol):
     """What the closed loop needs of a plant (states in the paper's order, rad and rad/s)."""
 
     params: HeliParams
-    v_op: float  #: quiescent voltage per motor that the inputs u are relative to [V]
+
+    @property
+    def v_op(self) -> float: ...  # quiescent voltage per motor that the inputs u are relative to [V]
 
     @property
     def time(self) -> float: ...  # simulated time [s]
@@ -67,7 +69,7 @@ class LinearPlant:
         self._x = np.zeros(6)
         self.time = 0.0
         self._ads: Callable[[float], float] | None = None
-        self._push = None
+        self._push: tuple[np.ndarray, float] | None = None  #: (wrench, end time [s]) of a push
 
     def reset(self, state=None) -> None:
         self._x = np.array(state if state is not None else

@@ -150,7 +150,7 @@ def registry_tables(markdown: bool = False) -> str:
     from heli_twin.params import HeliParams
 
     paper = HeliParams.profile("paper")
-    tables = [
+    tables: list[tuple[str, tuple[str, ...], list[tuple[str, ...]]]] = [
         ("scenario", ("duration [s]", "description"),
          [(n, f"{sc.duration_s:g}", sc.description) for n, sc in SCENARIOS.items()]),
         ("controller", ("period [s]", "in `all`", "description"),

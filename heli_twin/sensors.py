@@ -82,7 +82,9 @@ class Sensors:
         self.ideal = params.encoder_counts is None and params.sensor_noise_rad == 0.0
         counts = params.encoder_counts
         self._counts = None if counts is None else np.array(counts, dtype=float)
-        self._res = None if counts is None else tuple(2.0 * math.pi / float(c) for c in counts)
+        #: radians a count of each encoder (None: ideal angles)
+        self._res: tuple[float, ...] | None = (None if counts is None
+                                               else tuple(2.0 * math.pi / float(c) for c in counts))
         self._noise = float(params.sensor_noise_rad)
         self._seed = int(params.noise_seed)
         self._filter = DerivativeFilter(params.deriv_cutoff_hz, params.deriv_zeta,
@@ -121,6 +123,7 @@ class Sensors:
             return state
         if self._noise:
             return self._read(state[:3])
+        assert self._res is not None  # not ideal and no noise: the encoders' counts are set
         r0, r1, r2 = self._res
         return (math.floor(state[0] / r0 + 0.5) * r0, math.floor(state[1] / r1 + 0.5) * r1,
                 math.floor(state[2] / r2 + 0.5) * r2)

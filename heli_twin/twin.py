@@ -53,7 +53,7 @@ class HeliPlant:
         self._act_motor = np.array([self._actuator("motor_front"), self._actuator("motor_back")])
         self._act_f, self._act_b = int(self._act_motor[0]), int(self._act_motor[1])
         self.dt = float(self.model.opt.timestep)
-        self._ads_joint = None
+        self._ads_joint: tuple[int, int] | None = None  #: the ADS joint's (qpos, dof) address
         self._ads_ref: Callable[[float], float] | None = None
         if self.params.ads_installed:
             jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "ads")
@@ -310,6 +310,7 @@ class HeliPlant:
         opt.disableflags = (opt.disableflags & ~(_CONTACT_OFF | _CONSTRAINT_OFF)) | off
 
     def _ads_command(self) -> None:
+        assert self._ads_joint is not None and self._ads_ref is not None  # called with the ADS moving
         qadr, vadr = self._ads_joint
         t = self.time
         ref = float(self._ads_ref(t))

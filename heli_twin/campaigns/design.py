@@ -192,8 +192,8 @@ class DesignCampaign:
             row.update(regions=len(sol), n_theta=sol.problem.p,
                        solve_wall_s=float(sol.info.get("solve_time_s", time.perf_counter() - t0)))
             if len(sol) <= TREE_MAX_REGIONS:
-                ctrl.use_tree()
-                row.update(tree_build_wall_s=float(ctrl.tree.stats.get("build_time_s", 0.0)),
+                tree = ctrl.use_tree()
+                row.update(tree_build_wall_s=float(tree.stats.get("build_time_s", 0.0)),
                            tree_eval_median_us=_tree_eval_us(ctrl, case["seed"]))
             else:
                 row["limit_reason"] = (f"no search tree above {TREE_MAX_REGIONS} regions: the loop used the "
@@ -264,7 +264,7 @@ def _tree_eval_us(ctrl, seed: int) -> float:
     """Median Python search-tree evaluation [us] over parameters sampled inside the partition."""
     prob = ctrl.solution.problem
     rng = np.random.default_rng(seed)
-    pts = []
+    pts: list = []
     for _ in range(50):
         cand = rng.uniform(prob.theta_lb, prob.theta_ub, size=(4000, prob.p))
         pts.extend(th for th in cand if ctrl.tree.locate(th) >= 0)

@@ -277,7 +277,7 @@ class RobustnessCampaign:
             keys = ("eps_iae_deg_s", "lam_iae_deg_s", "eps_final_err_deg", "lam_final_err_deg")
             medians[c] = {k: float(np.median([r[k] for r in mine])) if mine else None for k in keys}
         invalid = sorted({r["case"] for r in rows if r["status"] == "invalid_plant"})
-        identified = {}
+        identified: dict = {}
         cal = {r["case"]: r for r in rows if r.get("design") == "calibrated"}
         if cal:
             for k in (k for k in IDENTIFIED if k.endswith("_err_pct")):
@@ -341,7 +341,7 @@ def _kept(rows: list[dict]) -> dict:
     """Per controller: of the runs (case, scenario) its oracle design passes, how many its calibrated
     design passes too."""
     passed = {(r["controller"], r["case"], r["scenario"]): bool(r.get("passed")) for r in rows}
-    out = {}
+    out: dict = {}
     for (label, case, scen), ok in passed.items():
         name, _, design = label.partition("/")
         if design != "oracle" or not ok:

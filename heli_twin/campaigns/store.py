@@ -120,7 +120,7 @@ class ResultStore:
 
 def typed_row(row: dict) -> dict:
     """A CSV row with numbers and booleans back as Python values ("" is None)."""
-    out = {}
+    out: dict = {}
     for k, v in row.items():
         if v == "":
             out[k] = None
