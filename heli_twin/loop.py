@@ -106,11 +106,10 @@ def run(scenario: Scenario, controller, *, plant: str | Plant = "twin", profile:
     hold = _Hold(sim, sensors, controller, rec, v_op, params.v_max, ts)
     observe = hold.observe
     u, mapped = (0.0, 0.0), _held_map(hold.input_map, (0.0, 0.0))
-    times: list = []
+    times: list[int] = []  # each controller call's duration [ns]
     events = []
     pending = list(scenario.disturbances)  # sorted by start time
-    t_wall = time.perf_counter()
-    k = 0
+    t_wall, k = time.perf_counter(), 0
     while k < n:
         t = k * ts
         while pending and t >= pending[0].start_s - 1e-12:
