@@ -146,9 +146,11 @@ class Certifier:
         if not deep:
             status, unsettled, points = self._settle(full, True)
         for _ in range(DROP_ROUNDS):  # an open piece may be one no facet needs: drop it, settle again
-            open_pieces = {partition.active_sets(full)[r] for r, _ in unsettled if r >= n_regions}
-            if not open_pieces:
+            on_pieces = [r for r, _ in unsettled if r >= n_regions]
+            if not on_pieces:
                 break
+            sets = partition.active_sets(full)  # once, not once per unsettled row
+            open_pieces = {sets[r] for r in on_pieces}
             kept = (self._pieces, self._status, self._open, full, status, unsettled, points)
             self._pieces = [r for r in self._pieces if r.active not in open_pieces]
             self._status, self._open = {}, {}  # rows matched to a dropped piece are open again
