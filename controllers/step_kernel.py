@@ -105,10 +105,10 @@ def step(y, ref, count, work, sr, si, tree_f, tree_g):  # pragma: no cover - com
         _fold(work, count, sr, si, scratch)
     half = (p + 1) // 2
     theta = scratch[:p]
-    clamped = scratch[p:2 * p]
-    even = scratch[2 * p:2 * p + half]
-    odd = scratch[2 * p + half:2 * p + 2 * half]
-    first = scratch[2 * p + 2 * half:2 * p + 2 * half + m]
+    clamped = scratch[p:3 * p]  # theta clamped, then its coordinates in the tree's rows' span
+    even = scratch[3 * p:3 * p + half]
+    odd = scratch[3 * p + half:3 * p + 2 * half]
+    first = scratch[3 * p + 2 * half:3 * p + 2 * half + m]
     a, u_prev, box = si[A], si[U_PREV_AT], si[BOX]
     for i in range(p):
         k = si[HEADER + i]
@@ -187,7 +187,7 @@ class FastStep:
             parts = [one.ravel(), powers.ravel(), sum_g.ravel(), gain_row.ravel()]
         reals = [np.concatenate(box).astype(np.float64), cu.ravel(), *parts]
         starts = np.concatenate([[0], np.cumsum([r.size for r in reals])]).astype(np.int64)
-        sizes = [na, m, block * ny, m, m, max(na, 3 * p + 2) + m]  # a, u_obs, buf, u_prev, out, scratch
+        sizes = [na, m, block * ny, m, m, max(na, 4 * p + 2) + m]  # a, u_obs, buf, u_prev, out, scratch
         at = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         header = [p, m, na, ny, block, starts[0], starts[1], *starts[3:6], 0, *at[:6], starts[2]]
         header[SLOTS] = HEADER

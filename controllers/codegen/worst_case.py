@@ -1,7 +1,9 @@
 """The static worst case of one evaluation of a generated law: what the longest path through
 ``PREFIX_evaluate`` tests, computes and reads, from the tree's arrays alone.
 
-One evaluation clamps theta into the box (2 p comparisons), tests the regions of the last
+One evaluation clamps theta into the box (2 p comparisons), projects it on the rows' span when
+they span fewer than p dimensions (q rows of p + 1; every half-space row below then has q + 1
+entries, see ``controllers.mpqp.tree.row_basis``), tests the regions of the last
 leaf (the ones tested before the walk; each region until a row fails), walks down to a leaf
 (one row per node), tests that leaf's regions, and, where none holds theta, takes the nearest
 of that leaf's regions (their kept rows again), then evaluates one law (m rows of p + 1).  A leaf
@@ -56,13 +58,15 @@ def worst_case(tree, law, real: str = "double") -> dict:
     real_size = 8 if real == "double" else 4
     n_items = int(items_leaf[last] + items_leaf[worst] * 2)
     index_reads = n_rows + 3 * n_items + 2 * max(int(depth[worst]), 0)
-    flops = 2 * (p + 1) * (n_rows + m)
+    q = tree.q  # rows are tested in the q coordinates of their span, theta projected once (q < p)
+    proj = q if q < p else 0
+    flops = 2 * (q + 1) * n_rows + 2 * (p + 1) * (m + proj)
     if getattr(law, "clamp", False):  # a clipped law's move is clamped into its affine bounds
         flops += 2 * (p + 1) * int(law.bounds.shape[0])
     return {"rows": n_rows, "depth": int(max(depth.max(initial=0), 0)), "worst_leaf": worst,
             "worst_leaf_depth": int(max(depth[worst], 0)),
             "flops": int(flops),
-            "bytes": int(real_size * ((p + 1) * (n_rows + m) + 2 * p) + 4 * index_reads),
+            "bytes": int(real_size * ((q + 1) * n_rows + (p + 1) * (m + proj) + 2 * p) + 4 * index_reads),
             "clamp_comparisons": 2 * p}
 
 

@@ -8,10 +8,12 @@ answer unchanged: the leaf's test of region i accepts theta exactly when the ful
 The test of row j of region i at a leaf is an LP: the largest a_j'theta over the cell. If it
 is at most b_j + tol / 2 (``tol`` the tolerance the leaf tests rows with), every point that
 reaches the leaf satisfies row j within tol, with tol / 2 to spare for round-off, so the row
-is dropped. The cell alone decides (not the region's other rows): each row stands or goes by
-itself, so two rows that imply each other are never both dropped. (Taking the region's other
-rows into the LP, relaxed by tol, dropped fewer rows on the tracking law: 352 792 kept
-against 343 047, at three times the cost.)
+is dropped. Before the LP, the row is checked at a few points of the cell (its centre and where
+the last LPs stopped, beyond their rows): a row one of them violates by more than tol / 2 stays
+without an LP, which an exact LP would decide alike. The cell alone decides (not the region's
+other rows): each row stands or goes by itself, so two rows that imply each other are never
+both dropped. (Taking the region's other rows into the LP, relaxed by tol, dropped fewer rows
+on the tracking law: 352 792 kept against 343 047, at three times the cost.)
 """
 
 from __future__ import annotations
@@ -20,6 +22,10 @@ import numpy as np
 from numba import njit, prange
 
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, lp_max
+
+#: points of a leaf's cell kept to settle rows without an LP: a row that one of them violates
+#: is not implied by the cell (the cell's centre, then the points where the last LPs stopped)
+WITNESSES = 16
 
 
 def leaf_cells(node_ab: np.ndarray, child: np.ndarray, n_leaves: int) -> list[np.ndarray]:
@@ -115,6 +121,9 @@ def _leaf_kept(cell, lb, ub, region_ab, offsets, items, tol):  # pragma: no cove
         return keep, 0  # a thin cell: test every row
     lps = 0
     pos = 0
+    wit = np.empty((WITNESSES, p))  # points of the cell: its centre, then the LPs' last points
+    wit[0] = x0
+    n_wit, nxt = 1, 1
     for r in items:
         for row in range(offsets[r], offsets[r + 1]):
             c = region_ab[row, :p].copy()
@@ -124,10 +133,21 @@ def _leaf_kept(cell, lb, ub, region_ab, offsets, items, tol):  # pragma: no cove
                 top += max(c[i] * lb[i], c[i] * ub[i])
             if top <= bound:
                 keep[pos] = False
-            else:
+                pos += 1
+                continue
+            seen = False  # a point of the cell beyond the row: it stays, no LP needed
+            for w in range(n_wit):
+                if c @ wit[w] > bound:
+                    seen = True
+                    break
+            if not seen:
                 lps += 1
                 st, x = lp_max(a, b, c, x0, 500, bound)
                 if st == OPTIMAL and c @ x <= bound:
                     keep[pos] = False
+                elif st == OPTIMAL:  # the walk stopped beyond the row, at a point of the cell
+                    wit[nxt] = x
+                    nxt = 1 + nxt % (WITNESSES - 1)
+                    n_wit = min(n_wit + 1, WITNESSES)
             pos += 1
     return keep, lps

@@ -10,7 +10,10 @@ a hyperplane cuts only outside the cell goes to one side: on the lab tracking la
 this took the largest leaf from 533 regions to 215 and the regions a query's leaf holds
 from a median of 99 to 42. The hyperplane of a node is, of the few candidates that split its
 regions' interior points most evenly, the one whose exact split leaves the fewest regions on
-its larger side. The largest node is split first, up to MAX_NODES nodes. A node becomes a leaf
+its larger side; where none of them leaves at most SPLIT_SHARE on one side, the WIDE_EXACT best
+estimated of every facet of the node's regions are split exactly too (on the lab tracking law the
+largest leaf went from 215 regions to 166 and the most rows a query tests from 321 to 245,
+10^6 uniform theta). The largest node is split first, up to MAX_NODES nodes. A node becomes a leaf
 when its regions share one first-move law or are few; at a leaf the point is checked
 against each region's half-spaces, so ``locate`` returns the same regions as
 the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
@@ -24,7 +27,9 @@ Seeded uniform samples order each leaf's regions (most of its cell's samples fir
 region's rows there (the rows that reject most of the leaf's other samples first, so a query
 leaves a region that does not hold it after a row or two: :func:`reject_first`), and the regions
 holding at least a tenth of them are tested before the walk, from a last leaf that no node
-reaches; the tree is built over the others.
+reaches; the tree is built over the others. Rows that span a subspace of at most half of theta's
+dimensions are tested in its coordinates (:func:`row_basis`), and the axis candidates are that
+span's directions (the others split nothing).
 """
 
 from __future__ import annotations
@@ -43,12 +48,14 @@ from controllers.tolerances import ROW_TOL
 
 log = logging.getLogger(__name__)
 
-SCHEMA = "heli-twin.search-tree/6"  #: 6: split within the node's cell (5: rows ordered to reject early)
+SCHEMA = "heli-twin.search-tree/7"  #: 7: axes in the rows' span, wide splits (6: split in the node's cell)
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
 LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
 EXACT_FACETS, EXACT_AXES = 6, 4  #: of those and the coordinate hyperplanes, the best estimated split exactly
-SPLIT_SHARE = 0.9  #: a node splits when its best hyperplane leaves at most this share on one side
+WIDE_EXACT = 24  #: facets split exactly, of all the node's regions' facets, where the usual candidates fail
+SPLIT_SHARE = 0.95  #: a node splits when its best hyperplane leaves at most this share on one side (0.9:
+#: the lab tracking law's static worst case 2 991 rows, with 0.95 1 231; p99 the same, 10^6 uniform theta)
 FIRST_SHARE = 0.1  #: a region holding this share of the samples is tested before the walk
 MAX_FIRST = 4
 SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
@@ -91,10 +98,27 @@ def _slack(f, base, theta, even, odd):  # pragma: no cover
 
 
 # The tree travels to the kernels as two flat arrays (numba's per-argument dispatch cost dominates
-# a call otherwise): reals = [node rows | region rows | laws | box], ints = [header | child |
-# leaf ranges | leaf items | region offsets | item starts | item rows], header = (p, m, nodes,
-# leaves, items, regions, rows, item rows).
-_HEADER = 8
+# a call otherwise): reals = [node rows | region rows | laws | box | basis], ints = [header |
+# child | leaf ranges | leaf items | region offsets | item starts | item rows], header = (p, m,
+# nodes, leaves, items, regions, rows, item rows, q). The node and region rows are stored in the
+# coordinates z = B theta of the rows' span (q of them, see :func:`row_basis`; [B_i | 0] rows of
+# p + 1 in ``basis``); q = p stores them as they are, with no basis.
+_HEADER = 9
+
+
+@njit(cache=True, inline="always")
+def _project(f, g, t, even, odd):  # pragma: no cover
+    """z = B t in t[p:p + q] (summed as a row's slack, so the C code gets the same bits), or t
+    itself (q = p: no basis); t holds p + q entries."""
+    p, q = g[0], g[8]
+    if q == p:
+        return t[:p]
+    n_nodes, n_regions, n_rows, m = g[2], g[5], g[6], g[1]
+    basis = (n_nodes + n_rows) * (q + 1) + n_regions * m * (p + 1) + 2 * p
+    th = t[:p]
+    for i in range(q):
+        t[p + i] = _slack(f, basis + i * (p + 1), th, even, odd)
+    return t[p:p + q]
 
 
 @njit(cache=True, inline="always")
@@ -114,8 +138,9 @@ def _leaf_hit(theta, f, g, tol, lf, leaf, items, starts, item_rows, rows, even, 
 
 @njit(cache=True)
 def _walk_leaf(theta, f, g, tol, even, odd):  # pragma: no cover
-    """(region holding theta or -1, the leaf searched last)."""
-    p, n_nodes, n_leaves, n_items, n_regions = g[0], g[2], g[3], g[4], g[5]
+    """(region holding theta or -1, the leaf searched last); theta in the rows' coordinates
+    (:func:`_project`)."""
+    p, n_nodes, n_leaves, n_items, n_regions = g[8], g[2], g[3], g[4], g[5]  # p: the rows' q
     child, leaf, items = _HEADER, _HEADER + 2 * n_nodes, _HEADER + 2 * n_nodes + 2 * n_leaves
     starts = items + n_items + n_regions + 1
     item_rows = starts + n_items + 1
@@ -140,7 +165,9 @@ def _walk(theta, f, g, tol):  # pragma: no cover
     p = g[0]
     even = np.empty((p + 1) // 2)
     odd = np.empty((p + 1) // 2)
-    return _walk_leaf(theta, f, g, tol, even, odd)[0]
+    t = np.empty(p + g[8])
+    t[:p] = theta
+    return _walk_leaf(_project(f, g, t, even, odd), f, g, tol, even, odd)[0]
 
 
 @njit(cache=True)
@@ -149,7 +176,7 @@ def _leaf_nearest(theta, f, g, lf, even, odd):  # pragma: no cover
     -1 for a leaf without regions): the bounded fallback where theta lies in no region.  theta
     lies in the leaf's cell, which implies the other rows, so this is the region it violates
     least."""
-    p, n_nodes, n_leaves, n_items, n_regions = g[0], g[2], g[3], g[4], g[5]
+    p, n_nodes, n_leaves, n_items, n_regions = g[8], g[2], g[3], g[4], g[5]  # p: the rows' q
     leaf, items = _HEADER + 2 * n_nodes, _HEADER + 2 * n_nodes + 2 * n_leaves
     starts = items + n_items + n_regions + 1
     item_rows = starts + n_items + 1
@@ -183,7 +210,8 @@ def _first_move(theta, law, r):  # pragma: no cover
 def _evaluate(theta, f, g, tol, out):  # pragma: no cover
     """:func:`evaluate_into` with its scratch allocated here."""
     p = g[0]
-    return evaluate_into(theta, f, g, tol, out, np.empty(p), np.empty((p + 1) // 2), np.empty((p + 1) // 2))
+    half = (p + 1) // 2
+    return evaluate_into(theta, f, g, tol, out, np.empty(p + g[8]), np.empty(half), np.empty(half))
 
 
 @njit(cache=True)
@@ -191,10 +219,11 @@ def evaluate_into(theta, f, g, tol, out, t, even, odd):  # pragma: no cover
     """The region holding theta clamped into the box (>= 0) and its first move in ``out``; where
     no region holds it, -2 - r with ``out`` the law of r, the nearest region of the leaf the walk
     reached; -1 with ``out`` = 0 for NaN or inf.  ``f``, ``g``: a tree's flat arrays
-    (``SearchTree.flat``); ``t`` (p entries) gets the clamped theta; ``even``, ``odd``: scratch
-    of (p + 1) // 2 entries.  Allocates nothing, so a caller in a loop can run it from buffers."""
+    (``SearchTree.flat``); ``t`` (p + q entries, q = ``g[8]``, :attr:`SearchTree.scratch`) gets the
+    clamped theta and its coordinates in the rows' span; ``even``, ``odd``: scratch of (p + 1) // 2
+    entries.  Allocates nothing, so a caller in a loop can run it from buffers."""
     p, m, n_nodes, n_regions, n_rows = g[0], g[1], g[2], g[5], g[6]
-    law = (n_nodes + n_rows) * (p + 1)
+    law = (n_nodes + n_rows) * (g[8] + 1)
     box = law + n_regions * m * (p + 1)
     for i in range(p):
         v = theta[i]
@@ -204,12 +233,13 @@ def evaluate_into(theta, f, g, tol, out, t, even, odd):  # pragma: no cover
             return -1
         lo, hi = f[box + i], f[box + p + i]
         t[i] = lo if v < lo else (hi if v > hi else v)
-    r, lf = _walk_leaf(t, f, g, tol, even, odd)
+    z = _project(f, g, t, even, odd)
+    r, lf = _walk_leaf(z, f, g, tol, even, odd)
     code = r
     if r < 0:
-        r = _leaf_nearest(t, f, g, lf, even, odd)
+        r = _leaf_nearest(z, f, g, lf, even, odd)
         if r < 0:  # an empty leaf: the regions tested before the walk
-            r = max(_leaf_nearest(t, f, g, g[3] - 1, even, odd), 0)
+            r = max(_leaf_nearest(z, f, g, g[3] - 1, even, odd), 0)
         code = -2 - r
     for j in range(m):
         base = law + (r * m + j) * (p + 1)
@@ -218,6 +248,41 @@ def evaluate_into(theta, f, g, tol, out, t, even, odd):  # pragma: no cover
             s += f[base + i] * t[i]
         out[j] = s
     return code
+
+
+BASIS_TOL = 1e-10  #: singular values below this share of the largest leave the rows' span
+BASIS_FIT = 1e-12  #: the largest part of a unit row outside the span that the basis may leave
+
+
+def row_basis(a: np.ndarray) -> np.ndarray | None:
+    """An orthonormal basis B (q x p, q <= p / 2) of the span of the rows ``a`` (p columns), or
+    None where they span more (or some row keeps more than BASIS_FIT of its norm outside).
+
+    A law whose regions depend on theta through fewer than p combinations (the lab tracking law's
+    9 750 rows span 8 of its 17 dimensions: its set-point and preview entries enter the regions
+    in fixed sums) is located in z = B theta: each node and region row [a | b] becomes
+    [a B' | b], of q + 1 entries instead of p + 1, and a'theta = (a B')(B theta) to round-off.
+    Projecting theta costs q (p + 1) products once a call and saves p - q a row tested: on that
+    law (q 8, p 17) the median call took the same time within the noise (210-250 ns against 210,
+    10^6 uniform theta, C), with 27 % less data and half the worst case's flops and bytes. A
+    larger q would cost more than a median call's two dozen rows save: none is taken."""
+    a = np.asarray(a, dtype=float)
+    p = a.shape[1]
+    if a.shape[0] == 0 or p < 2:
+        return None
+    norms = np.linalg.norm(a, axis=1, keepdims=True)
+    unit = a[norms[:, 0] > 0] / norms[norms[:, 0] > 0]
+    if unit.shape[0] == 0:
+        return None
+    _, sv, vt = np.linalg.svd(unit, full_matrices=False)
+    q = int(np.sum(sv > BASIS_TOL * sv[0]))
+    if q > p // 2:  # the projection's q (p + 1) products pay for themselves only from about here
+        return None
+    basis = np.ascontiguousarray(vt[:q])
+    residual = unit - (unit @ basis.T) @ basis
+    if np.abs(residual).max(initial=0.0) > BASIS_FIT:
+        return None
+    return basis
 
 
 def _same_first_move(first_move: np.ndarray, items: np.ndarray) -> bool:
@@ -263,8 +328,12 @@ class SearchTree:
         self.item_start: np.ndarray = item_start
         self.item_rows: np.ndarray = item_rows
         self._reduced: SearchTree | None = self if reduced else None  #: see with_leaf_rows
+        #: the rows' span (q x p, :func:`row_basis`) when the node and region rows span fewer than p
+        #: dimensions, else None: the kernels and the C code locate theta in z = basis theta
+        self.basis = row_basis(np.vstack([node_ab[:, :p], region_ab[:, :p]]))
+        q = p if self.basis is None else self.basis.shape[0]
         header = [p, law.shape[1], node_ab.shape[0], leaf_range.shape[0], leaf_items.size,
-                  law.shape[0], region_ab.shape[0], item_rows.size]
+                  law.shape[0], region_ab.shape[0], item_rows.size, q]
         #: per leaf, the region that stands for all of it when the leaf holds more than LEAF_SIZE
         #: regions of one first move (the builder stops there; every region gives the same move,
         #: so the leaf is not searched), else -1
@@ -272,8 +341,30 @@ class SearchTree:
         self._ints = np.ascontiguousarray(np.concatenate(
             [header, child.ravel(), leaf_range.ravel(), leaf_items, offsets, item_start, item_rows,
              self.leaf_single]), dtype=np.int64)
+        basis_rows = (np.zeros(0) if self.basis is None
+                      else np.hstack([self.basis, np.zeros((q, 1))]).ravel())
         self._reals = np.ascontiguousarray(np.concatenate(
-            [node_ab.ravel(), region_ab.ravel(), law.ravel(), self.box.ravel()]), dtype=np.float64)
+            [self.rows_z(node_ab).ravel(), self.rows_z(region_ab).ravel(), law.ravel(), self.box.ravel(),
+             basis_rows]), dtype=np.float64)
+
+    def rows_z(self, ab: np.ndarray) -> np.ndarray:
+        """Rows [a | b] (p + 1 columns) in the coordinates the kernels locate theta in:
+        [a basis' | b] (q + 1 columns), or ``ab`` itself without a basis."""
+        ab = np.asarray(ab, dtype=float).reshape(-1, self.box.shape[1] + 1)
+        if self.basis is None:
+            return ab
+        p = self.box.shape[1]
+        return np.hstack([ab[:, :p] @ self.basis.T, ab[:, p:]])
+
+    @property
+    def q(self) -> int:
+        """The coordinates the rows are tested in (p without a basis)."""
+        return self.box.shape[1] if self.basis is None else int(self.basis.shape[0])
+
+    @property
+    def scratch(self) -> int:
+        """Entries of :func:`evaluate_into`'s ``t``: the clamped theta and its coordinates z."""
+        return self.box.shape[1] + self.q
 
     # --- online ------------------------------------------------------------------------
     @property
@@ -395,6 +486,8 @@ class _Builder:
         self.sol, self.p, self.leaf_size, self.rng = sol, prob.p, leaf_size, rng
         law, self.region_ab = _flat(sol, m)
         self.first_move = law.reshape(len(sol), -1)
+        #: the regions' span (row_basis): axis candidates lie in it, so every node row does too
+        self.basis = row_basis(self.region_ab[:, :prob.p])
         eye = np.eye(prob.p)
         box_a, box_b = np.vstack([eye, -eye]), np.concatenate([prob.theta_ub, -prob.theta_lb])
         # every region's rows with the box rows after them, stacked (poly_off[i]: region i's first)
@@ -484,7 +577,8 @@ class _Builder:
         cand = np.vstack([self.region_ab[sol.offsets[i]:sol.offsets[i + 1]] for i in picks])
         if cand.shape[0] > N_CANDIDATES:
             cand = cand[self.rng.choice(cand.shape[0], N_CANDIDATES, replace=False)]
-        axes = np.hstack([np.eye(p), np.median(points, axis=0)[:, None]])
+        dirs = np.eye(p) if self.basis is None else self.basis  # the rows' span: the others split nothing
+        axes = np.hstack([dirs, np.median(points @ dirs.T, axis=0)[:, None]])
         return ([cand[k] for k in self._by_balance(items, points, cand)[:EXACT_FACETS]]
                 + [axes[k] for k in self._by_balance(items, points, axes)[:EXACT_AXES]])
 
@@ -549,6 +643,14 @@ class _Builder:
             size = max(int((sides <= 0).sum()), int((sides >= 0).sum()))
             if best is None or size < best[0]:
                 best = (size, a_b, sides, lp, rp)
+        if (best is None or best[0] > SPLIT_SHARE * items.size) and items.size > self.leaf_size:
+            # a cluster the usual candidates do not split: rank every facet of its regions
+            cand = np.vstack([self.region_ab[self.sol.offsets[i]:self.sol.offsets[i + 1]] for i in items])
+            for k in self._by_balance(items, points, cand)[:WIDE_EXACT]:
+                sides, lp, rp = self._sides(items, cell, points, cand[k, :p], float(cand[k, p]))
+                size = max(int((sides <= 0).sum()), int((sides >= 0).sum()))
+                if best is None or size < best[0]:
+                    best = (size, cand[k], sides, lp, rp)
         if best is None or best[0] > SPLIT_SHARE * items.size:
             return None
         return best[1:]

@@ -194,3 +194,52 @@ def test_static_worst_case_bounds_the_rows_the_code_tests(built, name):
     for th, r, u in zip(wide[:2000], regions[-20_000:], us[-20_000:]):
         r_py, u_py = _python(ctrl, th)
         assert r == max(r_py, -1) and np.abs(u - u_py).max() <= 1e-12
+
+
+def _lifted(seed: int, k: int, p: int):
+    """A random mpQP in k parameters read through p of them (theta enters only as B theta, B of k
+    orthonormal rows): every region row lies in B's span."""
+    from controllers.mpqp import MPQP, solve
+    from controllers.mpqp.random_problems import random_mpqp
+
+    base = random_mpqp(seed, n=4, p=k, q=14, style="dense")
+    rng = np.random.default_rng(seed)
+    b = np.linalg.qr(rng.standard_normal((p, k)))[0].T  # k x p, orthonormal rows
+    prob = MPQP(base.H, b.T @ base.F, base.G, base.W, base.E @ b, np.full(p, -2.0), np.full(p, 2.0),
+                c=base.c)
+    return solve(prob, time_limit_s=60), b
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_rows_in_a_subspace_are_located_in_its_coordinates(seed, tmp_path):
+    """A law whose rows span 3 of its 8 parameter dimensions (153 and 198 regions, a tree of
+    leaves of 4 and some 700 nodes) is located in z = B theta (q = 3): the C code, the Python tree
+    and the sequential search give one region and law at 20 000 points, and the counting build
+    stays within the static bound, whose flops count rows of q + 1."""
+    from controllers.codegen.worst_case import worst_case
+
+    sol, b = _lifted(seed, 3, 8)
+    assert len(sol) >= 100 and sol.info["complete"]
+    law = FirstMoveLaw.from_solution(sol, sol.problem.n)
+    tree = SearchTree.build(sol, leaf_size=4)
+    assert tree.stats["nodes"] >= 300
+    assert tree.q == 3 and np.abs(tree.basis @ tree.basis.T - np.eye(3)).max() < 1e-12
+    assert np.abs(tree.basis.T @ tree.basis - b.T @ b).max() < 1e-9  # B's own span
+    code = generate(law, tree, prefix="lifted")
+    _, src = code.write(tmp_path)
+    assert code.stats["row_coordinates"] == 3 and "lifted_dot(" in src.read_text()
+    c_law = CLaw(compile_c([src], tmp_path / "lifted.so"), "lifted", law.p, law.m)
+    pts = _random(sol, 20_000, seed)
+    seq = np.array([sol.locate(th) for th in pts])
+    assert (seq >= 0).mean() > 0.2
+    for th, r_seq in zip(pts, seq):
+        r_c, u_c = c_law(th)
+        r_py, u_py = tree.evaluate(th)
+        assert r_c == max(r_py, -1) and np.abs(u_c - u_py).max() <= 1e-12
+        if r_seq >= 0:
+            assert r_c >= 0 and np.abs(u_c - law.law_at(r_seq, th)).max() <= 1e-9
+    exe = harness.build("lifted", src, tmp_path, count=True)
+    _, _, _, stderr, rows = harness.run(exe, pts, law.m, tmp_path, count=True)
+    bound = worst_case(tree, law)
+    assert stderr == "" and rows.max() <= bound["rows"]
+    assert bound["flops"] == 2 * 4 * bound["rows"] + 2 * 9 * (law.m + 3)
