@@ -96,6 +96,13 @@ class MPCDesign:
     #: at the samples, as the paper, with the pitch bound tightened instead); see
     #: heli_twin.mpc_problems
     intersample: int = 0
+    #: the weight [1/V^2] on the difference voltage U_f - U_b (which pitches the arm) in the laws
+    #: that hold a set point (regulation, ADS, interference; offset-free laws), the sum keeping
+    #: the paper's 0.05 (heli_twin.weights.input_weight; the tracking laws keep the paper's R on
+    #: Delta u). With the paper's 0.05, two of 100 realistic lab rigs of seed 0 (K_f 2.5 % and
+    #: 4.5 % above nominal) swung pitch into the stops after the push, the inputs alternating from
+    #: one hold to the next; 0.25 holds them within 23.6 deg (docs/campaigns.md)
+    r_diff: float = 0.25
     #: bound the voltage the motors get (V_op + u, with the compensation's correction) by +-v_max,
     #: not u by +-24 V (offset-free laws)
     motor_volts: bool = True
@@ -135,6 +142,10 @@ class MPCDesign:
                                     f"{self.ts_s!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
             raise InvalidInputError(f"MPCDesign.horizon must be a whole number >= 1, got {self.horizon!r}")
+        w = self.r_diff
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 < w < 1e6:
+            raise InvalidInputError(f"MPCDesign.r_diff must be a weight > 0 [1/V^2] (the paper's 0.05), "
+                                    f"got {w!r}")
         count = self.intersample
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidInputError(f"MPCDesign.intersample must be a whole number of instants >= 0, got "
@@ -246,6 +257,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     if scenario.tracking:
         return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview_of(True),
                              **opts)
+    if design.offset_free or lag:
+        opts["r_diff"] = design.r_diff
     return regulation_spec(params, terminal_cost="lqr", **opts)  # its set point never moves: no preview
 
 

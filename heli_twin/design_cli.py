@@ -3,7 +3,7 @@
     --design default|paper   the base design: the project's offset-free laws, or the paper's laws
                              exactly as printed (P = Q for tracking, no observer, no lag, hard bounds)
     --horizon N  --ts S  --blocks 1,2,3 [--block-offsets]  --constraint-horizon NC
-    --preview [window|ramp|none]  --soft | --hard  --no-ads-model
+    --preview [window|ramp|none]  --soft | --hard  --no-ads-model  --r-diff W
 
 Each flag replaces one field of the base :class:`heli_twin.baselines.MPCDesign`; a bad value or
 combination (a preview on regulation or on the paper's design, blocks that do not sum to the
@@ -46,6 +46,9 @@ def add_arguments(p: argparse.ArgumentParser, ts: bool = True) -> None:
                    help="the tracking law sees the coming set points (window, the default: each stage's; "
                         "ramp: their least-squares line, 4 parameters whatever the horizon; none: the set "
                         "point held over the horizon, as the paper)")
+    g.add_argument("--r-diff", type=float, default=None, metavar="W", dest="r_diff",
+                   help="weight [1/V^2] on the difference voltage U_f - U_b in the laws that hold a set "
+                        "point (offset-free laws; default 0.25, the paper's 0.05)")
     g.add_argument("--no-ads-model", dest="ads_model", action="store_false", default=None,
                    help="the observer models the ADS's swing as a constant disturbance, as any other (by "
                         "default: an oscillator at the ADS's frequency where a scenario runs it)")
@@ -95,6 +98,11 @@ def design_of(args) -> MPCDesign:
         changes["soft_states"] = args.soft
     if getattr(args, "ads_model", None) is False:
         changes["ads_model"] = False
+    if getattr(args, "r_diff", None) is not None:
+        if not base.offset_free:
+            raise InvalidInputError("--r-diff is an option of the offset-free laws: --design paper keeps "
+                                    "the paper's R = 0.05 I")
+        changes["r_diff"] = args.r_diff
     return dataclasses.replace(base, **changes) if changes else base
 
 

@@ -48,7 +48,7 @@ from controllers.mpc import (
 )
 from heli_twin.linear import LinearModel, continuous, continuous_with_lag, zoh
 from heli_twin.params import HeliParams
-from heli_twin.weights import TS, U_BOUND, X_BOUND, Q, R
+from heli_twin.weights import TS, U_BOUND, X_BOUND, Q, R, input_weight
 
 __all__ = ["TS", "U_BOUND", "X_BOUND", "Q", "R", "regulation_spec", "tracking_spec", "observer",
            "DISTURBANCE_BOUND"]
@@ -148,7 +148,7 @@ def _intersample(params: HeliParams, ts: float, lag: bool, count: int) -> tuple:
 def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool, intersample: int = 0,
                  motor_volts: bool = False, compensate: bool = False,
                  paper_state_bounds: bool = True, preview: str | None = None,
-                 preview_steps: int | None = None, blocks=None) -> MPCSpec:
+                 preview_steps: int | None = None, blocks=None, r=R) -> MPCSpec:
     a, b, bd = _discrete(params, ts, lag)
     n = a.shape[0]
     cr = np.zeros((len(TRACKED), n))
@@ -161,7 +161,7 @@ def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool, intersa
     ref = dict(r_lb=-X_BOUND[list(TRACKED)], r_ub=X_BOUND[list(TRACKED)]) if delta_u else {}
     subs = _intersample(params, ts, lag, intersample)
     d_box = DISTURBANCE_BOUND
-    return offset_free(a, b, bd, cr, q, R, horizon, x_lb, x_ub, u_lb, u_ub, -d_box, d_box,
+    return offset_free(a, b, bd, cr, q, r, horizon, x_lb, x_ub, u_lb, u_ub, -d_box, d_box,
                        x_theta_lb=box_lb, x_theta_ub=box_ub, delta_u=delta_u, terminal_cost=terminal_cost,
                        intersample=subs, intersample_rows=INTERSAMPLE_STATES if subs else (),
                        intersample_stages=INTERSAMPLE_STAGES, preview=preview, preview_steps=preview_steps,
@@ -173,18 +173,22 @@ def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: i
                     lag: bool = False, soft_states: bool = False, intersample: int = 0,
                     motor_volts: bool = False, compensate: bool = False,
                     paper_state_bounds: bool = True, blocks=None,
-                    constraint_horizon: int | None = None, block_offsets: bool = False) -> MPCSpec:
+                    constraint_horizon: int | None = None, block_offsets: bool = False,
+                    r_diff: float | None = None) -> MPCSpec:
     """The regulation problem; ``offset_free``: theta = [x, d] (with ``lag``, x has the lag states);
     ``soft_states``: the state bounds as an exact penalty (:data:`SOFT`); ``intersample``,
     ``motor_volts``, ``compensate``: the rig's own bounds (module docstring; offset-free laws);
     ``blocks``: move blocking, stages per held move summing to ``horizon`` (``block_offsets``: the
     blocks hold the moves' offsets from the LQR feedback, not the moves); ``constraint_horizon``:
-    the bounds over the first that many stages only (None: all; see MPCSpec.constraint_horizon)."""
+    the bounds over the first that many stages only (None: all; see MPCSpec.constraint_horizon);
+    ``r_diff``: the offset-free law's weight on the difference voltage (:func:`input_weight`; None:
+    the paper's R)."""
     params = params or HeliParams.profile("paper")
     rig: dict[str, Any] = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
                                paper_state_bounds=paper_state_bounds)
     if offset_free or lag:
-        spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, **rig)
+        r = R if r_diff is None else input_weight(r_diff)
+        spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, r=r, **rig)
         return _soft(_shaped(spec, constraint_horizon, block_offsets), soft_states)
     _paper_bounds_only(rig)
     lin = LinearModel.from_params(params, ts)

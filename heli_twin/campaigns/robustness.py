@@ -435,4 +435,6 @@ def design_label(design) -> str:
         words.append("soft" if design.soft_states else "hard")
     if design.offset_free and not design.ads_model:
         words.append("no ADS model")
+    if design.offset_free and design.r_diff != DEFAULT_DESIGN.r_diff:
+        words.append(f"r_diff {design.r_diff:g}")
     return " ".join(words) or "custom"

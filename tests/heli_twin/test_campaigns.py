@@ -250,3 +250,28 @@ def test_robustness_runs_the_mpc_design_it_is_given():
         make("robustness", mpc_design={"horizont": 2})
     with pytest.raises(InvalidInputError, match="preview"):  # checked on the nominal rig's spec
         make("robustness", scenarios=["tracking"], mpc_design={"preview": "ramp", "horizon": 1})
+
+
+def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
+    """Case 36 of the realistic spreads (seed 0: K_f 2.5 % above nominal): with the paper's weight on
+    the difference voltage (r_diff 0.05) the push leaves pitch swinging into the stops (32 deg) with
+    inputs that alternate from one hold to the next; the default's 0.25 holds it within 25 deg, and
+    the law's input weight is 0.05 on the sum voltage and 0.25 on the difference."""
+    from heli_twin import baselines, scenarios
+    from heli_twin.weights import DIFF, SUM
+
+    sc = scenarios.get("interference")
+    spec = baselines.mpc_spec(sc, HeliParams.profile("lab"))
+    assert np.allclose(spec.R, 0.05 * SUM + 0.25 * DIFF) and np.allclose(spec.R @ [1, 1], [0.05, 0.05])
+    tracking = baselines.mpc_spec(scenarios.get("tracking"), HeliParams.profile("lab"))
+    assert np.allclose(tracking.R, 0.05 * np.eye(2))  # the tracking laws keep the paper's R on Delta u
+    swing = {}
+    for r_diff in (0.05, 0.25):
+        camp = make("robustness", cases=37, seed=0, spreads="realistic", scenarios=["interference"],
+                    controllers=["empc"], mpc_design={"r_diff": r_diff})
+        (row,) = camp.run_case(camp.cases()[36])
+        assert row["status"] == "ok" and row["mpc_design"] == ("default" if r_diff == 0.25 else "r_diff 0.05")
+        swing[r_diff] = row["p_max_abs_deg"]
+    assert swing[0.05] > 31.5 and swing[0.25] < 25.0, swing
+    with pytest.raises(InvalidInputError, match="r_diff"):
+        baselines.MPCDesign(r_diff=-1.0)

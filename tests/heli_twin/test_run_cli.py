@@ -90,7 +90,9 @@ def test_design_flags_run_a_preview_law_and_refuse_bad_combinations(tmp_path, ca
                           (["tracking", "--blocks", "2,4", "--block-offsets"], "first is one stage"),
                           (["tracking", "--horizon", "4", "--constraint-horizon", "5"],
                            "longer than the horizon"),
-                          (["tracking", "--constraint-horizon", "0"], "whole number of stages")):
+                          (["tracking", "--constraint-horizon", "0"], "whole number of stages"),
+                          (["regulation", "--design", "paper", "--r-diff", "0.1"], "paper's R = 0.05 I"),
+                          (["regulation", "--r-diff", "0"], "r_diff must be a weight > 0")):
         assert main([*argv, "--no-video", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and message in err, err
