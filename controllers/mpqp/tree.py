@@ -11,9 +11,10 @@ this took the largest leaf from 533 regions to 215 and the regions a query's lea
 from a median of 99 to 42. The hyperplane of a node is, of the few candidates that split its
 regions' interior points most evenly, the one whose exact split leaves the fewest regions on
 its larger side; where none of them leaves at most SPLIT_SHARE on one side, the WIDE_EXACT best
-estimated of every facet of the node's regions are split exactly too (on the lab tracking law the
-largest leaf went from 215 regions to 166 and the most rows a query tests from 321 to 245,
-10^6 uniform theta). The largest node is split first, up to MAX_NODES nodes. A node becomes a leaf
+estimated of every facet of the node's regions are split exactly too (on the lab tracking law,
+with SPLIT_SHARE 0.95 instead of 0.9, the largest leaf went from 215 regions to 67 and the most
+rows a query tests from 321 to 175, 10^6 uniform theta). The largest node is split first, up to
+MAX_NODES nodes. A node becomes a leaf
 when its regions share one first-move law or are few; at a leaf the point is checked
 against each region's half-spaces, so ``locate`` returns the same regions as
 the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
