@@ -148,8 +148,9 @@ def _intersample(params: HeliParams, ts: float, lag: bool, count: int) -> tuple:
 def _offset_free(params, ts, horizon, terminal_cost, lag, delta_u: bool, intersample: int = 0,
                  motor_volts: bool = False, compensate: bool = False,
                  paper_state_bounds: bool = True, preview: str | None = None,
-                 preview_steps: int | None = None, blocks=None, r=R) -> MPCSpec:
+                 preview_steps: int | None = None, blocks=None, r_diff: float | None = None) -> MPCSpec:
     a, b, bd = _discrete(params, ts, lag)
+    r = R if r_diff is None else input_weight(r_diff)
     n = a.shape[0]
     cr = np.zeros((len(TRACKED), n))
     for i, j in enumerate(TRACKED):
@@ -185,10 +186,9 @@ def regulation_spec(params: HeliParams | None = None, ts: float = TS, horizon: i
     the paper's R)."""
     params = params or HeliParams.profile("paper")
     rig: dict[str, Any] = dict(intersample=intersample, motor_volts=motor_volts, compensate=compensate,
-                               paper_state_bounds=paper_state_bounds)
+                               paper_state_bounds=paper_state_bounds, r_diff=r_diff)
     if offset_free or lag:
-        r = R if r_diff is None else input_weight(r_diff)
-        spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, r=r, **rig)
+        spec = _offset_free(params, ts, horizon, terminal_cost, lag, delta_u=False, blocks=blocks, **rig)
         return _soft(_shaped(spec, constraint_horizon, block_offsets), soft_states)
     _paper_bounds_only(rig)
     lin = LinearModel.from_params(params, ts)
@@ -245,6 +245,9 @@ def _paper_bounds_only(rig: dict) -> None:
         raise InvalidInputError("intersample, motor_volts and paper_state_bounds=False are options of the "
                                 "offset-free laws (offset_free=True or lag=True); the paper's laws keep its "
                                 "bounds")
+    if rig.get("r_diff") is not None:
+        raise InvalidInputError("r_diff is an option of the offset-free laws (offset_free=True or lag=True); "
+                                "the paper's laws keep its R = 0.05 I")
 
 
 #: encoders assumed by the observer's measurement noise when the profile has ideal sensors

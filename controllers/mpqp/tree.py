@@ -220,7 +220,7 @@ def evaluate_into(theta, f, g, tol, out, t, even, odd):  # pragma: no cover
     """The region holding theta clamped into the box (>= 0) and its first move in ``out``; where
     no region holds it, -2 - r with ``out`` the law of r, the nearest region of the leaf the walk
     reached; -1 with ``out`` = 0 for NaN or inf.  ``f``, ``g``: a tree's flat arrays
-    (``SearchTree.flat``); ``t`` (p + q entries, q = ``g[8]``, :attr:`SearchTree.scratch`) gets the
+    (``SearchTree.flat``); ``t`` (p + q entries, q = ``g[8]``, :attr:`SearchTree.q`) gets the
     clamped theta and its coordinates in the rows' span; ``even``, ``odd``: scratch of (p + 1) // 2
     entries.  Allocates nothing, so a caller in a loop can run it from buffers."""
     p, m, n_nodes, n_regions, n_rows = g[0], g[1], g[2], g[5], g[6]
@@ -361,11 +361,6 @@ class SearchTree:
     def q(self) -> int:
         """The coordinates the rows are tested in (p without a basis)."""
         return self.box.shape[1] if self.basis is None else int(self.basis.shape[0])
-
-    @property
-    def scratch(self) -> int:
-        """Entries of :func:`evaluate_into`'s ``t``: the clamped theta and its coordinates z."""
-        return self.box.shape[1] + self.q
 
     # --- online ------------------------------------------------------------------------
     @property
@@ -637,24 +632,26 @@ class _Builder:
         """(hyperplane, sides, left points, right points) of the best candidate split of
         ``items`` in ``cell`` (rows [a | b] of a'x <= b; ``points[k]`` strictly inside region
         ``items[k]`` and the cell), or None where none leaves at most SPLIT_SHARE on one side."""
+        best = self._best_of(items, cell, points, self._ranked_candidates(items, points), None)
+        if best is None or best[0] > SPLIT_SHARE * items.size:
+            # a cluster the usual candidates do not split: the best estimated of all its regions' facets
+            cand = np.vstack([self.region_ab[self.sol.offsets[i]:self.sol.offsets[i + 1]] for i in items])
+            wide = [cand[k] for k in self._by_balance(items, points, cand)[:WIDE_EXACT]]
+            best = self._best_of(items, cell, points, wide, best)
+        if best is None or best[0] > SPLIT_SHARE * items.size:
+            return None
+        return best[1:]
+
+    def _best_of(self, items: np.ndarray, cell: np.ndarray, points: np.ndarray, candidates, best):
+        """``best`` or the first of ``candidates`` whose exact split leaves fewer regions on its
+        larger side: (regions on the larger side, hyperplane, sides, left points, right points)."""
         p = self.p
-        best = None  # (regions on the larger side, hyperplane, sides, left points, right points)
-        for a_b in self._ranked_candidates(items, points):
+        for a_b in candidates:
             sides, lp, rp = self._sides(items, cell, points, a_b[:p], float(a_b[p]))
             size = max(int((sides <= 0).sum()), int((sides >= 0).sum()))
             if best is None or size < best[0]:
                 best = (size, a_b, sides, lp, rp)
-        if (best is None or best[0] > SPLIT_SHARE * items.size) and items.size > self.leaf_size:
-            # a cluster the usual candidates do not split: rank every facet of its regions
-            cand = np.vstack([self.region_ab[self.sol.offsets[i]:self.sol.offsets[i + 1]] for i in items])
-            for k in self._by_balance(items, points, cand)[:WIDE_EXACT]:
-                sides, lp, rp = self._sides(items, cell, points, cand[k, :p], float(cand[k, p]))
-                size = max(int((sides <= 0).sum()), int((sides >= 0).sum()))
-                if best is None or size < best[0]:
-                    best = (size, cand[k], sides, lp, rp)
-        if best is None or best[0] > SPLIT_SHARE * items.size:
-            return None
-        return best[1:]
+        return best
 
 
 def reject_first(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,

@@ -258,6 +258,7 @@ def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
     inputs that alternate from one hold to the next; the default's 0.25 holds it within 25 deg, and
     the law's input weight is 0.05 on the sum voltage and 0.25 on the difference."""
     from heli_twin import baselines, scenarios
+    from heli_twin.mpc_problems import regulation_spec
     from heli_twin.weights import DIFF, SUM
 
     sc = scenarios.get("interference")
@@ -275,3 +276,5 @@ def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
     assert swing[0.05] > 31.5 and swing[0.25] < 25.0, swing
     with pytest.raises(InvalidInputError, match="r_diff"):
         baselines.MPCDesign(r_diff=-1.0)
+    with pytest.raises(InvalidInputError, match="r_diff is an option of the offset-free laws"):
+        regulation_spec(HeliParams.profile("lab"), r_diff=0.25)  # the paper's law keeps R = 0.05 I
