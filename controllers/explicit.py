@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import build_lock
 from controllers.errors import ArtifactError, InvalidInputError, ShapeError
 from controllers.law import MPCLaw
 from controllers.mpc import MPCSpec
@@ -63,15 +64,27 @@ class ExplicitMPC(MPCLaw):
     # --- offline -----------------------------------------------------------------------
     def _load_or_solve(self, progress) -> tuple[ExplicitSolution, bool]:
         cache = self.cache_path
-        if cache is not None and cache.exists():
-            try:
-                return ExplicitSolution.load(cache, problem=self.problem), True
-            except ArtifactError as exc:
-                log.warning("ignoring cached solution: %s", exc)
-        sol = solve(self.problem, progress=progress, **self._limits)
-        if cache is not None:
+        if cache is None:
+            return solve(self.problem, progress=progress, **self._limits), False
+        loaded = self._cached_solution(cache)
+        if loaded is not None:
+            return loaded, True
+        with build_lock.building(cache):  # another process may be solving it: wait, then load
+            loaded = self._cached_solution(cache)
+            if loaded is not None:
+                return loaded, True
+            sol = solve(self.problem, progress=progress, **self._limits)
             sol.save(cache)
         return sol, False
+
+    def _cached_solution(self, cache) -> ExplicitSolution | None:
+        if not cache.exists():
+            return None
+        try:
+            return ExplicitSolution.load(cache, problem=self.problem)
+        except ArtifactError as exc:
+            log.warning("ignoring cached solution: %s", exc)
+            return None
 
     def use_tree(self) -> SearchTree:
         """Locate regions with the search tree from now on (loaded from the cache or built)."""
@@ -91,18 +104,28 @@ class ExplicitMPC(MPCLaw):
         self._fast.warm(np.zeros(self.nx if self.observer is None else 1))
 
     def _load_or_build_tree(self) -> SearchTree:
-        path = None if self.cache_path is None else self.cache_path.with_suffix(".tree.npz")
         sol = self.solution
-        if path is not None and path.exists():
-            try:
-                tree = SearchTree.load(path, sol, self.m)
-                sol._tree = tree
-                return tree
-            except ArtifactError as exc:
-                log.warning("rebuilding the search tree: %s", exc)
-        tree = sol.build_tree(m=self.m)
-        if path is not None:
-            tree.save(path, sol)
+        if self.cache_path is None:
+            return sol.build_tree(m=self.m)
+        path = self.cache_path.with_suffix(".tree.npz")
+        tree = self._cached_tree(path)
+        if tree is None:
+            with build_lock.building(path):  # another process may be building it: wait, then load
+                tree = self._cached_tree(path)
+                if tree is None:
+                    tree = sol.build_tree(m=self.m)
+                    tree.save(path, sol)
+        return tree
+
+    def _cached_tree(self, path) -> SearchTree | None:
+        if not path.exists():
+            return None
+        try:
+            tree = SearchTree.load(path, self.solution, self.m)
+        except ArtifactError as exc:
+            log.warning("rebuilding the search tree: %s", exc)
+            return None
+        self.solution._tree = tree
         return tree
 
     def __getstate__(self):

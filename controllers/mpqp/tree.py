@@ -551,17 +551,18 @@ class _Builder:
         return _same_first_move(self.first_move, items)
 
     def _sides(self, items: np.ndarray, cell: np.ndarray, points: np.ndarray, a: np.ndarray,
-               b: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               b: float, limit: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """(sides, left points, right points): per region of ``items``, -1 it lies in a'x <= b
         within the node's ``cell`` (rows [a | b] of a'x <= b), +1 in a'x >= b, 0 the hyperplane
-        cuts it there (exact LPs from ``points``, see :func:`_sides`)."""
+        cuts it there (exact LPs from ``points``, see :func:`_sides`); None once ``limit``
+        regions lie on one side (the LPs of the others are not solved)."""
         p = self.p
-        sides, left, right, lps = _sides(self.poly_a, self.poly_b, self.poly_off,
-                                         np.ascontiguousarray(cell[:, :p]), np.ascontiguousarray(cell[:, p]),
-                                         np.ascontiguousarray(points), items.astype(np.int64),
-                                         np.ascontiguousarray(a, dtype=np.float64), float(b))
+        sides, left, right, lps, complete = _sides(
+            self.poly_a, self.poly_b, self.poly_off, np.ascontiguousarray(cell[:, :p]),
+            np.ascontiguousarray(cell[:, p]), np.ascontiguousarray(points), items.astype(np.int64),
+            np.ascontiguousarray(a, dtype=np.float64), float(b), int(limit))
         self.lps += int(lps)
-        return sides, left, right
+        return (sides, left, right) if complete else None
 
     def _ranked_candidates(self, items: np.ndarray, points: np.ndarray) -> list[np.ndarray]:
         """EXACT_FACETS facet hyperplanes of sampled regions, best estimated balance first, then
@@ -647,7 +648,13 @@ class _Builder:
         larger side: (regions on the larger side, hyperplane, sides, left points, right points)."""
         p = self.p
         for a_b in candidates:
-            sides, lp, rp = self._sides(items, cell, points, a_b[:p], float(a_b[p]))
+            # a split with as many regions on one side as the best's larger side cannot win: its
+            # LPs stop there (the same tree; on the lab tracking law 1.89 M LPs instead of 2.06 M)
+            exact = self._sides(items, cell, points, a_b[:p], float(a_b[p]),
+                                items.size + 1 if best is None else best[0])
+            if exact is None:
+                continue
+            sides, lp, rp = exact
             size = max(int((sides <= 0).sum()), int((sides >= 0).sum()))
             if best is None or size < best[0]:
                 best = (size, a_b, sides, lp, rp)
@@ -754,8 +761,8 @@ def _interior_toward(x, y, a, target):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pragma: no cover
-    """(sides, left points, right points, LPs solved): per region of ``items``, -1 when max a'x
+def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b, limit):  # pragma: no cover
+    """(sides, left points, right points, LPs solved, complete): per region of ``items``, -1 when max a'x
     over the region *within the node's cell* (the box and ``cell_a x <= cell_b``, the turns on the
     way down) is <= b + TOL, +1 when the min is >= b - TOL, else 0 (cut). ``points[k]`` lies
     strictly inside region ``items[k]`` and the cell; the LPs start there. A region cut outside
@@ -763,7 +770,9 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
     region decided. For each side a region goes to, a point strictly inside it and that side's
     cell: the region's point where it lies there, else the point of the segment to the LP's
     extreme point halfway past the hyperplane. Where the start point decides one side by more
-    than TOL (the LP from it would stop at its first step), a cut costs one LP, not two."""
+    than TOL (the LP from it would stop at its first step), a cut costs one LP, not two. Stops
+    (complete False) once ``limit`` regions lie on one side: the split can no longer beat the
+    best one found, which has fewer on its larger side."""
     n, p = items.size, a.size
     nc = cell_a.shape[0]
     sides = np.zeros(n, dtype=np.int64)
@@ -771,7 +780,13 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
     right_pts = points.copy()
     neg = -a
     lps = 0
+    n_left = n_right = 0
     for k in range(n):
+        if k > 0:  # the regions before k are decided
+            n_left += sides[k - 1] <= 0
+            n_right += sides[k - 1] >= 0
+            if n_left >= limit or n_right >= limit:
+                return sides, left_pts, right_pts, lps, False
         i = items[k]
         nr = poly_off[i + 1] - poly_off[i]
         rows = np.empty((nr + nc, p))
@@ -803,7 +818,7 @@ def _sides(poly_a, poly_b, poly_off, cell_a, cell_b, points, items, a, b):  # pr
                 continue
             if st == dense_lp.OPTIMAL:
                 left_pts[k] = _interior_toward(x, y, a, 0.5 * (b + a @ y))
-    return sides, left_pts, right_pts, lps
+    return sides, left_pts, right_pts, lps, True
 
 
 def _flat(sol, m: int) -> tuple[np.ndarray, np.ndarray]:
