@@ -67,7 +67,11 @@ def test_installed_package_runs_from_another_folder(installed, tmp_path):
     assert exp.returncode == 0, exp.stderr[-2000:]
     assert (tmp_path / "out" / "regulation_empc.png").stat().st_size > 10_000
     # the law and its tree went to the cache folder, not into the installed package
-    cached = sorted(p.name for p in cache.iterdir())
+    cached = sorted(p.name for p in cache.iterdir() if p.suffix == ".npz")
     assert any(n.endswith(".tree.npz") for n in cached) and len(cached) == 2, cached
+    # beside them only their build locks (controllers.build_lock), which hold nothing
+    locks = [p for p in cache.iterdir() if p.suffix != ".npz"]
+    assert sorted(p.name for p in locks) == [n + ".lock" for n in cached], locks
+    assert all(p.stat().st_size == 0 for p in locks)
     assert not list(target.rglob("*.npz"))
     print(fid.stdout)
