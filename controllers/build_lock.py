@@ -4,8 +4,9 @@ Two processes that need the same law (two test workers, a campaign's workers, a 
 shells) would otherwise both solve it, or both build its search tree, each minutes of CPU on a
 machine with an empty cache, and the second would gain nothing.  With the lock the second waits
 for the first, then loads what it wrote.  ``fcntl.flock`` is released by the kernel when its
-holder exits, so a killed builder leaves no stale lock.  Where ``fcntl`` is missing (Windows) or the
-folder is read-only, nothing is locked: each process builds for itself, as before.
+holder exits, so a killed builder leaves no stale lock.  Where ``fcntl`` is missing (Windows), the
+folder is read-only or its file system takes no locks, nothing is locked: each process builds for
+itself, as before.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ def building(artifact: Path) -> Iterator[None]:
             log.info("waiting for another process that builds %s", artifact.name)
             fcntl.flock(fd, fcntl.LOCK_EX)
             log.info("waited %.1f s for %s", time.perf_counter() - t0, artifact.name)
+        except OSError as exc:  # a file system without locks (some network mounts): build unlocked
+            log.debug("no build lock at %s: %s", path, exc)
         yield
     finally:
         os.close(fd)  # closing the descriptor releases the lock

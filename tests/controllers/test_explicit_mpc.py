@@ -122,27 +122,32 @@ def test_terminal_options_change_the_partition():
 
 def test_a_second_process_waits_for_the_law_being_solved_and_loads_it(tmp_path):
     """While one process holds a law's build lock (here: this test, solving it), another that
-    asks for the same law waits, then loads the solution and tree written meanwhile instead of
-    solving and building them again."""
+    asks for the same law waits (it says so on its log), then loads the solution and tree written
+    meanwhile instead of solving and building them again."""
     import subprocess
     import sys
-    import time
 
     from controllers import build_lock
 
     cache = tmp_path / "r.npz"
-    script = ("from controllers.explicit import ExplicitMPC; "
+    script = ("import logging; logging.basicConfig(level=logging.INFO); "
+              "from controllers.explicit import ExplicitMPC; "
               "from heli_twin.mpc_problems import regulation_spec; "
               f"c = ExplicitMPC(regulation_spec(), cache={str(cache)!r}); print(c.from_cache, c.n_regions)")
     with build_lock.building(cache):
-        proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-        time.sleep(3.0)  # it imports, finds no solution, and waits on the lock
-        assert proc.poll() is None
+        proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        assert proc.stderr is not None
+        seen = []
+        for line in proc.stderr:  # until it reports that it waits on the lock (or exits)
+            seen.append(line)
+            if "waiting for another process that builds r.npz" in line:
+                break
+        assert proc.poll() is None, seen
         own = ExplicitMPC(regulation_spec(), cache=None)
         own.solution.save(cache)
-        tree = cache.with_suffix(".tree.npz")
-        own.tree.save(tree, own.solution)
-    out, _ = proc.communicate(timeout=120)
-    assert proc.returncode == 0
+        own.tree.save(cache.with_suffix(".tree.npz"), own.solution)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err[-2000:]
     assert out.split() == ["True", str(own.n_regions)]
     assert not build_lock.lock_path(cache).read_text()  # a lock file holds nothing
