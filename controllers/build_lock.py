@@ -15,10 +15,12 @@ import contextlib
 import logging
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 try:
     import fcntl
@@ -59,3 +61,18 @@ def building(artifact: Path) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # closing the descriptor releases the lock
+
+
+def load_or_build(artifact: Path, load: Callable[[Path], T | None],
+                  build: Callable[[Path], T]) -> tuple[T, bool]:
+    """(the artifact, whether it was loaded): ``load(path)`` (None where it is missing or refused),
+    else, holding the lock, ``load`` again (another process may have written it meanwhile), else
+    ``build(path)``, which writes it there."""
+    found = load(artifact)
+    if found is not None:
+        return found, True
+    with building(artifact):
+        found = load(artifact)
+        if found is not None:
+            return found, True
+        return build(artifact), False

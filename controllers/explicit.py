@@ -63,19 +63,16 @@ class ExplicitMPC(MPCLaw):
 
     # --- offline -----------------------------------------------------------------------
     def _load_or_solve(self, progress) -> tuple[ExplicitSolution, bool]:
-        cache = self.cache_path
-        if cache is None:
+        if self.cache_path is None:
             return solve(self.problem, progress=progress, **self._limits), False
-        loaded = self._cached_solution(cache)
-        if loaded is not None:
-            return loaded, True
-        with build_lock.building(cache):  # another process may be solving it: wait, then load
-            loaded = self._cached_solution(cache)
-            if loaded is not None:
-                return loaded, True
+
+        def solved(path):
             sol = solve(self.problem, progress=progress, **self._limits)
-            sol.save(cache)
-        return sol, False
+            sol.save(path)
+            return sol
+
+        # another process may be solving it: wait for it, then load (controllers.build_lock)
+        return build_lock.load_or_build(self.cache_path, self._cached_solution, solved)
 
     def _cached_solution(self, cache) -> ExplicitSolution | None:
         if not cache.exists():
@@ -107,15 +104,13 @@ class ExplicitMPC(MPCLaw):
         sol = self.solution
         if self.cache_path is None:
             return sol.build_tree(m=self.m)
-        path = self.cache_path.with_suffix(".tree.npz")
-        tree = self._cached_tree(path)
-        if tree is None:
-            with build_lock.building(path):  # another process may be building it: wait, then load
-                tree = self._cached_tree(path)
-                if tree is None:
-                    tree = sol.build_tree(m=self.m)
-                    tree.save(path, sol)
-        return tree
+
+        def built(path):
+            tree = sol.build_tree(m=self.m)
+            tree.save(path, sol)
+            return tree
+
+        return build_lock.load_or_build(self.cache_path.with_suffix(".tree.npz"), self._cached_tree, built)[0]
 
     def _cached_tree(self, path) -> SearchTree | None:
         if not path.exists():
