@@ -25,11 +25,16 @@ def track_empc(tmp_path_factory):
 # 48, 37, 31, 28). The Makefile runs pytest-xdist with --no-loadscope-reorder, which hands files to
 # the workers in this order: the long ones start first and the short ones fill in at the end (on
 # xdist's own order, by test count, the 108 s packaging test started last and ran alone for 100 s).
-LONGEST_FIRST = ("tests/controllers/test_preview_blocking.py", "tests/controllers/test_mpqp_solution.py",
+#
+# With an empty law cache the paper's tracking law (6 147 regions, about 4.5 minutes to solve and
+# to build its tree) is the suite's longest single piece of work, and the page, deploy and claims
+# tests wait for it (controllers.build_lock): test_loop.py, which needs it within its first
+# minute, goes first, so that the law is built beside the other worker's tests from the start.
+LONGEST_FIRST = ("tests/heli_twin/test_loop.py",
+                 "tests/controllers/test_preview_blocking.py", "tests/controllers/test_mpqp_solution.py",
                  "tests/heli_twin/test_packaging.py", "tests/heli_twin/test_identify_fit.py",
                  "tests/heli_twin/test_deploy.py", "tests/heli_twin/test_campaigns.py",
-                 "tests/controllers/test_codegen.py", "tests/heli_twin/test_loop.py",
-                 "tests/heli_twin/test_pages.py")
+                 "tests/controllers/test_codegen.py", "tests/heli_twin/test_pages.py")
 
 
 def pytest_collection_modifyitems(config, items):
