@@ -40,7 +40,8 @@ def building(artifact: Path) -> Iterator[None]:
     if fcntl is None:
         yield
         return
-    path = lock_path(Path(artifact))
+    artifact = Path(artifact)
+    path = lock_path(artifact)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
