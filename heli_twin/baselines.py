@@ -76,6 +76,7 @@ def design_params(scenario: Scenario, params: HeliParams | None = None) -> HeliP
 
 #: the reference previews of the tracking laws (controllers.mpc.PREVIEWS)
 PREVIEWS = ("window", "ramp")
+R_DIFF = 0.25  #: MPCDesign.r_diff's default [1/V^2]
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,7 @@ class MPCDesign:
     #: Delta u). With the paper's 0.05, two of 100 realistic lab rigs of seed 0 (K_f 2.5 % and
     #: 4.5 % above nominal) swung pitch into the stops after the push, the inputs alternating from
     #: one hold to the next; 0.25 holds them within 23.6 deg (docs/campaigns.md)
-    r_diff: float = 0.25
+    r_diff: float = R_DIFF
     #: bound the voltage the motors get (V_op + u, with the compensation's correction) by +-v_max,
     #: not u by +-24 V (offset-free laws)
     motor_volts: bool = True
@@ -146,6 +147,9 @@ class MPCDesign:
         if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 < w < 1e6:
             raise InvalidInputError(f"MPCDesign.r_diff must be a weight > 0 [1/V^2] (the paper's 0.05), "
                                     f"got {w!r}")
+        if w != R_DIFF and not (self.offset_free or self.lag):
+            raise InvalidInputError("MPCDesign.r_diff is an option of the offset-free laws (offset_free or "
+                                    "lag); the paper's design keeps the paper's R = 0.05 I")
         count = self.intersample
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidInputError(f"MPCDesign.intersample must be a whole number of instants >= 0, got "

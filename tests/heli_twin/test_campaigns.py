@@ -2,6 +2,7 @@
 a worker killed mid-run, bad options before any work, the design grid's limits."""
 
 import csv
+import dataclasses
 import os
 import signal
 import subprocess
@@ -276,5 +277,7 @@ def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
     assert swing[0.05] > 31.5 and swing[0.25] < 25.0, swing
     with pytest.raises(InvalidInputError, match="r_diff"):
         baselines.MPCDesign(r_diff=-1.0)
+    with pytest.raises(InvalidInputError, match="r_diff is an option of the offset-free laws"):
+        dataclasses.replace(baselines.MPCDesign.paper(), r_diff=0.1)  # refused, not ignored
     with pytest.raises(InvalidInputError, match="r_diff is an option of the offset-free laws"):
         regulation_spec(HeliParams.profile("lab"), r_diff=0.25)  # the paper's law keeps R = 0.05 I
