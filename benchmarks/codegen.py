@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import EVAL_SEED
 from controllers.codegen import generate, harness
 from controllers.codegen.build import compile_c
 from controllers.explicit import ExplicitMPC
@@ -27,7 +28,9 @@ from heli_twin.mpc_problems import regulation_spec, tracking_spec
 N = 100_000
 
 
-def _points(ctrl, n: int, seed: int = 0) -> np.ndarray:
+def _points(ctrl, n: int, seed: int = EVAL_SEED) -> np.ndarray:
+    """``n`` uniform parameters of the box inside the partition, from a seed the tree's builder
+    does not sample with (:data:`benchmarks.EVAL_SEED`)."""
     sol = ctrl.solution
     rng = np.random.default_rng(seed)
     out = []

@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from benchmarks import EVAL_SEED
 from controllers.explicit import ExplicitMPC
 from controllers.mpqp import QPOracle
 from heli_twin.cache import cache_dir
@@ -30,7 +31,7 @@ def main() -> None:
     empc = ExplicitMPC(tracking_spec(), ref, cache_dir=cache_dir())
     sol = empc.solution
     prob = sol.problem
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(EVAL_SEED)  # not the tree builder's samples
     pts = rng.uniform(prob.theta_lb, prob.theta_ub, size=(20000, prob.p))
     pts = np.array([th for th in pts if sol.locate_sequential(th) >= 0][:3000])
     oracle = QPOracle(prob)

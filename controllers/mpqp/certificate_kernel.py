@@ -190,9 +190,10 @@ def _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i):  # pragm
 
 @njit(cache=True)
 def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, hashes, sorted_h,
-              order, i, row, c, tol, sliver):  # pragma: no cover - compiled
-    """EXCHANGED when the facet ``row`` (constraint c joins region i's set) is settled as an
-    exchange, RAY when it lies on the feasible set's boundary, else 0 (``L``, ``lam_F``, ``lam_g``:
+              order, i, row, c, tol, sliver, first_piece):  # pragma: no cover - compiled
+    """(EXCHANGED when the facet ``row`` (constraint c joins region i's set) is settled as an
+    exchange, RAY when it lies on the feasible set's boundary, else 0; whether an exchange
+    partner it found is a region at or past ``first_piece``) (``L``, ``lam_F``, ``lam_g``:
     :func:`_region_factors` of region i).
 
     RAY: G_c = sum alpha_i G_i over the set with every alpha_i <= 0.  Any feasible U then has
@@ -204,22 +205,25 @@ def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, 
     act = active[i, :k].copy()
     spanned, alpha, amax = span_coefficients(L, GHiG, act, c)
     if not spanned:
-        return 0  # G_c is not in the span of the set's rows: no exchange
+        return 0, False  # G_c is not in the span of the set's rows: no exchange
     lo, hi = offsets[i], offsets[i + 1]
     m_own = hi - lo - 1
     n_pos = 0
     for s in range(k):
         n_pos += alpha[s] > 1e-12 * amax
     if n_pos == 0:
-        return RAY  # nothing can leave: beyond lies the feasible set's boundary
+        return RAY, False  # nothing can leave: beyond lies the feasible set's boundary
     rows = np.empty((m_own + n_pos, A.shape[1]))
     rrhs = np.empty(m_own + n_pos)
+    via_piece = False
     for t in range(k):
         if not alpha[t] > 1e-12 * amax:
             continue
         j = act[t]
-        if _find(sorted_h, order, active, active_len, A, b, offsets, i, row, c, j,
-                 hashes[i] + _mix(c) - _mix(j), tol) >= 0:
+        partner = _find(sorted_h, order, active, active_len, A, b, offsets, i, row, c, j,
+                        hashes[i] + _mix(c) - _mix(j), tol)
+        if partner >= 0:
+            via_piece = via_piece or partner >= first_piece
             continue
         # no region for this part: it must have no relative interior
         m = 0
@@ -236,29 +240,31 @@ def _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len, 
             norm = np.sqrt(rows[m] @ rows[m])
             if norm <= 1e-12:
                 if rrhs[m] < -1e-12:
-                    return 0
+                    return 0, False
                 continue
             rows[m] /= norm
             rrhs[m] /= norm
             m += 1
         radius = piece_radius(rows[:m], rrhs[:m], A[row], b[row], lb, ub)
         if radius == -2.0 or radius > sliver:
-            return 0
-    return EXCHANGED
+            return 0, False
+    return EXCHANGED, via_piece
 
 
 @njit(cache=True)
 def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, active_len, tol,
-          sliver, todo):  # pragma: no cover - compiled
-    """Per row of the partition: MATCHED (the combinatorial neighbour's region covers its facet),
+          sliver, todo, first_piece):  # pragma: no cover - compiled
+    """(per row of the partition: MATCHED (the combinatorial neighbour's region covers its facet),
     EXCHANGED (the exchange neighbours' regions cover it, the parts without one being thinner
-    than ``sliver``), RAY (on the feasible set's boundary, by a dual ray), or 0; rows where
-    ``todo`` is False are skipped (0)."""
+    than ``sliver``), RAY (on the feasible set's boundary, by a dual ray), or 0; per row, whether
+    a region that settled it is a thin piece, one at or past ``first_piece``): rows where
+    ``todo`` is False are skipped (0, False)."""
     n_regions = active.shape[0]
     hashes = set_hashes(active, active_len)
     order = np.argsort(hashes)
     sorted_h = hashes[order]
     out = np.zeros(A.shape[0], dtype=np.int64)
+    via = np.zeros(A.shape[0], dtype=np.bool_)
     for i in range(n_regions):
         factored = False  # the region's factors, once a row needs them
         ok, L, lam_F, lam_g = False, np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0)
@@ -267,9 +273,11 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                 continue
             k = kind[r]
             if k >= 0:
-                if _find(sorted_h, order, active, active_len, A, b, offsets, i, r, k, -1,
-                         hashes[i] + _mix(k), tol) >= 0:
+                j = _find(sorted_h, order, active, active_len, A, b, offsets, i, r, k, -1,
+                          hashes[i] + _mix(k), tol)
+                if j >= 0:
                     out[r] = MATCHED
+                    via[r] = j >= first_piece
                     continue
                 if active_len[i] == 0:
                     continue
@@ -277,14 +285,17 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                     ok, L, lam_F, lam_g = _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i)
                     factored = True
                 if ok:
-                    out[r] = _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active, active_len,
-                                       hashes, sorted_h, order, i, r, k, tol, sliver)
+                    out[r], via[r] = _exchange(L, lam_F, lam_g, GHiG, lb, ub, A, b, offsets, active,
+                                               active_len, hashes, sorted_h, order, i, r, k, tol, sliver,
+                                               first_piece)
             else:
                 leave = active[i, -1 - k]
-                if _find(sorted_h, order, active, active_len, A, b, offsets, i, r, -1, leave,
-                         hashes[i] - _mix(leave), tol) >= 0:
+                j = _find(sorted_h, order, active, active_len, A, b, offsets, i, r, -1, leave,
+                          hashes[i] - _mix(leave), tol)
+                if j >= 0:
                     out[r] = MATCHED
-    return out
+                    via[r] = j >= first_piece
+    return out, via
 
 
 @njit(cache=True)

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from controllers.errors import IncompleteSolutionError, IncompleteSolutionWarning
-from controllers.mpqp import MPQP, partition, solve
+from controllers.mpqp import MPQP, certificate_kernel, partition, solve
+from controllers.mpqp import certificate as cert_module
 from controllers.mpqp import solver as solver_module
-from controllers.mpqp.certificate import certify
+from controllers.mpqp.certificate import Certifier, certify
 from controllers.mpqp.random_problems import random_mpqp
 from controllers.mpqp.region import build_region, ray_directions
 
@@ -214,3 +215,31 @@ def test_a_singular_kkt_system_falls_back_to_the_normal_equations(monkeypatch):
     assert calls == [True, False] and region is not None
     np.testing.assert_allclose(region.F, expected.F, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(region.b, expected.b, rtol=1e-7, atol=1e-9)
+
+
+def test_dropping_thin_pieces_reopens_only_the_rows_they_settled():
+    """The matching says which rows a thin piece (a region at or past ``first_piece``) settled;
+    when pieces are dropped, those rows and the LP stages' rows are open again, the others stand
+    (a drop used to match every row of the partition again)."""
+    prob = random_mpqp(5)
+    sol = solve(prob)
+    core = prob.core().row_scaled()
+    arrays = {k: getattr(sol, k) for k in sol.ARRAYS}
+    args = (core.GHi, core.HiF, core.GHiG, core.GHiF, core.W, core.E, core.theta_lb, core.theta_ub,
+            *(arrays[k] for k in ("A", "b", "offsets", "kind", "active", "active_len")),
+            cert_module.MATCH_TOL, 1e-6, np.ones(len(arrays["A"]), dtype=bool))
+    how, none = certificate_kernel.match(*args, len(sol))  # no region is a piece
+    same, every = certificate_kernel.match(*args, 0)  # every region is a piece
+    c = cert_module
+    assert np.array_equal(how, same) and (how == c.MATCHED).sum() > 10
+    assert not none.any()
+    assert every[how == c.MATCHED].all() and not every[how == c.RAY].any()
+    certifier = Certifier(core, 1e-6)
+    stages = np.array([c.MATCHED, c.MATCHED, c.EXCHANGED, c.RAY, c.BOUNDARY, c.COVERED, c.SLIVER,
+                       c.UNSETTLED])
+    certifier._status = {(1, 2): stages}
+    certifier._via = {(1, 2): np.array([True, False, True, False, False, False, False, False])}
+    reopened = certifier._without_pieces()[(1, 2)]
+    assert reopened.tolist() == [0, c.MATCHED, 0, c.RAY, 0, 0, 0, 0]  # 0: unsettled
+    # the kept stages (restored where the pieces were needed) are untouched
+    assert c.UNSETTLED == 0 and stages[0] == c.MATCHED
