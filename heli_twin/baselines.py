@@ -53,11 +53,12 @@ class ControllerEntry:
     mpc: bool = False  #: an MPC law (takes the MPCDesign)
 
     def period_s(self, params: HeliParams, every_sample: bool = False,
-                 mpc_design: MPCDesign | None = None) -> float:
-        """The period it is called at [s]: the sample period, or the MPC design's period."""
+                 mpc_design: MPCDesign | None = None, tracking: bool = True) -> float:
+        """The period it is called at [s]: the sample period, or the MPC design's period of a
+        tracking (or set-point holding) law."""
         if self.at_sample_rate or every_sample:
             return params.sample_period_s
-        return (mpc_design or DEFAULT_DESIGN).period_s
+        return (mpc_design or DEFAULT_DESIGN).period_of(tracking)
 
 
 CONTROLLERS: Registry[ControllerEntry] = Registry("controller")
@@ -77,6 +78,7 @@ def design_params(scenario: Scenario, params: HeliParams | None = None) -> HeliP
 #: the reference previews of the tracking laws (controllers.mpc.PREVIEWS)
 PREVIEWS = ("window", "ramp")
 R_DIFF = 0.25  #: MPCDesign.r_diff's default [1/V^2]
+HOLD_TS = 0.25  #: MPCDesign.hold_ts_s's default [s]
 
 
 @dataclass(frozen=True)
@@ -91,7 +93,13 @@ class MPCDesign:
     #: the paper's rate bounds passes 12 000 regions); the paper's design says False
     soft_states: bool | None = None
     compensate: bool = True  #: the thrust-projection map of heli_twin.compensation at every sample
-    ts_s: float = weights.TS  #: sampling time of the law [s] (the paper's Ts = 0.5 s)
+    ts_s: float = weights.TS  #: sampling time of the tracking laws [s] (the paper's Ts = 0.5 s)
+    #: sampling time [s] of the laws that hold a set point (regulation, ADS, interference); None:
+    #: ``ts_s``. At 0.5 s these laws swing on rigs whose motors are faster than the design's 0.1 s
+    #: lag (0.05 s and K_f +5 %: elevation +-3.7 deg in a two-sample limit cycle, travel 107 deg
+    #: off); at 0.25 s the spread's four lag and K_f corners stay within 0.4 deg, and 300 of 300
+    #: realistic runs passed on each of seeds 0, 11 and 13 (docs/campaigns.md). ``--ts`` sets both.
+    hold_ts_s: float | None = HOLD_TS
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
     #: instants inside the applied hold where the pitch bound holds too (offset-free laws; 0: only
     #: at the samples, as the paper, with the pitch bound tightened instead); see
@@ -138,9 +146,13 @@ class MPCDesign:
     ads_model: bool = True
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.ts_s, (int, float)) and 0 < self.ts_s < 60):
-            raise InvalidInputError(f"MPCDesign.ts_s must be a sampling time in seconds (0, 60), got "
-                                    f"{self.ts_s!r}")
+        for name in ("ts_s", "hold_ts_s"):
+            ts = getattr(self, name)
+            if name == "hold_ts_s" and ts is None:
+                continue
+            if isinstance(ts, bool) or not (isinstance(ts, (int, float)) and 0 < ts < 60):
+                raise InvalidInputError(f"MPCDesign.{name} must be a sampling time in seconds (0, 60), got "
+                                        f"{ts!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
             raise InvalidInputError(f"MPCDesign.horizon must be a whole number >= 1, got {self.horizon!r}")
         w = self.r_diff
@@ -195,20 +207,28 @@ class MPCDesign:
 
     @property
     def period_s(self) -> float:
-        """The law's sampling time [s] (the period the loop holds it for)."""
+        """The tracking laws' sampling time [s] (the period the loop holds them for)."""
         return float(self.ts_s)
+
+    def period_of(self, tracking: bool) -> float:
+        """The sampling time [s] of the tracking (or set-point holding) law of this design."""
+        if tracking or self.hold_ts_s is None:
+            return float(self.ts_s)
+        return float(self.hold_ts_s)
 
     @classmethod
     def paper(cls) -> MPCDesign:
         """The paper's laws as printed: P = Q for tracking, no observer, no lag, hard bounds."""
         return cls(terminal_cost="q", offset_free=False, lag=False, compensate=False, intersample=0,
-                   motor_volts=False, paper_state_bounds=True, soft_states=False, ads_model=False)
+                   motor_volts=False, paper_state_bounds=True, soft_states=False, ads_model=False,
+                   hold_ts_s=None)
 
     @classmethod
     def sampled(cls) -> MPCDesign:
         """The offset-free laws with the paper's bounds at the samples only, hard (the default
         before the rig's own bounds): for comparisons."""
-        return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False, preview=None)
+        return cls(intersample=0, motor_volts=False, paper_state_bounds=True, soft_states=False, preview=None,
+                   hold_ts_s=None)
 
 
 DEFAULT_DESIGN = MPCDesign()
@@ -222,7 +242,7 @@ def make(name: str, scenario: Scenario, *, params: HeliParams | None = None, eve
     entry = CONTROLLERS.get(name)
     params = design_params(scenario, params)
     design = design or DEFAULT_DESIGN
-    period = entry.period_s(params, every_sample, design)
+    period = entry.period_s(params, every_sample, design, tracking=scenario.tracking)
     return equip(entry.build(scenario, params, period, design), params, design, mpc=entry.mpc)
 
 
@@ -249,7 +269,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     stops_only = scenario.tracking and params.pitch_limit_rad is not None
     paper = design.paper_state_bounds if design.paper_state_bounds is not None else not stops_only
     soft = design.soft_states if design.soft_states is not None else (not scenario.tracking or not paper)
-    opts: dict[str, Any] = dict(offset_free=design.offset_free, lag=lag, soft_states=soft, ts=design.period_s)
+    opts: dict[str, Any] = dict(offset_free=design.offset_free, lag=lag, soft_states=soft,
+                                ts=design.period_of(scenario.tracking))
     if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
                     compensate=design.compensate, paper_state_bounds=paper)
@@ -318,10 +339,11 @@ def _lqr(scenario: Scenario, params: HeliParams, period_s: float, design: MPCDes
 
 
 CONTROLLERS.add("empc", ControllerEntry(
-    "empc", "explicit MPC (mpQP law, search tree), at the design period", _empc, in_all=True, mpc=True))
+    "empc", "explicit MPC (mpQP law, search tree), at the design periods (tracking / set point)", _empc,
+    in_all=True, mpc=True))
 CONTROLLERS.add("pid", ControllerEntry(
     "pid", "Quanser-style cascade PID, at the sample rate", _pid, at_sample_rate=True, in_all=True))
 CONTROLLERS.add("lqr", ControllerEntry(
     "lqr", "Quanser's LQR with integral action, at the sample rate", _lqr, at_sample_rate=True))
 CONTROLLERS.add("mpc", ControllerEntry(
-    "mpc", "the same MPC solved online by proxsuite, at the design period", _mpc, mpc=True))
+    "mpc", "the same MPC solved online by proxsuite, at the design periods", _mpc, mpc=True))

@@ -33,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser, ts: bool = True) -> None:
                         "--blocks)")
     if ts:
         g.add_argument("--ts", type=float, default=None, metavar="S",
-                       help="the law's sampling time [s] (default 0.5)")
+                       help="the laws' sampling time [s] (default 0.5 for tracking, 0.25 for the laws "
+                            "that hold a set point; --ts sets both)")
     g.add_argument("--blocks", default=None, metavar="1,2,3",
                    help="move blocking: stages each move is held over, summing to the horizon")
     g.add_argument("--constraint-horizon", type=int, default=None, metavar="NC", dest="constraint_horizon",
@@ -78,6 +79,7 @@ def design_of(args) -> MPCDesign:
         if not math.isfinite(args.ts) or args.ts <= 0:
             raise InvalidInputError(f"--ts must be a positive number of seconds, got {args.ts}")
         changes["ts_s"] = args.ts
+        changes["hold_ts_s"] = None  # every law at the period asked for
     blocks = _blocks(getattr(args, "blocks", None))
     if blocks is not None:
         changes["blocks"] = blocks

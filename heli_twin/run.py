@@ -145,6 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _periods(entry, params) -> str:
+    """A controller's period [s] as the list shows it: tracking / holding a set point where they differ."""
+    track, hold = entry.period_s(params), entry.period_s(params, tracking=False)
+    return f"{track:g}" if track == hold else f"{track:g} / {hold:g}"
+
+
 def registry_tables(markdown: bool = False) -> str:
     """The registries as tables (the README's are this text with --markdown)."""
     from heli_twin.params import HeliParams
@@ -154,7 +160,7 @@ def registry_tables(markdown: bool = False) -> str:
         ("scenario", ("duration [s]", "description"),
          [(n, f"{sc.duration_s:g}", sc.description) for n, sc in SCENARIOS.items()]),
         ("controller", ("period [s]", "in `all`", "description"),
-         [(n, f"{e.period_s(paper):g}", "yes" if e.in_all else "no", e.description)
+         [(n, _periods(e, paper), "yes" if e.in_all else "no", e.description)
           for n, e in CONTROLLERS.items()]),
         ("plant", ("description",), [(n, e.description) for n, e in PLANTS.items()]),
         ("GL backend", ("library", "install"), [(n, b.library, b.install) for n, b in BACKENDS.items()]),

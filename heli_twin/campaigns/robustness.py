@@ -427,8 +427,10 @@ def design_label(design) -> str:
         words.append(f"Nc{design.constraint_horizon}")
     if design.preview_of(True) != DEFAULT_DESIGN.preview_of(True) and design.offset_free:
         words.append(design.preview_of(True) or "no preview")
-    if design.ts_s != DEFAULT_DESIGN.ts_s:
-        words.append(f"Ts {design.ts_s:g} s")
+    periods = (design.period_of(True), design.period_of(False))
+    if periods != (DEFAULT_DESIGN.period_of(True), DEFAULT_DESIGN.period_of(False)):
+        track, hold = periods
+        words.append(f"Ts {track:g} s" if track == hold else f"Ts {track:g}/{hold:g} s")
     if design.offset_free != DEFAULT_DESIGN.offset_free:
         words.append("paper")
     if design.soft_states is not None:

@@ -238,9 +238,10 @@ def test_robustness_runs_the_mpc_design_it_is_given():
     from heli_twin import baselines, scenarios
 
     camp = make("robustness", cases=1, duration_s=2.0, scenarios=["regulation"], controllers=["empc", "pid"],
-                mpc_design={"ts_s": 1.0})
+                mpc_design={"ts_s": 1.0, "hold_ts_s": None})  # as --ts 1 gives: every law at 1 s
     sc = scenarios.get("regulation")
-    assert camp.mpc_design(sc) == baselines.MPCDesign(ts_s=1.0)
+    assert camp.mpc_design(sc) == baselines.MPCDesign(ts_s=1.0, hold_ts_s=None)
+    assert camp.mpc_design(sc).period_of(sc.tracking) == 1.0
     assert make("robustness", **camp.options).mpc_design(sc) == camp.mpc_design(sc)  # as a worker has it
     rows = {r["controller"]: r for r in camp.run_case(camp.cases()[0])}
     assert rows["empc"]["status"] == "ok" and rows["empc"]["mpc_design"] == "Ts 1 s"
@@ -254,10 +255,11 @@ def test_robustness_runs_the_mpc_design_it_is_given():
 
 
 def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
-    """Case 36 of the realistic spreads (seed 0: K_f 2.5 % above nominal): with the paper's weight on
-    the difference voltage (r_diff 0.05) the push leaves pitch swinging into the stops (32 deg) with
-    inputs that alternate from one hold to the next; the default's 0.25 holds it within 25 deg, and
-    the law's input weight is 0.05 on the sum voltage and 0.25 on the difference."""
+    """Case 36 of the realistic spreads (seed 0: K_f 2.5 % above nominal): at the paper's 0.5 s hold
+    and with the paper's weight on the difference voltage (r_diff 0.05) the push leaves pitch
+    swinging into the stops (32 deg) with inputs that alternate from one hold to the next; 0.25
+    holds it within 25 deg, and so does the default law (0.25 at a 0.25 s hold); the law's input
+    weight is 0.05 on the sum voltage and 0.25 on the difference."""
     from heli_twin import baselines, scenarios
     from heli_twin.mpc_problems import regulation_spec
     from heli_twin.weights import DIFF, SUM
@@ -268,13 +270,15 @@ def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
     tracking = baselines.mpc_spec(scenarios.get("tracking"), HeliParams.profile("lab"))
     assert np.allclose(tracking.R, 0.05 * np.eye(2))  # the tracking laws keep the paper's R on Delta u
     swing = {}
-    for r_diff in (0.05, 0.25):
+    for label, fields in (("0.05 at 0.5 s", {"r_diff": 0.05, "hold_ts_s": 0.5}),
+                          ("0.25 at 0.5 s", {"hold_ts_s": 0.5}), ("default", None)):
         camp = make("robustness", cases=37, seed=0, spreads="realistic", scenarios=["interference"],
-                    controllers=["empc"], mpc_design={"r_diff": r_diff})
+                    controllers=["empc"], mpc_design=fields)
         (row,) = camp.run_case(camp.cases()[36])
-        assert row["status"] == "ok" and row["mpc_design"] == ("default" if r_diff == 0.25 else "r_diff 0.05")
-        swing[r_diff] = row["p_max_abs_deg"]
-    assert swing[0.05] > 31.5 and swing[0.25] < 25.0, swing
+        assert row["status"] == "ok" and row["mpc_design"] == {
+            "0.05 at 0.5 s": "Ts 0.5 s r_diff 0.05", "0.25 at 0.5 s": "Ts 0.5 s", "default": "default"}[label]
+        swing[label] = row["p_max_abs_deg"]
+    assert swing["0.05 at 0.5 s"] > 31.5 and swing["0.25 at 0.5 s"] < 25.0 and swing["default"] < 25.0, swing
     with pytest.raises(InvalidInputError, match="r_diff"):
         baselines.MPCDesign(r_diff=-1.0)
     with pytest.raises(InvalidInputError, match="r_diff is an option of the offset-free laws"):

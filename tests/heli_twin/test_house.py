@@ -72,9 +72,12 @@ def test_controller_periods_come_from_the_entry():
     sc = scenarios.get("regulation")
     for name, entry in CONTROLLERS.items():
         ctrl = baselines.make(name, sc)
-        assert ctrl.period_s == entry.period_s(paper)
+        assert ctrl.period_s == entry.period_s(paper, tracking=sc.tracking)
         assert baselines.make(name, sc, every_sample=True).period_s == 1.0 / paper.sample_rate_hz
     assert CONTROLLERS.get("empc").period_s(paper) == 0.5  # the paper's Ts, from heli_twin.weights
+    # the laws that hold a set point run at MPCDesign.hold_ts_s; the paper's design keeps 0.5 s
+    assert CONTROLLERS.get("empc").period_s(paper, tracking=False) == 0.25
+    assert baselines.make("empc", sc, design=baselines.MPCDesign.paper()).period_s == 0.5
 
 
 # --- plants ---------------------------------------------------------------------------------------

@@ -70,17 +70,18 @@ def test_law_every_sample_option_runs_at_500_hz():
     sc = scenarios.get("regulation")
     runs = [loop.run(sc, baselines.make("empc", sc, every_sample=every), plant="linear", duration_s=2.0)
             for every in (True, False)]
-    assert runs[0].meta["ctrl_period_s"] == 0.002 and runs[1].meta["ctrl_period_s"] == 0.5
-    assert len(runs[0].ctrl_time_ns) == 1000 and len(runs[1].ctrl_time_ns) == 4
-    # the law's output is held (ZOH) between the 0.5 s instants: the differential input changes
+    assert runs[0].meta["ctrl_period_s"] == 0.002 and runs[1].meta["ctrl_period_s"] == 0.25
+    assert len(runs[0].ctrl_time_ns) == 1000 and len(runs[1].ctrl_time_ns) == 8
+    # the law's output is held (ZOH) between the 0.25 s instants: the differential input changes
     # only there; the collective also follows the thrust-projection map at every sample
     u = runs[1].u
     changes = np.nonzero(np.abs(np.diff(u[:, 0] - u[:, 1])) > 1e-12)[0] + 1
-    assert set(runs[1].t[changes].round(6)) <= {0.5, 1.0, 1.5}
+    instants = {0.25 * k for k in range(1, 8)}
+    assert set(runs[1].t[changes].round(6)) <= instants
     plain = loop.run(sc, baselines.make("empc", sc, design=baselines.MPCDesign(compensate=False)),
                      plant="linear", duration_s=2.0)
     changes = np.nonzero(np.any(np.diff(plain.u, axis=0) != 0, axis=1))[0] + 1
-    assert set(plain.t[changes].round(6)) <= {0.5, 1.0, 1.5}
+    assert set(plain.t[changes].round(6)) <= instants
     # the map at the first sample: eps = -27.5 deg, p = 0 -> collective raised by 2 V_op (cos eps - 1)
     v_op = HeliParams.profile("paper").v_op
     collective = (u[0] - plain.u[0]).sum()
