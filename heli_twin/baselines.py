@@ -98,7 +98,8 @@ class MPCDesign:
     #: ``ts_s``. At 0.5 s these laws swing on rigs whose motors are faster than the design's 0.1 s
     #: lag (0.05 s and K_f +5 %: elevation +-3.7 deg in a two-sample limit cycle, travel 107 deg
     #: off); at 0.25 s the spread's four lag and K_f corners stay within 0.4 deg, and 300 of 300
-    #: realistic runs passed on each of seeds 0, 11 and 13 (docs/campaigns.md). ``--ts`` sets both.
+    #: realistic runs passed on each of seeds 0, 11, 13 and 14 (docs/offset_free.md). ``--ts`` sets
+    #: both.
     hold_ts_s: float | None = HOLD_TS
     horizon: int | None = None  #: prediction horizon N; None: the paper's (1 regulation, 2 tracking)
     #: instants inside the applied hold where the pitch bound holds too (offset-free laws; 0: only

@@ -281,6 +281,9 @@ def test_the_difference_voltage_weight_ends_the_push_limit_cycle():
     assert swing["0.05 at 0.5 s"] > 31.5 and swing["0.25 at 0.5 s"] < 25.0 and swing["default"] < 25.0, swing
     with pytest.raises(InvalidInputError, match="r_diff"):
         baselines.MPCDesign(r_diff=-1.0)
+    for bad in (0.0, -0.25, True, "0.25"):
+        with pytest.raises(InvalidInputError, match="hold_ts_s must be a sampling time"):
+            baselines.MPCDesign(hold_ts_s=bad)
     with pytest.raises(InvalidInputError, match="r_diff is an option of the offset-free laws"):
         dataclasses.replace(baselines.MPCDesign.paper(), r_diff=0.1)  # refused, not ignored
     with pytest.raises(InvalidInputError, match="r_diff is an option of the offset-free laws"):
