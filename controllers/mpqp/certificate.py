@@ -112,10 +112,9 @@ class Certifier:
     def __init__(self, prob, sliver_tol: float, check=None, thin=None) -> None:
         self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
         self.support = _Support(prob)
-        self._status: dict[tuple[int, ...], np.ndarray] = {}  #: active set -> its rows' stages
-        #: active set -> per row, whether a thin piece took part in settling it (the rows a drop of
-        #: pieces opens again; see certify)
-        self._via: dict[tuple[int, ...], np.ndarray] = {}
+        #: active set -> (its rows' stages, per row whether a thin piece took part in settling it:
+        #: the rows a drop of pieces opens again, see certify)
+        self._rows: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
         self._first_piece = 0  #: the index of the first piece in the partition being settled
         #: (active set, row within region) -> (the sets on its hyperplane, a point, the sets that
         #: cut it) of the rows the LP stages left unsettled
@@ -156,13 +155,13 @@ class Certifier:
                 break
             sets = partition.active_sets(full)  # once, not once per unsettled row
             open_pieces = {sets[r] for r in on_pieces}
-            kept = (self._pieces, self._status, self._via, self._open, full, status, unsettled, points)
+            kept = (self._pieces, self._rows, self._open, full, status, unsettled, points)
             self._pieces = [r for r in self._pieces if r.active not in open_pieces]
-            self._status, self._open = self._without_pieces(), {}
+            self._rows, self._open = self._without_pieces(), {}
             full = partition.concat([arrays, self.pieces()], prob.n, prob.p) if self._pieces else arrays
             status, unsettled, points = self._settle(full, True)
-            if len(unsettled) >= len(kept[6]):  # the pieces were needed: keep them
-                self._pieces, self._status, self._via, self._open, full, status, unsettled, points = kept
+            if len(unsettled) >= len(kept[5]):  # the pieces were needed: keep them
+                self._pieces, self._rows, self._open, full, status, unsettled, points = kept
                 break
         self.last = full  #: the partition and its pieces: what the unsettled (region, row) index
         self.last_status = status  #: how each of their rows was settled (UNSETTLED, MATCHED, ...)
@@ -173,22 +172,16 @@ class Certifier:
                            unsettled_at=np.array(points).reshape(len(points), prob.p),
                            **{name: int(np.sum(status == code)) for name, code in STAGES.items()})
 
-    def _without_pieces(self) -> dict[tuple[int, ...], np.ndarray]:
+    def _without_pieces(self) -> dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]]:
         """The rows' stages once pieces are dropped: open again where a piece took part in the
         matching, and where the LP stages settled them (their cuts and probes may have used
         pieces); the matching's other rows and the dual rays stand (on seed 57 of the random
         class, 191 079 rows matched again took 1.9 s of a 13.5 s solve)."""
         out = {}
-        for s, stages in self._status.items():
+        for s, (stages, via) in self._rows.items():
             stages = stages.copy()
-            via = self._via.get(s)
-            reopen = np.isin(stages, (BOUNDARY, COVERED, SLIVER))
-            if via is not None and len(via) == len(stages):
-                reopen |= via
-            else:
-                reopen |= stages != RAY
-            stages[reopen] = UNSETTLED
-            out[s] = stages
+            stages[via | np.isin(stages, (BOUNDARY, COVERED, SLIVER))] = UNSETTLED
+            out[s] = (stages, via)
         return out
 
     def _grow(self, full, unsettled, points) -> bool:
@@ -214,9 +207,9 @@ class Certifier:
         A, b, offsets = full["A"], full["b"], full["offsets"]
         sets = partition.active_sets(full)
         lens = np.diff(offsets)
-        status = np.concatenate([self._known(s, k) for s, k in zip(sets, lens)]
-                                + [np.zeros(0, dtype=np.int64)])
-        via = np.concatenate([self._known_via(s, k) for s, k in zip(sets, lens)] + [np.zeros(0, dtype=bool)])
+        known = [self._known(s, k) for s, k in zip(sets, lens)]
+        status = np.concatenate([st for st, _ in known] + [np.zeros(0, dtype=np.int64)])
+        via = np.concatenate([v for _, v in known] + [np.zeros(0, dtype=bool)])
         region_of_row = np.repeat(np.arange(len(offsets) - 1), lens)
         todo = status == UNSETTLED
         how, how_via = certificate_kernel.match(
@@ -266,19 +259,16 @@ class Certifier:
                 unsettled.append((region, row))
                 points.append(point)
             status[row] = stage
-        self._status = {s: status[lo:hi] for s, lo, hi in zip(sets, offsets[:-1], offsets[1:])}
-        self._via = {s: via[lo:hi] for s, lo, hi in zip(sets, offsets[:-1], offsets[1:])}
+        self._rows = {s: (status[lo:hi], via[lo:hi]) for s, lo, hi in zip(sets, offsets[:-1], offsets[1:])}
         return status, unsettled, points if deep else None
 
-    def _known(self, active: tuple[int, ...], rows: int) -> np.ndarray:
-        """The stages of a region's rows from an earlier pass (all unsettled if it is new)."""
-        known = self._status.get(active)
-        return known.copy() if known is not None and len(known) == rows else np.zeros(rows, dtype=np.int64)
-
-    def _known_via(self, active: tuple[int, ...], rows: int) -> np.ndarray:
-        """Whether a piece took part in settling each of a region's rows in an earlier pass."""
-        known = self._via.get(active)
-        return known.copy() if known is not None and len(known) == rows else np.zeros(rows, dtype=bool)
+    def _known(self, active: tuple[int, ...], rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """(the stages of a region's rows, whether a piece took part in settling each) from an
+        earlier pass (all unsettled, none through a piece, if it is new)."""
+        known = self._rows.get(active)
+        if known is not None and len(known[0]) == rows:
+            return known[0].copy(), known[1].copy()
+        return np.zeros(rows, dtype=np.int64), np.zeros(rows, dtype=bool)
 
     def _lp_stages(self, A, b, offsets, region: int, row: int, others: list[int], near: list[int]):
         """(the stage that settles facet ``row``, None, []) or (UNSETTLED, a point of its uncovered

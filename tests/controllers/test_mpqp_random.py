@@ -237,9 +237,8 @@ def test_dropping_thin_pieces_reopens_only_the_rows_they_settled():
     certifier = Certifier(core, 1e-6)
     stages = np.array([c.MATCHED, c.MATCHED, c.EXCHANGED, c.RAY, c.BOUNDARY, c.COVERED, c.SLIVER,
                        c.UNSETTLED])
-    certifier._status = {(1, 2): stages}
-    certifier._via = {(1, 2): np.array([True, False, True, False, False, False, False, False])}
-    reopened = certifier._without_pieces()[(1, 2)]
+    certifier._rows = {(1, 2): (stages, np.array([True, False, True, False, False, False, False, False]))}
+    reopened = certifier._without_pieces()[(1, 2)][0]
     assert reopened.tolist() == [0, c.MATCHED, 0, c.RAY, 0, 0, 0, 0]  # 0: unsettled
     # the kept stages (restored where the pieces were needed) are untouched
     assert c.UNSETTLED == 0 and stages[0] == c.MATCHED
