@@ -85,7 +85,7 @@ def main() -> None:
             (va, _), (vb, ok) = a["values"]["empc"], b["values"]["empc"]
             print(f"  {a['measure']:62s} today {_fmt(va)}  blocked {_fmt(vb)} "
                   f"{'ok' if ok else 'MISSED'} (target {a['target']:g}), {_versus(va, vb)}")
-        ts = BLOCKED.period_s
+        ts = BLOCKED.period_of(tracking=False)  # the regulation law's period
         traj_b, _, _ = _run("regulation", prof, BLOCKED)
         traj_o, _, _ = _run("regulation", prof, MPCDesign(horizon=BLOCKED.horizon), controller="mpc")
         jb, jo = closed_loop_cost(traj_b, ts), closed_loop_cost(traj_o, ts)

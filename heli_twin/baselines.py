@@ -206,13 +206,9 @@ class MPCDesign:
             return sum(self.blocks)
         return 2 if tracking else 1
 
-    @property
-    def period_s(self) -> float:
-        """The tracking laws' sampling time [s] (the period the loop holds them for)."""
-        return float(self.ts_s)
-
     def period_of(self, tracking: bool) -> float:
-        """The sampling time [s] of the tracking (or set-point holding) law of this design."""
+        """The sampling time [s] of the tracking (or set-point holding) law of this design: the
+        period the loop holds it for, and the one its model is discretized at."""
         if tracking or self.hold_ts_s is None:
             return float(self.ts_s)
         return float(self.hold_ts_s)

@@ -171,8 +171,10 @@ class DesignCampaign:
         preview = case.get("preview", "none")
         nc = str(case.get("constraint_horizon", "all"))
         offsets = offsets_of(case.get("blocking", "none")) and blocks is not None
-        design = baselines.MPCDesign(ts_s=case["ts_s"], horizon=case["horizon"], blocks=blocks,
-                                     block_offsets=offsets, preview=None if preview == "none" else preview,
+        # every law at the case's Ts, the set-point laws included (hold_ts_s None)
+        design = baselines.MPCDesign(ts_s=case["ts_s"], hold_ts_s=None, horizon=case["horizon"],
+                                     blocks=blocks, block_offsets=offsets,
+                                     preview=None if preview == "none" else preview,
                                      constraint_horizon=constraint_horizon_of(nc))
         row = {"case": case["case"], "row": 0, "rows_in_case": 1, "seed": case["seed"], "scenario": sc.name,
                "controller": "empc", "problem": case["problem"], "ts_s": case["ts_s"],
@@ -180,9 +182,10 @@ class DesignCampaign:
                "constraint_horizon": constraint_horizon_of(nc), "limit_reason": ""}
         try:
             dparams = baselines.design_params(sc, params)
-            spec, ref, obs = baselines.law_parts(sc, dparams, design.period_s, design)
+            period = design.period_of(sc.tracking)
+            spec, ref, obs = baselines.law_parts(sc, dparams, period, design)
             t0 = time.perf_counter()
-            ctrl = ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=design.period_s, observer=obs,
+            ctrl = ExplicitMPC(spec, ref, cache_dir=cache_dir(), period_s=period, observer=obs,
                                search="sequential",
                                limits={"time_limit_s": o["limit_s"], "max_regions": o["max_regions"]})
             sol = ctrl.solution

@@ -227,7 +227,7 @@ def test_only_the_ads_scenario_law_models_the_ads():
     from heli_twin import baselines, scenarios
 
     lab = HeliParams.profile("lab")
-    period = baselines.DEFAULT_DESIGN.period_s
+    period = baselines.DEFAULT_DESIGN.period_of(tracking=False)  # these scenarios hold a set point
     hidden = {name: baselines.law_parts(scenarios.get(name), lab, period, baselines.DEFAULT_DESIGN)[2].nw
               for name in ("ads", "regulation", "interference")}
     assert hidden == {"ads": 2, "regulation": 0, "interference": 0}

@@ -91,6 +91,11 @@ def test_a_failing_run_is_recorded_and_the_campaign_goes_on(tmp_path):
     assert "whole multiple" in rows[1]["error"]
     raw = list(csv.DictReader(open(tmp_path / "results.csv")))
     assert int(rows[0]["regions"]) > 10 and float(raw[0]["tree_eval_median_us"]) > 0
+    # the case's Ts is the set-point law's too: its law is the 0.5 s regulation law, not the 0.25 s default
+    from heli_twin import baselines, scenarios
+
+    at_half = baselines.make("empc", scenarios.get("regulation"), design=baselines.MPCDesign(hold_ts_s=None))
+    assert int(rows[0]["regions"]) == at_half.n_regions
     # a law past its region limit is recorded as such, not dropped
     limited = make("design", ts_s=[0.5], horizons=[1], problems=["regulation"], max_regions=3, duration_s=2.0)
     engine.execute(limited, tmp_path / "lim", workers=1, progress=False)
