@@ -6,8 +6,8 @@ for timing.
 THETA_FILE holds n x N_THETA doubles (raw, native order); OUT_FILE receives, per point, the
 region (as a double) and the N_U entries of u (and, in a counting build, the half-space rows
 the call tested).  With REPEAT > 0 it also times every call (``clock_gettime``, its own
-overhead subtracted) over REPEAT passes and prints the ``median_ns p99_ns`` of the pass with
-the lowest median (the machine's load changes between passes; the quietest pass is the code's
+overhead subtracted) over REPEAT passes, run back to back after an untimed warm-up, and prints
+the ``median_ns p99_ns`` of the pass with the lowest median (the machine's load changes between passes; the quietest pass is the code's
 own speed) and ``max_ns``, the slowest point's fastest pass (its own path, without the
 interrupts a pass meets).
 """
@@ -40,6 +40,7 @@ long harness_rows = 0;
 #else
 #define N_OUT ({P}_N_U + 1)
 #endif
+#define WARM 4096 /* untimed calls before the first timed pass */
 
 static double now_ns(void)
 {{
@@ -98,11 +99,19 @@ def _evaluate_all(P: str) -> str:
 
 
 def _timing(P: str) -> str:
-    """With REPEAT > 0: time every call over REPEAT passes; print median, p99 and max."""
+    """With REPEAT > 0: time every call over REPEAT passes; print median, p99 and max. The passes
+    run back to back, after an untimed warm-up over the last WARM points, and are sorted only
+    after the last one: sorting a pass (8 MB for 10^6 calls) evicts the law's tables, and the
+    calls after it were measured cold (the tracking law's first calls of every pass took
+    4-6 us, its slowest call elsewhere 2.5 us)."""
     return f"""  if (repeat > 0) {{
     for (k = 0; k < n; ++k) {{ t0 = now_ns(); times[k] = now_ns() - t0; }}
     qsort(times, (size_t)n, sizeof(double), cmp);
     overhead = times[n / 2];
+    for (k = n > WARM ? n - WARM : 0; k < n; ++k) {{ /* the state a pass leaves the caches in */
+      for (j = 0; j < {P}_N_THETA; ++j) th[j] = ({P}_real)theta[k * {P}_N_THETA + j];
+      sink += {P}_evaluate(th, u);
+    }}
     for (rep = 0; rep < repeat; ++rep) {{
       double *pass = times + rep * n;
       for (k = 0; k < n; ++k) {{
@@ -112,8 +121,10 @@ def _timing(P: str) -> str:
         pass[k] = now_ns() - t0 - overhead;
         if (rep == 0 || pass[k] < fastest[k]) fastest[k] = pass[k];
       }}
-      qsort(pass, (size_t)n, sizeof(double), cmp);
-      if (rep == 0 || pass[n / 2] < times[best * n + n / 2]) best = rep;
+    }}
+    for (rep = 0; rep < repeat; ++rep) {{
+      qsort(times + rep * n, (size_t)n, sizeof(double), cmp);
+      if (times[rep * n + n / 2] < times[best * n + n / 2]) best = rep;
     }}
     for (k = 0; k < n; ++k) if (fastest[k] > slowest) slowest = fastest[k];
     printf("%.1f %.1f %.1f\\n", times[best * n + n / 2], times[best * n + (long)(0.99 * (double)n)], slowest);
