@@ -268,7 +268,8 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     soft = design.soft_states if design.soft_states is not None else (not scenario.tracking or not paper)
     opts: dict[str, Any] = dict(offset_free=design.offset_free, lag=lag, soft_states=soft,
                                 ts=design.period_of(scenario.tracking))
-    if design.offset_free or lag:  # the rig's own bounds are options of the offset-free laws
+    rig_law = design.offset_free or lag  # the rig's own bounds and r_diff are options of these laws
+    if rig_law:
         opts.update(intersample=design.intersample, motor_volts=design.motor_volts,
                     compensate=design.compensate, paper_state_bounds=paper)
     opts["horizon"] = design.horizon_of(scenario.tracking)
@@ -279,7 +280,7 @@ def mpc_spec(scenario: Scenario, params: HeliParams, design: MPCDesign = DEFAULT
     if scenario.tracking:
         return tracking_spec(params, terminal_cost=design.terminal_cost, preview=design.preview_of(True),
                              **opts)
-    if design.offset_free or lag:
+    if rig_law:
         opts["r_diff"] = design.r_diff
     return regulation_spec(params, terminal_cost="lqr", **opts)  # its set point never moves: no preview
 
