@@ -8,8 +8,8 @@ region (as a double) and the N_U entries of u (and, in a counting build, the hal
 the call tested).  With REPEAT > 0 it also times every call (``clock_gettime``, its own
 overhead subtracted) over REPEAT passes, run back to back after an untimed warm-up, and prints
 the ``median_ns p99_ns`` of the pass with the lowest median (the machine's load changes between
-passes; the quietest pass is the code's own speed) and ``max_ns``, the slowest point's fastest pass (its own path, without the
-interrupts a pass meets).
+passes; the quietest pass is the code's own speed) and ``max_ns``, the slowest point's fastest
+pass (its own path, without the interrupts a pass meets).
 """
 
 from __future__ import annotations
