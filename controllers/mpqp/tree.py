@@ -1,37 +1,35 @@
 """Fast point location: a binary search tree over region hyperplanes (Tondel, Johansen &
 Bemporad 2003), stored as flat arrays and walked by a numba kernel.
 
-Each internal node holds a hyperplane a'theta = b taken from the facets of its
-regions (or a coordinate hyperplane); a region goes to the left child if its part in the
-node's cell (the box and the turns on the way down) lies in a'theta <= b, to the right if
-in a'theta >= b, to both if the hyperplane cuts that part (decided exactly by LPs over the
-region and the cell, from a point inside both that each split carries down). A region that
-a hyperplane cuts only outside the cell goes to one side: on the lab tracking law (p 17)
-this took the largest leaf from 533 regions to 215 and the regions a query's leaf holds
-from a median of 99 to 42. The hyperplane of a node is, of the few candidates that split its
-regions' interior points most evenly, the one whose exact split leaves the fewest regions on
-its larger side; where none of them leaves at most SPLIT_SHARE on one side, the WIDE_EXACT best
-estimated of every facet of the node's regions are split exactly too (on the lab tracking law,
-with SPLIT_SHARE 0.95 instead of 0.9, the largest leaf went from 215 regions to 67 and the most
-rows a query tests from 321 to 175, 10^6 uniform theta). The largest node is split first, up to
-MAX_NODES nodes. A node becomes a leaf
-when its regions share one first-move law or are few; at a leaf the point is checked
-against each region's half-spaces, so ``locate`` returns the same regions as
-the sequential search (and -1 outside them). A leaf tests only the rows of a region that its
-cell (the box and the half-spaces on the way down) does not imply (:mod:`controllers.mpqp.cells`):
-the same answers from fewer rows, which lets leaves hold more regions (48) and the walk be
-shorter. A leaf of more regions that share one first move (the builder does not split those) is
-not searched: the walk returns its first region, whose move every region there gives. A leaf
-where no candidate hyperplane splits its regions better than SPLIT_SHARE holds more than 48 of
-them (the worst case of an evaluation is its leaves': :mod:`controllers.codegen.worst_case`).
-Seeded uniform samples order each leaf's regions (most of its cell's samples first) and each
+Each internal node holds a hyperplane a'theta = b taken from the facets of its regions (or a
+coordinate hyperplane); a region goes to the left child if its part in the node's cell (the box
+and the turns on the way down) lies in a'theta <= b, to the right if in a'theta >= b, to both if
+the hyperplane cuts that part (decided exactly by LPs over the region and the cell, from a point
+inside both that each split carries down). A region that a hyperplane cuts only outside the cell
+goes to one side: on the lab tracking law (p 17) this took the largest leaf from 533 regions to
+215 and the regions a query's leaf holds from a median of 99 to 42. The hyperplane of a node is,
+of the few candidates that split its regions' interior points most evenly, the one whose exact
+split leaves the fewest regions on its larger side; where none of them leaves at most SPLIT_SHARE
+on one side, the WIDE_EXACT best estimated of every facet of the node's regions are split exactly
+too (on the lab tracking law, with SPLIT_SHARE 0.95 instead of 0.9, the largest leaf went from 215
+regions to 67 and the most rows a query tests from 321 to 175, 10^6 uniform theta). The largest
+node is split first, up to MAX_NODES nodes. A node becomes a leaf when its regions share one
+first-move law or are few; at a leaf the point is checked against each region's half-spaces, so
+``locate`` returns the same regions as the sequential search (and -1 outside them). A leaf tests
+only the rows of a region that its cell (the box and the half-spaces on the way down) does not
+imply (:mod:`controllers.mpqp.cells`): the same answers from fewer rows, which lets leaves hold
+more regions (48) and the walk be shorter. A leaf of more regions that share one first move (the
+builder does not split those) is not searched: the walk returns its first region, whose move every
+region there gives. A leaf where no candidate hyperplane splits its regions better than
+SPLIT_SHARE holds more than 48 of them (the worst case of an evaluation is its leaves':
+:mod:`controllers.codegen.worst_case`). Seeded uniform samples, 1 000 a region up to 10^6
+(:func:`_order_samples`), order each leaf's regions (most of its cell's samples first) and each
 region's rows there (the rows that reject most of the leaf's other samples first, so a query
 leaves a region that does not hold it after a row or two: :func:`reject_first`), and the regions
-holding at least a tenth of them are tested before the walk, from a last leaf that no node
-reaches; the tree is built over the others. Rows that span a subspace of at most half of theta's
-dimensions are tested in its coordinates (:func:`row_basis`), and the axis candidates are that
-span's directions (the others split nothing).
-"""
+holding at least a tenth of the builder's own SAMPLES are tested before the walk, from a last
+leaf that no node reaches; the tree is built over the others. Rows that span a subspace of at
+most half of theta's dimensions are tested in its coordinates (:func:`row_basis`), and the axis
+candidates are that span's directions (the others split nothing)."""
 
 from __future__ import annotations
 
@@ -49,7 +47,7 @@ from controllers.tolerances import ROW_TOL
 
 log = logging.getLogger(__name__)
 
-SCHEMA = "heli-twin.search-tree/7"  #: 7: axes in the rows' span, wide splits (6: split in the node's cell)
+SCHEMA = "heli-twin.search-tree/8"  #: 8: leaves ordered by up to 10^6 points (7: axes in the rows' span)
 NODE_ARRAYS = ("node_ab", "child", "leaf_range", "leaf_items", "item_start", "item_rows")
 LEAF_SIZE = 48  #: regions a leaf may hold (its rows mostly implied by its cell, see cells)
 N_CANDIDATES = 24  #: facet hyperplanes tried (estimated) per node
@@ -59,7 +57,10 @@ SPLIT_SHARE = 0.95  #: a node splits when its best hyperplane leaves at most thi
 #: the lab tracking law's static worst case 2 991 rows, with 0.95 1 231; p99 the same, 10^6 uniform theta)
 FIRST_SHARE = 0.1  #: a region holding this share of the samples is tested before the walk
 MAX_FIRST = 4
-SAMPLES = 50_000  #: uniform parameters (seeded) that order a leaf's regions by how often they hold one
+SAMPLES = 50_000  #: uniform parameters (seeded) the builder ranks the first regions and its nodes by
+#: uniform parameters a region, drawn after the builder's (at most ORDER_SAMPLES, at least SAMPLES),
+#: that order each leaf's regions and rows once the tree stands (:func:`_order_samples`)
+ORDER_PER_REGION, ORDER_SAMPLES = 1_000, 1_000_000
 MAX_DEPTH = 64
 MAX_NODES = 2048  #: nodes a tree may have (see _Builder._grow)
 TOL = ROW_TOL  #: region-row slack of the walk and the leaves (controllers.tolerances)
@@ -464,8 +465,12 @@ class SearchTree:
                  "depth": _max_depth(child), "max_leaf": int(sizes.max(initial=0)), "lps": builder.lps,
                  "build_time_s": time.perf_counter() - t0}
         full = cls.from_solution(sol, m, node_ab, child, leaf_range, leaf_items, stats)
+        pts, regs, leaf_of = _order_samples(full, builder)
+        full = cls.from_solution(sol, m, node_ab, child, leaf_range,
+                                 _by_local_hits(full, regs, leaf_of, builder.rank), stats)
         item_start, item_rows, row_stats = cells.leaf_rows(full, TOL)
-        item_rows = reject_first(full, item_start, item_rows, builder.box_samples, builder.box_regions)
+        item_rows = reject_first(full, item_start, item_rows, pts, regs, leaf_of)
+        stats["order_samples"] = int(pts.shape[0])
         tree = full._with_rows(item_start, item_rows, row_stats)
         tree.stats["first_regions"] = int(leaf_range[-1, 1] - leaf_range[-1, 0])
         tree.stats["build_time_s"] = time.perf_counter() - t0
@@ -662,7 +667,7 @@ class _Builder:
 
 
 def reject_first(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: np.ndarray,
-               sample_region: np.ndarray) -> np.ndarray:
+                 sample_region: np.ndarray, sample_leaf: np.ndarray | None = None) -> np.ndarray:
     """``item_rows`` (leaf rows of ``tree``'s items) with each leaf item's rows ordered by how
     many of the samples that reach its leaf, outside its region, they reject, most first (ties in
     the region's order), so a query in another region of the leaf leaves it after a row or two.
@@ -670,31 +675,108 @@ def reject_first(tree, item_start: np.ndarray, item_rows: np.ndarray, samples: n
     tests every region of its leaf, so those samples count too).
     The samples that reach the last leaf (tested before the walk) are all of them; those that
     reach any other leaf are the ones outside the last leaf's regions, walked down the nodes. A
-    region holds theta only when every row passes: the order changes no answer."""
-    out = np.array(item_rows, dtype=np.int64, copy=True)
+    region holds theta only when every row passes: the order changes no answer. ``sample_leaf``:
+    the leaf each sample's walk reaches, where the caller has it."""
+    rows = np.asarray(item_rows, dtype=np.int64)
     p = tree.region_ab.shape[1] - 1
     lr = np.asarray(tree.leaf_range, dtype=np.int64)
     items = np.asarray(tree.leaf_items, dtype=np.int64)
+    starts = np.asarray(item_start, dtype=np.int64)
     n_leaves = lr.shape[0]
     first = items[lr[-1, 0]:lr[-1, 1]]
     walked = np.nonzero(~np.isin(sample_region, first))[0]
-    leaf_of = _sample_leaves(np.ascontiguousarray(samples[walked]), np.ascontiguousarray(tree.node_ab),
-                             np.ascontiguousarray(tree.child, dtype=np.int64))
+    leaf_of = (_walk_leaves(tree, samples[walked]) if sample_leaf is None
+               else np.asarray(sample_leaf, dtype=np.int64)[walked])
     order = np.argsort(leaf_of, kind="stable")
     bounds = np.searchsorted(leaf_of[order], np.arange(n_leaves + 1))
+    rejects = np.zeros(rows.size, dtype=np.int64)
     for lf in range(n_leaves):
         sidx = np.arange(len(samples)) if lf == n_leaves - 1 else walked[order[bounds[lf]:bounds[lf + 1]]]
-        if sidx.size == 0:
+        a, b = starts[lr[lf, 0]], starts[lr[lf, 1]]
+        if sidx.size == 0 or b == a:
             continue
-        pts, regs = samples[sidx], sample_region[sidx]
-        for k in range(lr[lf, 0], lr[lf, 1]):
-            a, b = item_start[k], item_start[k + 1]
-            others = pts[regs != items[k]]
-            if b - a < 2 or others.shape[0] == 0:
-                continue
-            ab = tree.region_ab[out[a:b]]
-            rejects = (others @ ab[:, :p].T - ab[:, p] > TOL).sum(axis=0)
-            out[a:b] = out[a:b][np.argsort(-rejects, kind="stable")]
+        # a sample in a region satisfies that region's rows: counting every sample of the leaf
+        # counts, for each item, the samples outside its region
+        ab = tree.region_ab[rows[a:b]]
+        step = max(1, 4_000_000 // (b - a))  # samples a block (the last leaf sees all of them)
+        for c in range(0, sidx.size, step):
+            pts = samples[sidx[c:c + step]]
+            rejects[a:b] += (pts @ ab[:, :p].T - ab[:, p] > TOL).sum(axis=0)
+    owner = np.repeat(np.arange(starts.size - 1), np.diff(starts))
+    return rows[np.lexsort((np.arange(rows.size), -rejects, owner))]
+
+
+def _order_samples(tree, builder) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, their regions, their walks' leaves) that order the leaves of ``tree``: uniform in
+    the box, from the builder's stream after its own SAMPLES, ORDER_PER_REGION a region (at most
+    ORDER_SAMPLES, at least SAMPLES), each located by the tree (the regions tested before the walk,
+    then its leaf's; -1 in none). The builder's 50 000 left a leaf of the lab tracking law about 18
+    points to order its ~57 regions by; with 1 000 000 (the same tree) the rows a query tests fell
+    from 60 to 48 at the p99, 92 to 79 at the p99.9 and 181 to 157 at most (10^6 other uniform
+    points), for about 17 s more of its build."""
+    sol = builder.sol
+    prob = sol.problem
+    n = max(SAMPLES, min(ORDER_SAMPLES, ORDER_PER_REGION * len(sol)))
+    if builder.box_samples.shape[0] == 0 or n <= SAMPLES:
+        pts, regs = builder.box_samples, builder.box_regions
+        return pts, regs, _walk_leaves(tree, pts)
+    pts = np.ascontiguousarray(builder.rng.uniform(prob.theta_lb, prob.theta_ub, size=(n, prob.p)))
+    lr = np.ascontiguousarray(tree.leaf_range, dtype=np.int64)
+    items = np.ascontiguousarray(tree.leaf_items, dtype=np.int64)
+    leaf_of = _walk_leaves(tree, pts)
+    ab = np.ascontiguousarray(np.hstack([sol.A, sol.b[:, None]]))
+    return pts, _leaf_hits(pts, leaf_of, lr, items, ab, sol.offsets.astype(np.int64), TOL), leaf_of
+
+
+def _walk_leaves(tree, pts: np.ndarray) -> np.ndarray:
+    """The leaf each of ``pts`` reaches down ``tree``'s nodes (:func:`_sample_leaves`)."""
+    return _sample_leaves(np.ascontiguousarray(pts), np.ascontiguousarray(tree.node_ab),
+                          np.ascontiguousarray(tree.child, dtype=np.int64))
+
+
+def _by_local_hits(tree, regs: np.ndarray, leaf_of: np.ndarray, rank: np.ndarray) -> np.ndarray:
+    """``tree.leaf_items`` with each walked leaf's regions ordered by how many of the samples that
+    reach it (``leaf_of``, their walks' leaves) they hold (``regs``), most first, ties in the global
+    ``rank``; the last leaf (the regions tested before the walk) keeps its order."""
+    lr = np.asarray(tree.leaf_range, dtype=np.int64)
+    items = np.array(tree.leaf_items, dtype=np.int64, copy=True)
+    first = items[lr[-1, 0]:lr[-1, 1]]
+    walked = ~np.isin(regs, first)
+    n_regions = int(rank.size) + 1  # a sample in no region counts as region -1
+    keys, counts = np.unique(leaf_of[walked] * n_regions + regs[walked] + 1, return_counts=True)
+    for lf in range(lr.shape[0] - 1):
+        own = items[lr[lf, 0]:lr[lf, 1]]
+        at = np.searchsorted(keys, lf * n_regions + own + 1)
+        found = (at < keys.size) & (keys[np.minimum(at, keys.size - 1)] == lf * n_regions + own + 1)
+        local = np.where(found, counts[np.minimum(at, keys.size - 1)], 0)
+        items[lr[lf, 0]:lr[lf, 1]] = own[np.lexsort((rank[own], -local))]
+    return items
+
+
+@njit(cache=True)
+def _leaf_hits(pts, leaf_of, leaf_range, leaf_items, ab, offsets, tol):  # pragma: no cover - compiled
+    """Per point, the first region of the last leaf (tested before the walk), else of the leaf
+    ``leaf_of`` its walk reaches, whose rows it satisfies within tol; -1 in none."""
+    n, p = pts.shape
+    out = np.full(n, -1, dtype=np.int64)
+    last = leaf_range.shape[0] - 1
+    for k in range(n):
+        for lf in (last, leaf_of[k]):
+            for it in range(leaf_range[lf, 0], leaf_range[lf, 1]):
+                r = leaf_items[it]
+                inside = True
+                for row in range(offsets[r], offsets[r + 1]):
+                    s = -ab[row, p]
+                    for i in range(p):
+                        s += ab[row, i] * pts[k, i]
+                    if s > tol:
+                        inside = False
+                        break
+                if inside:
+                    out[k] = r
+                    break
+            if out[k] >= 0:
+                break
     return out
 
 

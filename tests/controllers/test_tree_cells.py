@@ -167,12 +167,13 @@ def _rows_tested(tree, pts) -> np.ndarray:
 
 
 def test_leaf_rows_are_ordered_to_reject_early(track_empc):
-    """Each leaf item's rows come ordered by how many of its leaf's build samples they reject: on
+    """Each leaf item's rows come ordered by how many of its leaf's ordering samples they reject: on
     uniform points the build never saw, the same regions from fewer row tests than in the
     regions' own order. This law (hard bounds, 14 % of its box outside every region): 31.9 rows a
     query against 37.3, and 35.0 when only the regions tested before the walk were ordered (the
     order before); the lab's default tracking law, 50 000 points: 25.9 against 29.0, p99 88
-    against 112."""
+    against 112 (these figures from the builder's 50 000 samples, before the leaves were ordered
+    by 1 000 a region)."""
     tree, sol = track_empc.tree.with_leaf_rows(), track_empc.solution
     start = tree.item_start
     plain = np.concatenate([np.sort(tree.item_rows[a:b]) for a, b in zip(start[:-1], start[1:])])
@@ -182,3 +183,34 @@ def test_leaf_rows_are_ordered_to_reject_early(track_empc):
     assert [tree.locate(th) for th in pts] == [region_order.locate(th) for th in pts]
     ordered, plain_count = _rows_tested(tree, pts), _rows_tested(region_order, pts)
     assert ordered.mean() <= 0.9 * plain_count.mean(), (ordered.mean(), plain_count.mean())
+
+
+def test_leaves_are_ordered_by_a_thousand_points_a_region(track_empc):
+    """Once the tree stands, ORDER_PER_REGION uniform points a region (at most ORDER_SAMPLES), each
+    located by the tree, order every walked leaf's regions: most of the points that reach the leaf
+    first, the leaf's regions only permuted, the regions tested before the walk left as they were."""
+    from controllers.mpqp import tree as tree_mod
+
+    tree, sol = track_empc.tree, track_empc.solution
+    n = max(tree_mod.SAMPLES, min(tree_mod.ORDER_SAMPLES, tree_mod.ORDER_PER_REGION * len(sol)))
+    assert tree.stats["order_samples"] == n > tree_mod.SAMPLES
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(20_000, sol.problem.p))
+    leaf_of = tree_mod._walk_leaves(tree, pts)
+    regs = np.array([tree.locate(th) for th in pts])
+    rank = np.arange(len(sol))
+    items = tree_mod._by_local_hits(tree, regs, leaf_of, rank)
+    lr = tree.leaf_range
+    last = lr.shape[0] - 1
+    assert np.array_equal(items[lr[last, 0]:lr[last, 1]], tree.leaf_items[lr[last, 0]:lr[last, 1]])
+    first = tree.leaf_items[lr[last, 0]:lr[last, 1]]
+    walked = ~np.isin(regs, first)
+    ordered = 0
+    for lf in range(last):
+        own, new = tree.leaf_items[lr[lf, 0]:lr[lf, 1]], items[lr[lf, 0]:lr[lf, 1]]
+        assert np.array_equal(np.sort(own), np.sort(new))
+        here = regs[walked & (leaf_of == lf)]
+        counts = np.array([(here == r).sum() for r in new])
+        assert np.all(np.diff(counts) <= 0), lf
+        ordered += int(counts.sum() > 0)
+    assert ordered >= last // 2  # most leaves saw points to order by
