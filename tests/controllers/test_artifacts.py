@@ -73,7 +73,7 @@ def test_tampered_tree_is_refused_and_rebuilt(tmp_path, caplog):
     with np.load(tree_path, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
     manifest = json.loads(str(arrays["manifest"]))
-    assert manifest["schema"] == "heli-twin.search-tree/7" and len(manifest["arrays_sha256"]) == 64
+    assert manifest["schema"] == "heli-twin.search-tree/8" and len(manifest["arrays_sha256"]) == 64
     arrays["node_ab"] = arrays["node_ab"] * 1.001
     np.savez_compressed(tree_path, **arrays)
     again = ExplicitMPC(regulation_spec(), cache=tmp_path / "law.npz")
