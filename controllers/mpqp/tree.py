@@ -757,23 +757,14 @@ def _by_local_hits(tree, regs: np.ndarray, leaf_of: np.ndarray, rank: np.ndarray
 def _leaf_hits(pts, leaf_of, leaf_range, leaf_items, ab, offsets, tol):  # pragma: no cover - compiled
     """Per point, the first region of the last leaf (tested before the walk), else of the leaf
     ``leaf_of`` its walk reaches, whose rows it satisfies within tol; -1 in none."""
-    n, p = pts.shape
+    n = pts.shape[0]
     out = np.full(n, -1, dtype=np.int64)
     last = leaf_range.shape[0] - 1
     for k in range(n):
         for lf in (last, leaf_of[k]):
             for it in range(leaf_range[lf, 0], leaf_range[lf, 1]):
-                r = leaf_items[it]
-                inside = True
-                for row in range(offsets[r], offsets[r + 1]):
-                    s = -ab[row, p]
-                    for i in range(p):
-                        s += ab[row, i] * pts[k, i]
-                    if s > tol:
-                        inside = False
-                        break
-                if inside:
-                    out[k] = r
+                if _holds(ab, offsets, leaf_items[it], pts[k], tol):
+                    out[k] = leaf_items[it]
                     break
             if out[k] >= 0:
                 break
@@ -812,22 +803,27 @@ def _partition_samples(sol, rng: np.random.Generator) -> tuple[np.ndarray, np.nd
 @njit(cache=True)
 def _sequential_hits(pts, ab, offsets, tol):  # pragma: no cover - compiled
     """Per point, the first region whose rows it satisfies within tol, or -1."""
-    n, p = pts.shape
+    n = pts.shape[0]
     out = np.full(n, -1, dtype=np.int64)
     for k in range(n):
         for r in range(offsets.shape[0] - 1):
-            inside = True
-            for row in range(offsets[r], offsets[r + 1]):
-                s = -ab[row, p]
-                for i in range(p):
-                    s += ab[row, i] * pts[k, i]
-                if s > tol:
-                    inside = False
-                    break
-            if inside:
+            if _holds(ab, offsets, r, pts[k], tol):
                 out[k] = r
                 break
     return out
+
+
+@njit(cache=True, inline="always")
+def _holds(ab, offsets, r, x, tol):  # pragma: no cover - compiled
+    """Whether x satisfies every row [a | b] of region r within tol (-b + a'x summed in order)."""
+    p = x.shape[0]
+    for row in range(offsets[r], offsets[r + 1]):
+        s = -ab[row, p]
+        for i in range(p):
+            s += ab[row, i] * x[i]
+        if s > tol:
+            return False
+    return True
 
 
 @njit(cache=True)
