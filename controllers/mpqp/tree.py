@@ -743,12 +743,14 @@ def _by_local_hits(tree, regs: np.ndarray, leaf_of: np.ndarray, rank: np.ndarray
     first = items[lr[-1, 0]:lr[-1, 1]]
     walked = ~np.isin(regs, first)
     n_regions = int(rank.size) + 1  # a sample in no region counts as region -1
+    # (leaf, region) pairs as one key; a sentinel past every key keeps the lookups in range
     keys, counts = np.unique(leaf_of[walked] * n_regions + regs[walked] + 1, return_counts=True)
+    keys, counts = np.append(keys, np.iinfo(np.int64).max), np.append(counts, 0)
     for lf in range(lr.shape[0] - 1):
         own = items[lr[lf, 0]:lr[lf, 1]]
-        at = np.searchsorted(keys, lf * n_regions + own + 1)
-        found = (at < keys.size) & (keys[np.minimum(at, keys.size - 1)] == lf * n_regions + own + 1)
-        local = np.where(found, counts[np.minimum(at, keys.size - 1)], 0)
+        want = lf * n_regions + own + 1
+        at = np.searchsorted(keys, want)
+        local = np.where(keys[at] == want, counts[at], 0)
         items[lr[lf, 0]:lr[lf, 1]] = own[np.lexsort((rank[own], -local))]
     return items
 

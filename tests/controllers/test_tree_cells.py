@@ -214,3 +214,18 @@ def test_leaves_are_ordered_by_a_thousand_points_a_region(track_empc):
         assert np.all(np.diff(counts) <= 0), lf
         ordered += int(counts.sum() > 0)
     assert ordered >= last // 2  # most leaves saw points to order by
+
+
+def test_leaf_order_without_points_keeps_the_global_rank():
+    """With no ordering points (a box without bounds draws none) every walked leaf keeps the
+    global rank's order, and points in another leaf leave a leaf's order alone."""
+    from types import SimpleNamespace
+
+    from controllers.mpqp import tree as tree_mod
+
+    t = SimpleNamespace(leaf_range=np.array([[0, 3], [3, 4], [4, 5]]), leaf_items=np.array([2, 0, 1, 3, 4]))
+    rank = np.array([2, 0, 1, 3, 4])  # region 1 first, then 2, then 0
+    none = np.zeros(0, dtype=np.int64)
+    assert tree_mod._by_local_hits(t, none, none, rank).tolist() == [1, 2, 0, 3, 4]
+    regs, leaf_of = np.array([0, 0, 3, 4]), np.array([0, 0, 0, 1])  # region 4 is the pre-walk leaf's
+    assert tree_mod._by_local_hits(t, regs, leaf_of, rank).tolist() == [0, 1, 2, 3, 4]
