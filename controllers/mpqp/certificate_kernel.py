@@ -181,7 +181,7 @@ def _region_factors(GHi, HiF, GHiG, GHiF, W, E, active, active_len, i):  # pragm
     """(ok, the Cholesky factor of region i's G_A H^-1 G_A', its multipliers' law lam_F, lam_g)."""
     k = active_len[i]
     act = active[i, :k].copy()
-    L, ok = gram_cholesky(GHiG, act, False)
+    L, ok = gram_cholesky(GHiG, act, np.bool_(False))
     if not ok:
         return False, L, np.zeros((k, E.shape[1])), np.zeros(k)
     ok, F, g, lam_F, lam_g = _law(GHi, HiF, GHiG, GHiF, W, E, act)
@@ -265,6 +265,9 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
     sorted_h = hashes[order]
     out = np.zeros(A.shape[0], dtype=np.int64)
     via = np.zeros(A.shape[0], dtype=np.bool_)
+    # "no member" as an int64, not a literal -1: numba compiles _find and _is_set again for each
+    # argument that is a literal (three versions of each in a fresh install's first solve)
+    no_member = np.int64(-1)
     for i in range(n_regions):
         factored = False  # the region's factors, once a row needs them
         ok, L, lam_F, lam_g = False, np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0)
@@ -273,7 +276,7 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                 continue
             k = kind[r]
             if k >= 0:
-                j = _find(sorted_h, order, active, active_len, A, b, offsets, i, r, k, -1,
+                j = _find(sorted_h, order, active, active_len, A, b, offsets, i, r, k, no_member,
                           hashes[i] + _mix(k), tol)
                 if j >= 0:
                     out[r] = MATCHED
@@ -290,7 +293,7 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                                                first_piece)
             else:
                 leave = active[i, -1 - k]
-                j = _find(sorted_h, order, active, active_len, A, b, offsets, i, r, -1, leave,
+                j = _find(sorted_h, order, active, active_len, A, b, offsets, i, r, no_member, leave,
                           hashes[i] - _mix(leave), tol)
                 if j >= 0:
                     out[r] = MATCHED

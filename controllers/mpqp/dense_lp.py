@@ -195,7 +195,7 @@ def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
     work = np.empty(n, dtype=np.int64)
     basis = np.zeros((n, n))
     coef = np.zeros((n, n))
-    k = 0
+    k = np.int64(0)  # not a literal 0: numba would compile the helpers a second time for Literal[int](0)
     scale = 1.0
     for i in range(n):
         scale = max(scale, abs(c[i]))

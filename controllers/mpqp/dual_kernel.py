@@ -37,7 +37,7 @@ def _spd_solve(S, b):  # pragma: no cover
     """x with S x = b for the working set's S (positive definite): Cholesky in place of LAPACK's
     LU.  Raises on a pivot <= 0 (a numerically dependent working set), as LU does on a singular
     matrix."""
-    L, ok = cholesky(S, False)
+    L, ok = cholesky(S, np.bool_(False))
     if not ok:
         raise ValueError("dependent working set")
     return solve_cholesky(L, b.reshape(b.shape[0], 1))[:, 0]

@@ -35,7 +35,7 @@ def _law(GHi, HiF, GHiG, GHiF, W, E, active):  # pragma: no cover - compiled
         return True, F, g, lam_F, lam_g
     if k > n:
         return False, F, g, lam_F, lam_g
-    L, ok = gram_cholesky(GHiG, active, True)
+    L, ok = gram_cholesky(GHiG, active, np.bool_(True))  # np.bool_: one compiled version, not one per literal
     if not ok:
         return False, F, g, lam_F, lam_g
     rhs = np.empty((k, p + 1))
@@ -96,7 +96,7 @@ def _exchange_guess(GHiG, active, lam, c, out_row):  # pragma: no cover - compil
     sorted set A + {c} - {j} into ``out_row`` (padded with -1); False where c is not spanned or
     nothing can leave."""
     k = active.shape[0]
-    L, ok = gram_cholesky(GHiG, active, False)
+    L, ok = gram_cholesky(GHiG, active, np.bool_(False))
     if not ok:
         return False
     spanned, alpha, amax = span_coefficients(L, GHiG, active, c)

@@ -31,11 +31,12 @@ from controllers.errors import (
     SolverError,
 )
 from controllers.mpqp import partition
-from controllers.mpqp.certificate import Certifier, neighbour_sets
+from controllers.mpqp.certificate import Certifier, _holding_beyond, neighbour_sets
+from controllers.mpqp.dense_lp import chebyshev_ball
 from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
-from controllers.mpqp.qp import QPStatus
+from controllers.mpqp.qp import QPStatus, dual_active_set
 from controllers.mpqp.region import CriticalRegion, box_scale, build_region, ray_directions
 from controllers.mpqp.solution import ExplicitSolution
 from controllers.tolerances import RADIUS_TOL, ROW_TOL
@@ -210,6 +211,32 @@ class _Rounds:
             self.remote.close()
 
 
+_COMPILED = False  #: compile_kernels has run in this process
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) the solver's kernels, once a process, by solving a
+    small problem of the random class: a solve with ``time_limit_s`` calls it before its clock
+    starts.  A fresh install compiles them in one to three minutes on two cores (numba caches
+    them beside the sources); a limit of 60 s on the first solve of a process met that time
+    instead of the solve's own and raised with 0 regions found."""
+    global _COMPILED
+    if _COMPILED:
+        return
+    _COMPILED = True
+    from controllers.mpqp.random_problems import random_mpqp
+
+    small = random_mpqp(3, n=2, p=2, q=6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = solve(small, progress=False)
+    # what that solve did not call: the walk's QP (every guess checked) and a certificate probe
+    dual_active_set(small.core().row_scaled(), np.zeros(small.p), ())
+    _holding_beyond(sol.A, sol.b, sol.offsets, sol.center[:1], sol.A[0], 1e-6)
+    box = np.vstack([np.eye(small.p), -np.eye(small.p)])
+    chebyshev_ball(box, np.ones(2 * small.p), small.theta_lb, small.theta_ub, 1e3)
+
+
 def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
           progress: bool | None = None, time_limit_s: float | None = None,
           workers: int | None = None, client=None, strict: bool = False,
@@ -232,6 +259,8 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     RegionLimitError when the partition has more than ``max_regions`` regions; SolveLimitError
     (a RegionLimitError) when it takes longer than ``time_limit_s`` seconds.
     """
+    if time_limit_s is not None:
+        compile_kernels()  # a limit is on the solve, not on compiling the kernels it calls
     t0 = time.perf_counter()
     original, prob = prob, prob.core().row_scaled()  # same partition and laws, better conditioned
     rng = np.random.default_rng(seed)

@@ -242,3 +242,46 @@ def test_dropping_thin_pieces_reopens_only_the_rows_they_settled():
     assert reopened.tolist() == [0, c.MATCHED, 0, c.RAY, 0, 0, 0, 0]  # 0: unsettled
     # the kept stages (restored where the pieces were needed) are untouched
     assert c.UNSETTLED == 0 and stages[0] == c.MATCHED
+
+
+_READY = """
+import sys, warnings
+import numba
+from controllers.mpqp import solver
+from controllers.mpqp.random_problems import random_mpqp
+
+def ready():
+    out = set()
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("controllers."):
+            for key, value in vars(mod).items():
+                if isinstance(value, numba.core.registry.CPUDispatcher) and value.signatures:
+                    out.add(value.py_func.__module__ + "." + value.py_func.__qualname__)
+    return out
+
+solver.compile_kernels()
+before = ready()
+warnings.simplefilter("ignore")
+for seed in (0, 5, 16):
+    solver.solve(random_mpqp(seed))
+print(len(before), sorted(ready() - before))
+"""
+
+
+def test_a_time_limit_counts_the_solve_not_the_compiling_of_its_kernels(monkeypatch):
+    """In a fresh process every kernel three random solves call is compiled (or loaded) by
+    compile_kernels, before a limited solve's clock starts: a cold numba cache made the first
+    solve of a process with time_limit_s=60 raise with 0 regions found."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _READY], capture_output=True, text=True, timeout=600,
+                          cwd=Path(__file__).resolve().parents[2])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    count, missed = proc.stdout.split(" ", 1)
+    assert int(count) >= 6 and missed.strip() == "[]", proc.stdout
+    calls = []
+    monkeypatch.setattr(solver_module, "compile_kernels", lambda: calls.append(1))
+    solve(random_mpqp(2), time_limit_s=30)
+    solve(random_mpqp(2))
+    assert calls == [1]  # the limited solve only
