@@ -1,6 +1,8 @@
 """A wheel built from the repository runs every subcommand from any folder, as a new user runs it."""
 
+import filecmp
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -26,7 +28,33 @@ def installed(tmp_path_factory):
                            "--disable-pip-version-check", "--target", str(target), str(wheel)],
                           capture_output=True, text=True, timeout=600)
     assert inst.returncode == 0, inst.stderr[-3000:]
+    _share_compiled_kernels(target, tmp_path_factory.mktemp("warm"))
     return wheel, target
+
+
+def _share_compiled_kernels(target: Path, scratch: Path) -> None:
+    """The checkout's compiled numba kernels, made valid for the installed copy: the installed
+    sources get their checkout twins' modification times (numba keys a cache to its source's
+    time and size) and the checkout's cache files beside them.  A fresh install compiles them
+    all on its first run (130-180 s on 2 cores, the suite's longest test, and a second compile of
+    what the checkout's own tests compile too); what is tested here is the installed package,
+    not numba's compiler.  The checkout runs the same command first, so that its cache holds
+    every kernel the installed runs call; a source that differs keeps its own (and compiles)."""
+    warm = _run(ROOT, scratch, scratch / "cache", "-m", "heli_twin.run", "regulation", "--plant", "twin",
+                "--duration", "3", "--no-video", "--out", str(scratch / "out"))
+    assert warm.returncode == 0, warm.stderr[-2000:]
+    for src in target.rglob("*.py"):
+        mine = ROOT / src.relative_to(target)
+        if not mine.is_file() or not filecmp.cmp(src, mine, shallow=False):
+            continue
+        built = sorted((mine.parent / "__pycache__").glob(f"{mine.stem}.*.nb[ic]"))
+        if not built:
+            continue
+        stat = mine.stat()
+        os.utime(src, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+        (src.parent / "__pycache__").mkdir(exist_ok=True)
+        for f in built:
+            shutil.copy2(f, src.parent / "__pycache__" / f.name)
 
 
 def _run(target: Path, cwd: Path, cache: Path, *argv: str) -> subprocess.CompletedProcess:
