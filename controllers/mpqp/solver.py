@@ -30,7 +30,7 @@ from controllers.errors import (
     SolveLimitError,
     SolverError,
 )
-from controllers.mpqp import partition
+from controllers.mpqp import partition, region_kernel
 from controllers.mpqp.certificate import Certifier, _holding_beyond, neighbour_sets
 from controllers.mpqp.dense_lp import chebyshev_ball
 from controllers.mpqp.expand import Expander, Expansion, flatten
@@ -216,10 +216,11 @@ _COMPILED = False  #: compile_kernels has run in this process
 
 def compile_kernels() -> None:
     """Compile (or load from numba's cache) the solver's kernels, once a process, by solving a
-    small problem of the random class: a solve with ``time_limit_s`` calls it before its clock
-    starts.  A fresh install compiles them in one to three minutes on two cores (numba caches
-    them beside the sources); a limit of 60 s on the first solve of a process met that time
-    instead of the solve's own and raised with 0 regions found."""
+    small problem of the random class and calling what it leaves out (the paths of degenerate
+    problems): a solve with ``time_limit_s`` calls it before its clock starts.  A fresh install
+    compiles them in one to three minutes on two cores (numba caches them beside the sources);
+    a limit of 60 s on the first solve of a process met that time instead of the solve's own and
+    raised with 0 regions found."""
     global _COMPILED
     if _COMPILED:
         return
@@ -230,8 +231,15 @@ def compile_kernels() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sol = solve(small, progress=False)
-    # what that solve did not call: the walk's QP (every guess checked) and a certificate probe
-    dual_active_set(small.core().row_scaled(), np.zeros(small.p), ())
+    # what that solve did not call from Python: the walk's QP (every guess checked there), the
+    # step-by-step region and its facets (the HiGHS path), a certificate probe and its balls
+    core = small.core().row_scaled()
+    dual_active_set(core, np.zeros(small.p), ())
+    dirs = ray_directions(core.p, np.random.default_rng(0))
+    first = sol.region(0)
+    Expander(core, dirs, 1e-6).expand_stepwise(first["active"])
+    region_kernel.facets(first["A"].copy(), first["b"].copy(), core.theta_lb, core.theta_ub,
+                         first["center"].copy(), dirs, ROW_TOL)
     _holding_beyond(sol.A, sol.b, sol.offsets, sol.center[:1], sol.A[0], 1e-6)
     box = np.vstack([np.eye(small.p), -np.eye(small.p)])
     chebyshev_ball(box, np.ones(2 * small.p), small.theta_lb, small.theta_ub, 1e3)
