@@ -67,7 +67,7 @@ class Expander:
         prob, lb, ub = self.prob, self.prob.theta_lb, self.prob.theta_ub
         self._head = (prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E, lb, ub)
         self._tail = (self.dirs, ROW_TOL, RADIUS_TOL, box_scale(prob), prob.H, prob.Ft, float(self.step),
-                      GUESS_TOL, True)
+                      GUESS_TOL)
 
     @property
     def oracle(self) -> QPOracle:

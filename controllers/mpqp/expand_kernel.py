@@ -21,15 +21,14 @@ EMPTY = -1  #: status: the arrays are placeholders (the region was not built, or
 
 @njit(cache=True)
 def expand(GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_tol, scale, H, Ft,
-           step, guess_tol, precise):  # pragma: no cover - compiled
+           step, guess_tol):  # pragma: no cover - compiled
     """(status, A, b, kind, F, g, lam_F, lam_g, centre, radius, facet points, the points just
     across them, the rows whose point is in the box, guessed sets, their flags) of ``active``
-    (``precise``: the law from the whole KKT system, as ``build_region`` asks); status NEED_HIGHS
-    also where a row stayed undecided.  ``precise`` comes from the caller, not a literal True:
-    numba types a literal argument apart (``Literal[bool](True)``) and compiled ``build`` a
-    second time for it, 30 s of a fresh install's first solve."""
+    (the law from the whole KKT system, as ``build_region`` asks); status NEED_HIGHS also where
+    a row stayed undecided."""
     status, rows, rhs, kind, F, g, lam_F, lam_g, center, radius, decided, points = build(
-        GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_tol, scale, H, Ft, precise)
+        GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_tol, scale, H, Ft,
+        np.bool_(True))  # np.bool_, not a literal True: numba would compile build again for Literal[bool]
     p = lb.shape[0]
     none_i = np.zeros(0, dtype=np.int64)
     none_s = np.zeros((0, active.shape[0] + 1), dtype=np.int64)
