@@ -243,3 +243,32 @@ def test_rows_in_a_subspace_are_located_in_its_coordinates(seed, tmp_path):
     bound = worst_case(tree, law)
     assert stderr == "" and rows.max() <= bound["rows"]
     assert bound["flops"] == 2 * 4 * bound["rows"] + 2 * 9 * (law.m + 3)
+
+
+def test_side_by_side_times_laws_on_the_same_points(built, tmp_path):
+    """Two builds of the regulation law (double, float) timed in one driver on the same points:
+    each law's regions are its own library's, and each point's fastest time is ordered as figures
+    of one distribution are; prefixes that clash or points of the wrong width are refused."""
+    from controllers.codegen.side_by_side import side_by_side
+    from controllers.errors import InvalidInputError
+
+    ctrl, law, libs, _ = built["reg"]
+    pts = _random(ctrl.solution, 3000, 11)
+    # a third "law" of the same interface that answers region 7 everywhere: the answers stay apart
+    decl = "int fake_evaluate(const fake_real *t, fake_real *u)"
+    (tmp_path / "fake.h").write_text(f"#define fake_N_THETA {law.p}\n#define fake_N_U {law.m}\n"
+                                     f"typedef double fake_real;\n{decl};\n")
+    (tmp_path / "fake.c").write_text(f'#include "fake.h"\n{decl}\n'
+                                     f"{{ int i; for (i = 0; i < {law.m}; ++i) u[i] = t[0]; return 7; }}\n")
+    srcs = [libs["double"][1], libs["float"][1], tmp_path / "fake.c"]
+    a, b, fake = side_by_side(srcs, pts, tmp_path, passes=2, chunk=700)
+    assert (a.prefix, b.prefix, fake.prefix) == ("reg_double", "reg_float", "fake")
+    assert np.all(fake.regions == 7)
+    for timing, real in ((a, "double"), (b, "float")):
+        own = np.array([libs[real][0](th)[0] for th in pts])
+        assert np.array_equal(timing.regions, own) and np.unique(own).size > 5
+        assert 0 <= timing.median_ns <= timing.p99_ns <= timing.p999_ns <= timing.max_ns < 1e7
+    with pytest.raises(InvalidInputError, match="distinct prefixes"):
+        side_by_side([srcs[0], srcs[0]], pts, tmp_path)
+    with pytest.raises(InvalidInputError, match="n x"):
+        side_by_side(srcs, pts[:, :-1], tmp_path)
