@@ -195,7 +195,9 @@ def test_leaves_are_ordered_by_a_thousand_points_a_region(track_empc):
     n = max(tree_mod.SAMPLES, min(tree_mod.ORDER_SAMPLES, tree_mod.ORDER_PER_REGION * len(sol)))
     assert tree.stats["order_samples"] == n > tree_mod.SAMPLES
     rng = np.random.default_rng(3)
-    pts = rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(20_000, sol.problem.p))
+    # enough points that most leaves see some (20 000 left 200 of 403 leaves seen with numpy 2.4.6,
+    # scipy 1.17.1 and highspy 1.16.1, whose tree differs from the one this test was written on)
+    pts = rng.uniform(sol.problem.theta_lb, sol.problem.theta_ub, size=(60_000, sol.problem.p))
     leaf_of = tree_mod._walk_leaves(tree, pts)
     regs = np.array([tree.locate(th) for th in pts])
     rank = np.arange(len(sol))
