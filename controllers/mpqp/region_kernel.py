@@ -19,6 +19,8 @@ from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky, span_coef
 BUILT, NOT_REGION, NEED_HIGHS = 0, 1, 2  #: ``build`` status: a region, none, ask HiGHS for the ball
 FACET, REDUNDANT, UNDECIDED = 1, 0, -1  #: per row of ``build``'s rows
 PRUNED = 2  #: inside ``facets`` only: redundant by the bounding-box test
+REFINE_TOL = 1e-13  #: a KKT law's residual (relative) above which one step of refinement runs
+REFINE_ABOVE = 1e4  #: ... tested only where the law's largest coefficient (of U or lambda) exceeds this
 BOX_PRUNE_ROWS = 4  #: the bounding-box test runs when more than this many rows per parameter are left
 
 
@@ -444,7 +446,12 @@ def _kkt_law(H, Ft, G, W, E, active, F, g, lam_F, lam_g):  # pragma: no cover - 
     [-F' theta; W_A + E_A theta], solved by LU, into F, g, lam_F, lam_g.  The normal equations of
     :func:`_law` square the condition of G_A and write U as a difference of H^-1 F' theta and
     H^-1 G_A' lambda, which loses the digits of U where the multipliers are large (a nearly
-    dependent set, big-M rows); the stored law is solved here instead."""
+    dependent set, big-M rows); the stored law is solved here instead.  LU leaves a residual of
+    the order of eps |K| |X|, and where the multipliers' law is huge (|lam_F| of 1e7 to 2e11 on
+    random seed 1) that residual reaches the active rows of U: the stored law broke its own
+    active constraints by 1e-8, and by 1.9e-4 in one region, at its own centre. Where the
+    residual shows it, one step of iterative refinement (the residual solved for and added:
+    row by row backward stable, Skeel) brings it to 1e-13 (1.1e-10 in that region)."""
     n, p = Ft.shape
     k = active.shape[0]
     K = np.zeros((n + k, n + k))
@@ -462,6 +469,10 @@ def _kkt_law(H, Ft, G, W, E, active, F, g, lam_F, lam_g):  # pragma: no cover - 
         for j in range(p):
             R[r, j] = -Ft[r, j]
     X = np.linalg.solve(K, R)
+    if np.abs(X).max() > REFINE_ABOVE:  # else eps |K| |X| is round-off already: no residual needed
+        res = R - K @ X
+        if np.abs(res).max() > REFINE_TOL * (1.0 + np.abs(R).max()):
+            X = X + np.linalg.solve(K, res)
     F[:, :] = X[:n, :p]
     g[:] = X[:n, p]
     lam_F[:, :] = X[n:, :p]

@@ -190,6 +190,20 @@ def test_laws_keep_their_digits_where_multipliers_are_large():
         assert np.all(np.abs(prob.G[act] @ u - rhs) <= 1e-9 * np.maximum(1.0, np.abs(rhs))), i
 
 
+def test_a_nearly_dependent_set_keeps_its_law_on_its_active_rows():
+    """Seed 1 (dense, n 5, p 7, q 28): the set {19, 22, 24, 25, 27} builds a region of radius 4.5e-6
+    whose multipliers' law reaches 1.8e11. LU leaves a residual of eps |K| |X|, which there reached
+    the active rows of U: the stored law broke them by 5e-5 at the region's own centre (and by
+    4e-4 ten units from it), its facets reached outside the feasible set, and five of them stayed
+    unsettled. One step of iterative refinement brings the residual to 1e-10."""
+    prob = random_mpqp(1).core().row_scaled()
+    region = build_region(prob, (19, 22, 24, 25, 27), ray_directions(prob.p, np.random.default_rng(0)))
+    assert region is not None and np.abs(region.lam_F).max() > 1e10
+    act = list(region.active)
+    u = region.F @ region.center + region.g
+    assert np.abs(prob.G[act] @ u - prob.W[act] - prob.E[act] @ region.center).max() < 1e-9
+
+
 def test_a_singular_kkt_system_falls_back_to_the_normal_equations(monkeypatch):
     """Where LU finds the whole KKT system singular (a set that passed the LICQ test by a hair:
     it happened on the Ts 0.05 N 5 law's thin pieces), the region is built from the normal
