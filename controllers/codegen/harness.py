@@ -21,6 +21,15 @@ import numpy as np
 from controllers.codegen.build import compile_c
 from controllers.errors import CompilerError
 
+#: the drivers' clock (this one and :mod:`controllers.codegen.side_by_side`'s), in nanoseconds
+NOW_NS = """static double now_ns(void)
+{
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
+}
+"""
+
 
 def source(prefix: str) -> str:
     """The C source of the driver for the law ``prefix``: reads parameters, prints the first moves."""
@@ -42,13 +51,7 @@ long harness_rows = 0;
 #endif
 #define WARM 4096 /* untimed calls before the first timed pass */
 
-static double now_ns(void)
-{{
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
-}}
-
+{NOW_NS}
 static int cmp(const void *a, const void *b)
 {{
   const double x = *(const double *)a, y = *(const double *)b;

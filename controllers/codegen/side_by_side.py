@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from controllers.codegen.build import STRICT, compile_c
+from controllers.codegen.harness import NOW_NS
 from controllers.errors import CompilerError, InvalidInputError
 
 CHUNK = 50_000  #: points a law evaluates before the next law's turn (its tables warm up in a few)
@@ -60,13 +61,7 @@ def _driver(prefixes: list[str], p: int, m: int, passes: int, chunk: int) -> str
 {includes}
 typedef int (*law_fn)(const double *, double *);
 {wraps}
-static double now_ns(void)
-{{
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
-}}
-
+{NOW_NS}
 int main(int argc, char **argv)
 {{
   law_fn laws[{v}] = {{ {calls} }};
