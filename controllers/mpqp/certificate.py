@@ -50,6 +50,10 @@ NEAR_TOL = 1e-4
 PROBE_ROUNDS = 4  #: rounds of regions found by probing beyond an uncovered part of a facet
 PROBE_POINTS = 4  #: the widest uncovered parts probed in a round
 ROW_SLACK = 1e-9  #: a point holds a region's rows within this (unit rows)
+#: a region's first rows that a probe tests side by side before the region's own rows (_Holders):
+#: on random seed 9, 1 row left 11 997 regions of 28 578 a probe, 4 rows 844, 6 rows 134, 8 rows 49
+#: (the probes 0.51, 0.17, 0.15 and 0.21 s against 0.87 s reading each region's rows where they lie)
+HEAD_ROWS = 6
 SUPPORT_TOL = 1e-8  #: max a'theta over K within this of b (relative, at least 1): on the boundary
 LOOSE_TOL = 1e-7  #: HiGHS' default feasibility tolerance (the height LP's fallback)
 
@@ -219,6 +223,7 @@ class Certifier:
         status[todo] = how[todo]
         via[todo] = how_via[todo]
         index = near_index = None
+        holders = _Holders(A, b, offsets)
         unsettled, points = [], []
         kind = full["kind"]
         for row in np.nonzero(status == UNSETTLED)[0].tolist():
@@ -241,8 +246,8 @@ class Certifier:
             beyond = tuple(sets[j] for j in others)
             cached = self._open.get(key)
             if cached is not None and cached[0] == beyond:  # unless a region that did not cut it
-                holders = _holding_beyond(A, b, offsets, cached[1], A[row], sliver_tol)  # holds the point
-                if not {sets[j] for j in holders} <= cached[2]:
+                found = holders.beyond(cached[1], A[row], sliver_tol)  # holds the point
+                if not {sets[j] for j in found} <= cached[2]:
                     cached = None
             elif cached is not None:
                 cached = None
@@ -252,7 +257,7 @@ class Certifier:
                 assert near_index is not None  # made with ``index``
                 strict = set(others)
                 near = [j for j in near_index.opposite(row, region_of_row) if j not in strict]
-                stage, point, cut_by = self._lp_stages(A, b, offsets, region, row, others, near)
+                stage, point, cut_by = self._lp_stages(holders, region, row, others, near)
                 if stage == UNSETTLED:
                     self._open[key] = (beyond, point, {sets[j] for j in cut_by})
             if stage == UNSETTLED:
@@ -288,7 +293,7 @@ class Certifier:
                 via.append(np.zeros(k, dtype=bool))
         return np.concatenate(stages), np.concatenate(via)  # copies: the passes' arrays stay as they were
 
-    def _lp_stages(self, A, b, offsets, region: int, row: int, others: list[int], near: list[int]):
+    def _lp_stages(self, holders: _Holders, region: int, row: int, others: list[int], near: list[int]):
         """(the stage that settles facet ``row``, None, []) or (UNSETTLED, a point of its uncovered
         part, every region that cut it: a later pass tests the row again only when a region not
         among them holds the point).  The regions on the facet's hyperplane cut
@@ -296,6 +301,7 @@ class Certifier:
         NEAR_TOL) and then, a few rounds, the regions that hold both a point of the part left and
         the point just beyond it (a region that crosses the hyperplane there, or holds a thin
         piece)."""
+        A, b, offsets = holders.A, holders.b, holders.offsets
         tol = SUPPORT_TOL * max(1.0, abs(b[row]))
         cuts = list(others)
         for _ in range(PROBE_ROUNDS + 1):
@@ -307,8 +313,7 @@ class Certifier:
                 near = []
                 continue
             widest = [pc[0] for pc in sorted(pieces, key=lambda pc: -pc[1])[:PROBE_POINTS]]
-            found = set(_holding_beyond(A, b, offsets, np.array(widest), A[row], self.sliver_tol)) \
-                - set(cuts) - {region}
+            found = set(holders.beyond(np.array(widest), A[row], self.sliver_tol)) - set(cuts) - {region}
             if not found:
                 break
             cuts += sorted(found)
@@ -324,17 +329,30 @@ class Certifier:
         return UNSETTLED, max(pieces, key=lambda pc: pc[1])[0], cuts
 
 
-def _holding_beyond(A, b, offsets, points: np.ndarray, normal: np.ndarray, tol: float) -> list[int]:
-    """The regions within ``tol`` of one of ``points`` (k x p, on a facet's hyperplane) that hold the
-    point ``2 tol`` beyond it along the facet's unit ``normal``: they reach beyond the hyperplane
-    there, so each may cover its part of the hyperplane from the other side (candidates only: the
-    polytope differences decide)."""
-    points = np.ascontiguousarray(np.atleast_2d(points), dtype=float)
-    if len(offsets) < 2 or len(points) == 0:
-        return []
-    beyond = np.ascontiguousarray(points + 2.0 * tol * normal)
-    flags = certificate_kernel.holding(A, b, offsets, points, beyond, tol, ROW_SLACK)
-    return np.nonzero(flags)[0].tolist()
+class _Holders:
+    """The regions of a partition (rows ``A``, ``b``, ``offsets``) that hold probe points beyond a
+    facet; each region's first HEAD_ROWS rows are copied side by side once, on the first probe
+    (:func:`certificate_kernel.row_heads`, about 10 ms for 28 000 regions)."""
+
+    def __init__(self, A: np.ndarray, b: np.ndarray, offsets: np.ndarray) -> None:
+        self.A, self.b, self.offsets = A, b, offsets
+        self._heads: tuple[np.ndarray, np.ndarray] | None = None
+
+    def beyond(self, points: np.ndarray, normal: np.ndarray, tol: float) -> list[int]:
+        """The regions within ``tol`` of one of ``points`` (k x p, on a facet's hyperplane) that
+        hold the point ``2 tol`` beyond it along the facet's unit ``normal``: they reach beyond the
+        hyperplane there, so each may cover its part of the hyperplane from the other side
+        (candidates only: the polytope differences decide)."""
+        points = np.ascontiguousarray(np.atleast_2d(points), dtype=float)
+        if len(self.offsets) < 2 or len(points) == 0:
+            return []
+        if self._heads is None:
+            self._heads = certificate_kernel.row_heads(self.A, self.b, self.offsets, HEAD_ROWS)
+        heads_a, heads_b = self._heads
+        beyond = np.ascontiguousarray(points + 2.0 * tol * normal)
+        flags = certificate_kernel.holding(self.A, self.b, self.offsets, heads_a, heads_b, points, beyond,
+                                           tol, ROW_SLACK)
+        return np.nonzero(flags)[0].tolist()
 
 
 def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None, thin=None) -> Certificate:

@@ -317,10 +317,41 @@ def _holds(A, b, lo, hi, x, slack):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def holding(A, b, offsets, near, beyond, near_slack, beyond_slack):  # pragma: no cover - compiled
+def row_heads(A, b, offsets, k):  # pragma: no cover - compiled
+    """(heads_a, heads_b): each region's first ``k`` rows side by side (n_regions x k x p and
+    n_regions x k; a region of fewer rows is padded with rows no point breaks, b = inf)."""
+    n_regions, p = offsets.shape[0] - 1, A.shape[1]
+    heads_a = np.zeros((n_regions, k, p))
+    heads_b = np.full((n_regions, k), np.inf)
+    for i in range(n_regions):
+        for j in range(min(k, offsets[i + 1] - offsets[i])):
+            heads_a[i, j] = A[offsets[i] + j]
+            heads_b[i, j] = b[offsets[i] + j]
+    return heads_a, heads_b
+
+
+@njit(cache=True)
+def _heads_hold(heads_a, heads_b, i, x, slack):  # pragma: no cover - compiled
+    """Whether x satisfies region i's head rows within ``slack``, summed as :func:`_holds` sums
+    (so a point they reject is one the region's full test rejects too)."""
+    p = x.shape[0]
+    for r in range(heads_a.shape[1]):
+        s = -heads_b[i, r]
+        for j in range(p):
+            s += heads_a[i, r, j] * x[j]
+        if s > slack:
+            return False
+    return True
+
+
+@njit(cache=True)
+def holding(A, b, offsets, heads_a, heads_b, near, beyond, near_slack, beyond_slack):  # pragma: no cover
     """Per region: whether it holds some point of ``near`` (k x p) within ``near_slack`` and the
-    point of ``beyond`` of the same row within ``beyond_slack``.  Most regions break their first
-    rows, so this costs a few rows per region, not a product with every row."""
+    point of ``beyond`` of the same row within ``beyond_slack``.  The regions' first rows are read
+    from ``heads_a``/``heads_b`` (:func:`row_heads`), side by side: on random seed 9 of the field's
+    class six of them leave 134 regions of 28 578 a call for the full test, which reads each
+    region's rows where they lie in ``A`` (one cache miss a region made this scan 10 % of that
+    solve)."""
     n_regions = offsets.shape[0] - 1
     out = np.zeros(n_regions, dtype=np.bool_)
     for i in range(n_regions):
@@ -328,7 +359,9 @@ def holding(A, b, offsets, near, beyond, near_slack, beyond_slack):  # pragma: n
         if hi == lo:
             continue
         for k in range(near.shape[0]):
-            if _holds(A, b, lo, hi, near[k], near_slack) and _holds(A, b, lo, hi, beyond[k], beyond_slack):
+            if (_heads_hold(heads_a, heads_b, i, near[k], near_slack)
+                    and _holds(A, b, lo, hi, near[k], near_slack)
+                    and _holds(A, b, lo, hi, beyond[k], beyond_slack)):
                 out[i] = True
                 break
     return out

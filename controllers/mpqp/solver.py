@@ -31,7 +31,7 @@ from controllers.errors import (
     SolverError,
 )
 from controllers.mpqp import partition, region_kernel
-from controllers.mpqp.certificate import Certifier, _holding_beyond, neighbour_sets
+from controllers.mpqp.certificate import Certifier, _Holders, neighbour_sets
 from controllers.mpqp.dense_lp import chebyshev_ball
 from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
@@ -250,7 +250,7 @@ def compile_kernels() -> None:
     Expander(core, dirs, 1e-6).expand_stepwise(first["active"])
     region_kernel.facets(first["A"].copy(), first["b"].copy(), core.theta_lb, core.theta_ub,
                          first["center"].copy(), dirs, ROW_TOL)
-    _holding_beyond(sol.A, sol.b, sol.offsets, sol.center[:1], sol.A[0], 1e-6)
+    _Holders(sol.A, sol.b, sol.offsets).beyond(sol.center[:1], sol.A[0], 1e-6)
     box = np.vstack([np.eye(small.p), -np.eye(small.p)])
     chebyshev_ball(box, np.ones(2 * small.p), small.theta_lb, small.theta_ub, 1e3)
 

@@ -61,8 +61,48 @@ def test_a_region_that_crosses_the_hyperplane_is_found_beyond_the_facet():
     A, b = np.vstack([square[0], piece[0]]), np.concatenate([square[1], piece[1]])
     offsets = np.array([0, 4, 8])
     point = np.array([[0.5 + 1e-8, 0.3]])
-    assert cert._holding_beyond(A, b, offsets, point, A[4], TOL) == [0]
+    assert cert._Holders(A, b, offsets).beyond(point, A[4], TOL) == [0]
     assert cert._uncovered(_box_problem(), A, b, offsets, 1, 4, [], TOL)  # no region on the plane
     assert cert._uncovered(_box_problem(), A, b, offsets, 1, 4, [0], TOL) == []  # the square covers it
     # a point beyond the box's edge is held by nothing
-    assert cert._holding_beyond(A, b, offsets, np.array([[1.0, 0.3]]), A[0], TOL) == []
+    assert cert._Holders(A, b, offsets).beyond(np.array([[1.0, 0.3]]), A[0], TOL) == []
+
+
+def test_probes_find_the_regions_a_full_scan_of_their_rows_finds():
+    """The probe reads each region's first HEAD_ROWS rows side by side before its own rows: the
+    regions it reports are those a plain test of every row reports, on a solved random problem
+    (regions of 3 to 20 rows, so of fewer and of more rows than the heads), at points on facets,
+    at region centres (held) and at points outside the box (held by none)."""
+    import warnings
+
+    from controllers.mpqp import random_mpqp, solve
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = solve(random_mpqp(5, n=4, p=3, q=16), progress=False)
+    A, b, offsets = sol.A, sol.b, sol.offsets
+    sizes = np.diff(offsets)
+    assert sizes.min() < cert.HEAD_ROWS < sizes.max()
+    rng = np.random.default_rng(3)
+    holders = cert._Holders(A, b, offsets)
+    checked = found = 0
+    for row in rng.choice(len(A), size=60, replace=False):
+        region = int(np.searchsorted(offsets, row, side="right") - 1)
+        centre = sol.center[region]
+        # points on the facet's hyperplane: the centre moved onto it, and shifted along it
+        on_plane = centre - (A[row] @ centre - b[row]) * A[row]
+        shift = rng.standard_normal((3, A.shape[1])) * 1e-3
+        shift -= np.outer(shift @ A[row], A[row])
+        points = np.vstack([on_plane, on_plane + shift, centre, sol.problem.theta_ub + 1.0])
+        beyond = points + 2.0 * TOL * A[row]
+        def holds(i, x, slack):
+            lo, hi = offsets[i], offsets[i + 1]
+            return bool(np.all(A[lo:hi] @ x - b[lo:hi] <= slack))
+
+        want = [i for i in range(len(offsets) - 1)
+                if any(holds(i, x, TOL) and holds(i, y, cert.ROW_SLACK) for x, y in zip(points, beyond))]
+        got = holders.beyond(points, A[row], TOL)
+        assert got == want
+        checked += 1
+        found += len(got)
+    assert checked == 60 and found >= 60  # each probe holds at least the region of its own centre
