@@ -149,7 +149,7 @@ class Expander:
         if res.status is QPStatus.STALLED:  # a cycle: DAQP's guess, made exact
             res = self.oracle.solve_daqp(point)
         if res.status is QPStatus.STALLED:  # DAQP found no optimum: proxsuite's guess + a polish
-            res = self.oracle.solve(point)
+            res = self.oracle.solve(point, then_daqp=False)  # (not DAQP's again)
         return res
 
     def solve_at(self, point: np.ndarray, start, out: Expansion) -> None:

@@ -80,9 +80,10 @@ class QPOracle:
         self._qp.solve()
         return np.array(self._qp.results.x)
 
-    def solve(self, theta: np.ndarray) -> QPResult:
+    def solve(self, theta: np.ndarray, *, then_daqp: bool = True) -> QPResult:
         """The exact optimum at ``theta`` (OPTIMAL), INFEASIBLE, or STALLED when the polish did not
-        converge (a badly scaled or heavily degenerate problem)."""
+        converge (a badly scaled or heavily degenerate problem) and then (``then_daqp``, for a
+        caller that has not asked DAQP already) neither did :meth:`solve_daqp`."""
         prob = self.prob
         rhs = prob.W + prob.E @ theta
         qp = self._qp
@@ -97,7 +98,7 @@ class QPOracle:
         else:
             guess = np.array(qp.results.x)
         res = polish(prob, theta, self._tight(rhs, guess), guess)
-        if res.status is QPStatus.STALLED:
+        if res.status is QPStatus.STALLED and then_daqp:
             return self.solve_daqp(theta)
         return res
 

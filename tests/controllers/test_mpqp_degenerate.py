@@ -157,3 +157,29 @@ def test_the_bounding_box_test_keeps_every_facet(core):
         assert len(facets) == region.A.shape[0]
         assert np.abs(rows[facets][:, None, :] - region.A[None]).max(axis=2).min(axis=1).max() < 1e-12
         checked += 1
+
+
+def test_a_point_every_method_stalls_at_asks_daqp_once(core, monkeypatch):
+    """The walk's QP: the dual method, then DAQP, then proxsuite with a polish. Where the dual
+    method and DAQP stall, proxsuite's path settles the point without asking DAQP again, and
+    where its polish stalls too the point is reported STALLED after one DAQP solve (two before)."""
+    from controllers.mpqp import expand, qp
+    from controllers.mpqp.expand import Expander
+
+    stalled = qp.QPResult(QPStatus.STALLED, ())
+    calls = []
+
+    def daqp_stalls(self, theta):
+        calls.append(theta)
+        return stalled
+
+    monkeypatch.setattr(expand, "dual_active_set", lambda *args: stalled)
+    monkeypatch.setattr(QPOracle, "solve_daqp", daqp_stalls)
+    exp = Expander(core, ray_directions(core.p, np.random.default_rng(0)), 1e-7)
+    theta = np.array(STALL_POINTS[0]) * 0.1  # an interior point the polish settles
+    res = exp.optimum(theta)
+    assert res.optimal and len(calls) == 1
+    assert np.abs(res.u - exact(core, theta)).max() < 1e-6
+    monkeypatch.setattr(qp, "polish", lambda *args: stalled)
+    assert exp.optimum(theta).status is QPStatus.STALLED
+    assert len(calls) == 2  # one more: this point's
