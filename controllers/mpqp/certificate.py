@@ -54,6 +54,7 @@ ROW_SLACK = 1e-9  #: a point holds a region's rows within this (unit rows)
 #: on random seed 9, 1 row left 11 997 regions of 28 578 a probe, 4 rows 844, 6 rows 134, 8 rows 49
 #: (the probes 0.51, 0.17, 0.15 and 0.21 s against 0.87 s reading each region's rows where they lie)
 HEAD_ROWS = 6
+MATCH_REGIONS = 2048  #: regions a matching call settles before the clock is looked at (about 0.1 s)
 SUPPORT_TOL = 1e-8  #: max a'theta over K within this of b (relative, at least 1): on the boundary
 LOOSE_TOL = 1e-7  #: HiGHS' default feasibility tolerance (the height LP's fallback)
 
@@ -209,17 +210,14 @@ class Certifier:
         matching (and dual rays), then (``deep``) the support LP, the polytope differences and the
         height LP, which alone give the points (None otherwise).  Only the rows no earlier pass
         settled are tested."""
-        prob, sliver_tol = self.prob, self.sliver_tol
+        sliver_tol = self.sliver_tol
         A, b, offsets = full["A"], full["b"], full["offsets"]
         sets = self._sets(full)
         lens = np.diff(offsets)
         status, via = self._known(sets, lens)
         region_of_row = np.repeat(np.arange(len(offsets) - 1), lens)
         todo = status == UNSETTLED
-        how, how_via = certificate_kernel.match(
-            prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E, prob.theta_lb, prob.theta_ub, A, b,
-            offsets, full["kind"], full["active"], full["active_len"], MATCH_TOL, sliver_tol, todo,
-            self._first_piece)
+        how, how_via = self._match(full, todo)
         status[todo] = how[todo]
         via[todo] = how_via[todo]
         index = near_index = None
@@ -266,6 +264,22 @@ class Certifier:
             status[row] = stage
         self._rows = {s: (status[lo:hi], via[lo:hi]) for s, lo, hi in zip(sets, offsets[:-1], offsets[1:])}
         return status, unsettled, points if deep else None
+
+    def _match(self, full: dict[str, np.ndarray], todo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`certificate_kernel.match` on the rows ``todo`` of ``full``, MATCH_REGIONS regions
+        a call, with ``check()`` between the calls (one call over every region ran for seconds)."""
+        prob, active, n_rows = self.prob, full["active"], len(full["A"])
+        hashes, order, sorted_h = certificate_kernel.match_index(active, full["active_len"])
+        how, via = np.zeros(n_rows, dtype=np.int64), np.zeros(n_rows, dtype=bool)
+        for first in range(0, len(active), MATCH_REGIONS):
+            if self.check is not None:
+                self.check()
+            certificate_kernel.match_regions(
+                prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E, prob.theta_lb, prob.theta_ub,
+                full["A"], full["b"], full["offsets"], full["kind"], active, full["active_len"], MATCH_TOL,
+                self.sliver_tol, todo, self._first_piece, hashes, order, sorted_h, first,
+                min(first + MATCH_REGIONS, len(active)), how, via)
+        return how, via
 
     def _sets(self, full: dict[str, np.ndarray]) -> list[tuple[int, ...]]:
         """The active sets of ``full``: the partition's (found once a call to :meth:`certify`),

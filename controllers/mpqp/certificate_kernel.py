@@ -260,17 +260,37 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
     EXCHANGED (the exchange neighbours' regions cover it, the parts without one being thinner
     than ``sliver``), RAY (on the feasible set's boundary, by a dual ray), or 0; per row, whether
     a region that settled it is a thin piece, one at or past ``first_piece``): rows where
-    ``todo`` is False are skipped (0, False)."""
-    n_regions = active.shape[0]
-    hashes = set_hashes(active, active_len)
-    order = np.argsort(hashes)
-    sorted_h = hashes[order]
+    ``todo`` is False are skipped (0, False).  All regions in one call: :func:`match_regions`
+    does a range of them."""
     out = np.zeros(A.shape[0], dtype=np.int64)
     via = np.zeros(A.shape[0], dtype=np.bool_)
+    hashes, order, sorted_h = match_index(active, active_len)
+    match_regions(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, active_len, tol, sliver,
+                  todo, first_piece, hashes, order, sorted_h, 0, active.shape[0], out, via)
+    return out, via
+
+
+@njit(cache=True)
+def match_index(active, active_len):  # pragma: no cover - compiled
+    """(hashes, order, sorted hashes) of the regions' active sets: the index
+    :func:`match_regions` finds a neighbour's set in."""
+    hashes = set_hashes(active, active_len)
+    order = np.argsort(hashes)
+    return hashes, order, hashes[order]
+
+
+@njit(cache=True)
+def match_regions(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, active_len, tol,
+                  sliver, todo, first_piece, hashes, order, sorted_h, first, last, out,
+                  via):  # pragma: no cover - compiled
+    """:func:`match` for the rows of regions ``first``..``last - 1``, into ``out`` and ``via``
+    (``hashes``, ``order``, ``sorted_h``: :func:`match_index`). A caller with a clock calls it
+    on ranges of regions and looks at the clock between them: on random seed 63 of the field's
+    class one call over all 29 251 regions held a solve past its time limit by up to 3.6 s."""
     # "no member" as an int64, not a literal -1: numba compiles _find and _is_set again for each
     # argument that is a literal (three versions of each in a fresh install's first solve)
     no_member = np.int64(-1)
-    for i in range(n_regions):
+    for i in range(first, last):
         factored = False  # the region's factors, once a row needs them
         ok, L, lam_F, lam_g = False, np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0)
         for r in range(offsets[i], offsets[i + 1]):
@@ -300,7 +320,6 @@ def match(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, activ
                 if j >= 0:
                     out[r] = MATCHED
                     via[r] = j >= first_piece
-    return out, via
 
 
 @njit(cache=True)

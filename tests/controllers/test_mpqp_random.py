@@ -322,3 +322,27 @@ def test_a_big_m_problem_whose_start_point_stalled_proxsuite():
     exact = dual_active_set(core, theta0, ()).active
     oracle = QPOracle(core)
     assert oracle.solve_daqp(theta0).active == exact and oracle.solve(theta0).active == exact
+
+
+def test_the_matching_looks_at_the_clock_between_ranges_of_regions(monkeypatch):
+    """The certificate's matching runs MATCH_REGIONS regions a compiled call and calls ``check``
+    (the solver's time limit) between the calls: the same stages as one call over every region,
+    and a check every MATCH_REGIONS regions (one call over the 29 251 regions of seed 63 held a
+    solve 10 s long past its limit by 0.8 to 3.6 s)."""
+    prob = random_mpqp(12)
+    sol = solve(prob, progress=False)
+    core = prob.core().row_scaled()
+    full = {k: getattr(sol, k) for k in sol.ARRAYS}
+    todo = np.ones(len(full["A"]), dtype=bool)
+    whole = certificate_kernel.match(
+        core.GHi, core.HiF, core.GHiG, core.GHiF, core.W, core.E, core.theta_lb, core.theta_ub,
+        *(full[k] for k in ("A", "b", "offsets", "kind", "active", "active_len")), cert_module.MATCH_TOL, 1e-6,
+        todo, len(sol))
+    calls = []
+    certifier = Certifier(core, 1e-6, check=lambda: calls.append(1))
+    certifier._first_piece = len(sol)
+    monkeypatch.setattr(cert_module, "MATCH_REGIONS", 16)
+    how, via = certifier._match(full, todo)
+    assert np.array_equal(how, whole[0]) and np.array_equal(via, whole[1])
+    assert (how == cert_module.MATCHED).sum() > 100
+    assert len(calls) == -(-len(sol) // 16) and len(sol) > 600
