@@ -336,8 +336,8 @@ def test_the_matching_looks_at_the_clock_between_ranges_of_regions(monkeypatch):
     todo = np.ones(len(full["A"]), dtype=bool)
     whole = certificate_kernel.match(
         core.GHi, core.HiF, core.GHiG, core.GHiF, core.W, core.E, core.theta_lb, core.theta_ub,
-        *(full[k] for k in ("A", "b", "offsets", "kind", "active", "active_len")), cert_module.MATCH_TOL, 1e-6,
-        todo, len(sol))
+        *(full[k] for k in ("A", "b", "offsets", "kind", "active", "active_len")),
+        cert_module.MATCH_TOL, 1e-6, todo, len(sol))
     calls = []
     certifier = Certifier(core, 1e-6, check=lambda: calls.append(1))
     certifier._first_piece = len(sol)
