@@ -267,18 +267,23 @@ class Certifier:
 
     def _match(self, full: dict[str, np.ndarray], todo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:func:`certificate_kernel.match` on the rows ``todo`` of ``full``, MATCH_REGIONS regions
-        a call, with ``check()`` between the calls (one call over every region ran for seconds)."""
-        prob, active, n_rows = self.prob, full["active"], len(full["A"])
-        hashes, order, sorted_h = certificate_kernel.match_index(active, full["active_len"])
+        a call, with ``check()`` before each call that has rows to test (one call over every
+        region ran for seconds)."""
+        prob, active, offsets, n_rows = self.prob, full["active"], full["offsets"], len(full["A"])
         how, via = np.zeros(n_rows, dtype=np.int64), np.zeros(n_rows, dtype=bool)
+        if not todo.any():
+            return how, via
+        hashes, order, sorted_h = certificate_kernel.match_index(active, full["active_len"])
         for first in range(0, len(active), MATCH_REGIONS):
+            last = min(first + MATCH_REGIONS, len(active))
+            if not todo[offsets[first]:offsets[last]].any():
+                continue
             if self.check is not None:
                 self.check()
             certificate_kernel.match_regions(
                 prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E, prob.theta_lb, prob.theta_ub,
-                full["A"], full["b"], full["offsets"], full["kind"], active, full["active_len"], MATCH_TOL,
-                self.sliver_tol, todo, self._first_piece, hashes, order, sorted_h, first,
-                min(first + MATCH_REGIONS, len(active)), how, via)
+                full["A"], full["b"], offsets, full["kind"], active, full["active_len"], MATCH_TOL,
+                self.sliver_tol, todo, self._first_piece, hashes, order, sorted_h, first, last, how, via)
         return how, via
 
     def _sets(self, full: dict[str, np.ndarray]) -> list[tuple[int, ...]]:
