@@ -377,9 +377,10 @@ def holding(A, b, offsets, heads_a, heads_b, near, beyond, near_slack, beyond_sl
         lo, hi = offsets[i], offsets[i + 1]
         if hi == lo:
             continue
+        rest = lo + min(heads_a.shape[1], hi - lo)  # the rows after the heads
         for k in range(near.shape[0]):
             if (_heads_hold(heads_a, heads_b, i, near[k], near_slack)
-                    and _holds(A, b, lo, hi, near[k], near_slack)
+                    and _holds(A, b, rest, hi, near[k], near_slack)
                     and _holds(A, b, lo, hi, beyond[k], beyond_slack)):
                 out[i] = True
                 break
