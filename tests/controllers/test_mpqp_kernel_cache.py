@@ -3,6 +3,8 @@ checks only each function's own file, so a caller kept the machine code of an ed
 
 from pathlib import Path
 
+import numba
+
 import controllers.mpqp as mpqp
 from controllers.mpqp import kernel_cache
 
@@ -34,19 +36,29 @@ def test_an_edited_callee_drops_every_cached_kernel_and_nothing_else(tmp_path):
     assert (cache / kernel_cache.STAMP).read_text() == kernel_cache.stamp(tmp_path)
 
 
+def _numba_cache(folder: Path) -> Path:
+    """Where numba caches the solver's kernels, by numba's own settings: ``__pycache__`` beside
+    the sources, or a folder of NUMBA_CACHE_DIR (which ``make test-portable`` sets)."""
+    from controllers.mpqp import region_kernel
+
+    found = kernel_cache.cache_folder(region_kernel.build, folder)
+    if numba.config.CACHE_DIR:
+        assert Path(numba.config.CACHE_DIR).resolve() in found.resolve().parents
+    else:
+        assert found == folder / "__pycache__"
+    return found
+
+
 def test_the_solver_package_is_stamped_with_its_own_compiled_sources():
     folder = Path(mpqp.__file__).parent
-    stamp = (folder / "__pycache__" / kernel_cache.STAMP).read_text()
+    stamp = (_numba_cache(folder) / kernel_cache.STAMP).read_text()
     assert stamp == kernel_cache.stamp(folder)
     compiled = {p.name for p in folder.glob("*.py") if kernel_cache.MARK in p.read_text()}
     assert {"region_kernel.py", "expand_kernel.py", "certificate_kernel.py", "dense_lp.py"} <= compiled
 
 
 def test_the_stamp_goes_where_numba_puts_the_cache(tmp_path):
-    from controllers.mpqp import region_kernel
-
-    folder = Path(mpqp.__file__).parent
-    assert kernel_cache.cache_folder(region_kernel.build, folder) == folder / "__pycache__"
+    _numba_cache(Path(mpqp.__file__).parent)
     assert kernel_cache.cache_folder(object(), tmp_path) == tmp_path / "__pycache__"  # not numba's
     elsewhere = tmp_path / "numba-cache" / "mpqp"
     _package(tmp_path)
