@@ -114,8 +114,9 @@ class Certifier:
     certificate with pieces says: the regions and the pieces (each of Chebyshev radius below
     ``sliver_tol``) cover K."""
 
-    def __init__(self, prob, sliver_tol: float, check=None, thin=None) -> None:
+    def __init__(self, prob, sliver_tol: float, check=None, thin=None, pool=None) -> None:
         self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
+        self.pool = pool  #: a :class:`controllers.mpqp.threads.Pool` the matching's ranges run on, or None
         self.support = _Support(prob)
         #: active set -> (its rows' stages, per row whether a thin piece took part in settling it:
         #: the rows a drop of pieces opens again, see certify)
@@ -268,22 +269,35 @@ class Certifier:
     def _match(self, full: dict[str, np.ndarray], todo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:func:`certificate_kernel.match` on the rows ``todo`` of ``full``, MATCH_REGIONS regions
         a call, with ``check()`` before each call that has rows to test (one call over every
-        region ran for seconds)."""
+        region ran for seconds); on the threads of ``pool`` where there is one (the ranges write
+        disjoint rows, and ``check()`` runs after each range there)."""
         prob, active, offsets, n_rows = self.prob, full["active"], full["offsets"], len(full["A"])
         how, via = np.zeros(n_rows, dtype=np.int64), np.zeros(n_rows, dtype=bool)
         if not todo.any():
             return how, via
         hashes, order, sorted_h = certificate_kernel.match_index(active, full["active_len"])
-        for first in range(0, len(active), MATCH_REGIONS):
-            last = min(first + MATCH_REGIONS, len(active))
-            if not todo[offsets[first]:offsets[last]].any():
-                continue
-            if self.check is not None:
-                self.check()
+        ranges = [(first, min(first + MATCH_REGIONS, len(active)))
+                  for first in range(0, len(active), MATCH_REGIONS)]
+        ranges = [(first, last) for first, last in ranges if todo[offsets[first]:offsets[last]].any()]
+
+        def one(bounds: tuple[int, int]) -> None:
             certificate_kernel.match_regions(
                 prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.W, prob.E, prob.theta_lb, prob.theta_ub,
                 full["A"], full["b"], offsets, full["kind"], active, full["active_len"], MATCH_TOL,
-                self.sliver_tol, todo, self._first_piece, hashes, order, sorted_h, first, last, how, via)
+                self.sliver_tol, todo, self._first_piece, hashes, order, sorted_h, bounds[0], bounds[1], how,
+                via)
+
+        def check(_=None) -> None:
+            if self.check is not None:
+                self.check()
+
+        if self.pool is not None and len(ranges) > 1:
+            check()
+            self.pool.run(one, ranges, check)
+            return how, via
+        for bounds in ranges:
+            check()
+            one(bounds)
         return how, via
 
     def _sets(self, full: dict[str, np.ndarray]) -> list[tuple[int, ...]]:

@@ -279,7 +279,7 @@ def match_index(active, active_len):  # pragma: no cover - compiled
     return hashes, order, hashes[order]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the GIL released: ranges run side by side (Certifier._match)
 def match_regions(GHi, HiF, GHiG, GHiF, W, E, lb, ub, A, b, offsets, kind, active, active_len, tol,
                   sliver, todo, first_piece, hashes, order, sorted_h, first, last, out,
                   via):  # pragma: no cover - compiled

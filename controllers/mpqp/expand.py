@@ -75,6 +75,10 @@ class Expander:
             self._oracle = QPOracle(self.prob)
         return self._oracle
 
+    def fork(self) -> Expander:
+        """A copy for another thread: the same problem and directions, its own QP oracle."""
+        return Expander(self.prob, self.dirs, self.step)
+
     def __getstate__(self):  # the proxsuite workspace stays behind; it is rebuilt on use
         return {"prob": self.prob, "dirs": self.dirs, "step": self.step, "_oracle": None}
 

@@ -19,7 +19,7 @@ from controllers.mpqp.region_kernel import BUILT, FACET, NEED_HIGHS, UNDECIDED, 
 EMPTY = -1  #: status: the arrays are placeholders (the region was not built, or needs HiGHS)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the GIL released: threads expand side by side (threads.py)
 def expand(GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_tol, scale, H, Ft,
            step, guess_tol):  # pragma: no cover - compiled
     """(status, A, b, kind, F, g, lam_F, lam_g, centre, radius, facet points, the points just

@@ -39,6 +39,7 @@ from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPStatus, dual_active_set
 from controllers.mpqp.region import CriticalRegion, box_scale, build_region, ray_directions
 from controllers.mpqp.solution import ExplicitSolution
+from controllers.mpqp.threads import MIN_ITEMS, Pool, ThreadedRounds, resolve
 from controllers.tolerances import RADIUS_TOL, ROW_TOL
 
 log = logging.getLogger(__name__)
@@ -197,17 +198,22 @@ class _Rounds:
     """Expands the walk's active sets: in rounds on the client, or pipelined on a Dask cluster
     (:mod:`controllers.mpqp.cluster`)."""
 
-    def __init__(self, expander: Expander, workers: int | None, client) -> None:
+    def __init__(self, expander: Expander, workers: int | None, client, pool: Pool | None = None) -> None:
         self.expander = expander
         self.remote = None
+        self.threaded = None  # the rounds' threads in this process; a cluster's walk has none
         if client is not None or (workers is not None and workers > 1):
             from controllers.mpqp.cluster import Cluster
 
             self.remote = Cluster(expander, workers, client)
+        elif pool is not None:
+            self.threaded = ThreadedRounds(expander, pool)
 
     def expand(self, items, check) -> list[Expansion]:
-        """A round's expansions on the client; ``check(k)`` raises when k more regions break a
-        limit."""
+        """A round's expansions on the client (on its threads where the round is long enough);
+        ``check(k)`` raises when k more regions break a limit."""
+        if self.threaded is not None and len(items) >= MIN_ITEMS:
+            return self.threaded.expand(items, check)
         out = []
         built = 0
         for active, points in items:
@@ -258,12 +264,14 @@ def compile_kernels() -> None:
 def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
           progress: bool | None = None, time_limit_s: float | None = None,
           workers: int | None = None, client=None, strict: bool = False,
-          certify: bool = True) -> ExplicitSolution:
+          certify: bool = True, threads: int | None = None) -> ExplicitSolution:
     """Partition the feasible parameter set of ``prob`` into critical regions.
 
     ``workers=N`` explores on a Dask ``LocalCluster`` of N single-threaded processes; ``client``
     (a ``dask.distributed.Client``) on an existing cluster.  Either gives the partition of the
-    serial walk, region for region and in the same order.
+    serial walk, region for region and in the same order.  Without a cluster, the walk's long
+    rounds are expanded on ``threads`` threads of this process (:mod:`controllers.mpqp.threads`;
+    default None: the cores this process may use, at most 4), with the same partition as one.
 
     Every solve ends with a coverage certificate (:mod:`controllers.mpqp.certificate`): each
     facet of each region matched by the regions beyond it or proven to lie on the boundary of
@@ -279,6 +287,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
     kernels are compiled (:func:`compile_kernels`, here and on every worker) and, with
     ``workers=N``, the cluster is started, so that the limit is on the solve alone.
     """
+    threads = resolve(threads)
     own = None  # a LocalCluster this solve starts for itself
     if time_limit_s is not None:  # a limit is on the solve, not on compiling its kernels or starting workers
         compile_kernels()
@@ -289,7 +298,8 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
         if client is not None:
             client.run(compile_kernels)  # a worker of another machine may compile for minutes
     try:
-        return _solve(prob, seed, max_regions, progress, time_limit_s, workers, client, strict, certify)
+        return _solve(prob, seed, max_regions, progress, time_limit_s, workers, client, strict, certify,
+                      threads)
     finally:
         if own is not None:
             client.close()
@@ -297,7 +307,7 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
 
 
 def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_limit_s: float | None,
-           workers: int | None, client, strict: bool, certify: bool) -> ExplicitSolution:
+           workers: int | None, client, strict: bool, certify: bool, threads: int) -> ExplicitSolution:
     t0 = time.perf_counter()
     original, prob = prob, prob.core().row_scaled()  # same partition and laws, better conditioned
     rng = np.random.default_rng(seed)
@@ -306,11 +316,12 @@ def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_
     bar = _progress(None, progress)
     walk = _Walk(expander, bar)
     rounds = None
+    pool = Pool(threads) if threads > 1 else None  # the walk's rounds and the certificate's matching
     certifier = Certifier(prob, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count),
-                          _thin_pieces(expander, walk)) if certify else None
+                          _thin_pieces(expander, walk), pool) if certify else None
     try:
         _seed(walk, _start_point(prob), rng)
-        rounds = _Rounds(expander, workers, client)
+        rounds = _Rounds(expander, workers, client, pool)
         arrays, cert = _explore(walk, rounds, certifier, rng, lambda: _walk_rounds(
             walk, rounds, t0, max_regions, time_limit_s))
     finally:
@@ -318,6 +329,8 @@ def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_
             bar.close()
         if rounds is not None:
             rounds.close()
+        if pool is not None:
+            pool.close()
     elapsed = time.perf_counter() - t0
     walk.stats["regions"] = len(arrays["radius"])
     walk.stats["stalled"] = len(walk.stalled)
@@ -329,7 +342,8 @@ def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_
         _report(cert, strict)
     if original.reduction is not None:  # laws in the core's variables -> laws in U
         arrays["F"], arrays["g"] = original.reduction.law(arrays["F"], arrays["g"])
-    info = {"solve_time_s": elapsed, **walk.stats, "unresolved_at": [h.tolist() for h in holes],
+    info = {"solve_time_s": elapsed, **walk.stats, "threads": threads,
+            "unresolved_at": [h.tolist() for h in holes],
             **_certificate_info(cert, certifier)}
     return ExplicitSolution(original, arrays=arrays, info=info)
 
