@@ -77,6 +77,9 @@ class Certificate:
     unsettled: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     #: a point of each unsettled facet's uncovered part, on the facet's hyperplane
     unsettled_at: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    #: stopped before the LP stages because regions wait for the walk (see ``Certifier.pending``):
+    #: not a verdict, the solve certifies again once they are built
+    deferred: bool = False
 
     @property
     def complete(self) -> bool:
@@ -114,8 +117,14 @@ class Certifier:
     certificate with pieces says: the regions and the pieces (each of Chebyshev radius below
     ``sliver_tol``) cover K."""
 
-    def __init__(self, prob, sliver_tol: float, check=None, thin=None, pool=None) -> None:
+    def __init__(self, prob, sliver_tol: float, check=None, thin=None, pool=None, pending=None) -> None:
         self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
+        #: ``pending()``: whether regions wait for the walk to build them (``thin`` queues the full
+        #: regions it meets). While ``defer`` is True a certificate stops there, before the LP
+        #: stages, and says so (``Certificate.deferred``): the solve walks on and certifies again.
+        #: On random seed 63 the thin pieces of the first pass queued 29 regions, and the LP stages
+        #: then spent 2.3 s on the 467 rows those regions settle by matching alone
+        self.pending, self.defer = pending, False
         self.pool = pool  #: a :class:`controllers.mpqp.threads.Pool` the matching's ranges run on, or None
         self.support = _Support(prob)
         #: active set -> (its rows' stages, per row whether a thin piece took part in settling it:
@@ -150,7 +159,11 @@ class Certifier:
                       len(self._pieces))
             if not unsettled:
                 break
-            if self.thin is not None and self._grow(full, unsettled, points):
+            grew = self.thin is not None and self._grow(full, unsettled, points)
+            if self.defer and self.pending is not None and self.pending():
+                self.last, self.last_status = full, status
+                return self._certificate(full, n_regions, status, unsettled, points, deferred=True)
+            if grew:
                 continue
             if deep:
                 break
@@ -173,11 +186,17 @@ class Certifier:
                 break
         self.last = full  #: the partition and its pieces: what the unsettled (region, row) index
         self.last_status = status  #: how each of their rows was settled (UNSETTLED, MATCHED, ...)
-        regions_rows = full["offsets"][n_regions]
+        return self._certificate(full, n_regions, status, unsettled, points)
+
+    def _certificate(self, full, n_regions: int, status, unsettled, points,
+                     deferred: bool = False) -> Certificate:
+        """The Certificate of a pass (``points`` None before the LP stages: NaN points)."""
+        p = self.prob.p
+        points = points if points is not None else [np.full(p, np.nan)] * len(unsettled)
         return Certificate(facets=len(full["A"]), sliver_tol=self.sliver_tol, thin=len(self._pieces),
-                           thin_rows=int(len(full["A"]) - regions_rows),
+                           thin_rows=int(len(full["A"]) - full["offsets"][n_regions]),
                            unsettled=np.array(unsettled, dtype=np.int64).reshape(-1, 2),
-                           unsettled_at=np.array(points).reshape(len(points), prob.p),
+                           unsettled_at=np.array(points).reshape(len(points), p), deferred=deferred,
                            **{name: int(np.sum(status == code)) for name, code in STAGES.items()})
 
     def _without_pieces(self) -> dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]]:

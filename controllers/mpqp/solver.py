@@ -318,7 +318,7 @@ def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_
     rounds = None
     pool = Pool(threads) if threads > 1 else None  # the walk's rounds and the certificate's matching
     certifier = Certifier(prob, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count),
-                          _thin_pieces(expander, walk), pool) if certify else None
+                          _thin_pieces(expander, walk), pool, lambda: bool(walk.next)) if certify else None
     try:
         _seed(walk, _start_point(prob), rng)
         rounds = _Rounds(expander, workers, client, pool)
@@ -353,7 +353,7 @@ def _explore(walk: _Walk, rounds: _Rounds, certifier: Certifier | None, rng, wal
     open (thin pieces that are full regions, points beyond unsettled facets) until it is
     complete or a repair finds nothing new: (the canonical arrays, the certificate or None)."""
     found, cert = -1, None
-    for _ in range(REPAIR_ROUNDS + 1):
+    for repair in range(REPAIR_ROUNDS + 1):
         while walk.next:
             walk_on()
             _probe_uncovered(walk, rng)
@@ -361,6 +361,7 @@ def _explore(walk: _Walk, rounds: _Rounds, certifier: Certifier | None, rng, wal
         arrays = partition.canonical(walk.arrays())
         if certifier is None:
             break
+        certifier.defer = repair < REPAIR_ROUNDS  # the last certificate is a verdict, never deferred
         cert = certifier.certify(arrays)  # later passes test only what no earlier one settled
         if walk.next:  # a "thin piece" that is a full region: the walk builds it
             continue

@@ -346,3 +346,40 @@ def test_the_matching_looks_at_the_clock_between_ranges_of_regions(monkeypatch):
     assert np.array_equal(how, whole[0]) and np.array_equal(via, whole[1])
     assert (how == cert_module.MATCHED).sum() > 100
     assert len(calls) == -(-len(sol) // 16) and len(sol) > 600
+
+
+def test_a_certificate_waits_for_the_regions_its_thin_pieces_queued(monkeypatch):
+    """Where the first pass's thin pieces meet full regions the walk missed, the certificate
+    stops before the LP stages (``deferred``) and the solve certifies again once the walk has
+    built them: seed 61 (592 regions) gives the partition of a certificate that does not wait,
+    with fewer rows sent to the LP stages, and a final certificate that is a verdict."""
+    certs, lp_rows = [], []
+    certify_pass, lp_stages = Certifier.certify, Certifier._lp_stages
+
+    def spy_certify(self, arrays):
+        certs.append(certify_pass(self, arrays))
+        return certs[-1]
+
+    def spy_lp(self, *args):
+        lp_rows.append(1)
+        return lp_stages(self, *args)
+
+    monkeypatch.setattr(Certifier, "certify", spy_certify)
+    monkeypatch.setattr(Certifier, "_lp_stages", spy_lp)
+    waiting = solve(random_mpqp(61), progress=False, threads=1)
+    waited = [c.deferred for c in certs]
+    rows_waiting = len(lp_rows)
+    certs.clear()
+    lp_rows.clear()
+    init = Certifier.__init__
+
+    def no_pending(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        self.pending = None
+
+    monkeypatch.setattr(Certifier, "__init__", no_pending)
+    eager = solve(random_mpqp(61), progress=False, threads=1)
+    assert waited[0] and not waited[-1] and not certs[-1].deferred
+    assert waiting.info["complete"] is True and eager.info["complete"] is True
+    assert waiting.digest == eager.digest and len(waiting) > 500
+    assert rows_waiting < len(lp_rows)
