@@ -45,14 +45,15 @@ PARALLEL_PAIRS = 2  #: interleaved serial / parallel solves of the largest law (
 CERTIFIED_LIMIT_S = 900.0  #: the certified solve of a large law is given this long
 
 
-def timed_solve(prob, limit_s: float):
-    """(solution or None past ``limit_s``, seconds): a certified solve, its warnings (an
-    incomplete certificate) kept out of the output (the caller prints ``info``)."""
+def timed_solve(prob, limit_s: float, threads: int | None = None):
+    """(solution or None past ``limit_s``, seconds): a certified solve (on ``threads``, default the
+    solver's), its warnings (an incomplete certificate) kept out of the output (the caller prints
+    ``info``)."""
     t0 = time.perf_counter()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IncompleteSolutionWarning)
-            sol = solve(prob, progress=False, time_limit_s=limit_s)
+            sol = solve(prob, progress=False, time_limit_s=limit_s, threads=threads)
     except SolveLimitError:
         sol = None
     return sol, time.perf_counter() - t0

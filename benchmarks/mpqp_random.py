@@ -7,7 +7,9 @@ bounds.  Each problem: our solve with a 10 s limit, its certificate, 2000 sample
 against daqp (every feasible theta in a region, the law within 1e-8); PPOPT's graph and
 combinatorial algorithms in a subprocess with the same limit.  Prints the distribution of solve
 times (within 0.1 / 1 / 10 s), the holes, the certificates, and the total time of each solver on
-the problems both solve, as a ratio measured in the same run.
+the problems both solve, as a ratio measured in the same run. Our solve uses the threads it
+takes by default (the cores, at most 4); PPOPT's algorithms run in one process, so on the problems
+PPOPT solves ours is timed on one thread as well, and both ratios are printed.
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ def _one(seed: int, have_ppopt: bool) -> dict:
     """Ours and PPOPT's best on ``random_mpqp(seed)``, printed as one line and returned."""
     prob = random_mpqp(seed)
     sol, elapsed = timed_solve(prob, LIMIT_S)
-    rec = {"ours": None, "peer": None, "complete": False, "holes": 0, "err": 0.0}
+    rec = {"ours": None, "peer": None, "complete": False, "holes": 0, "err": 0.0, "one_thread": None}
     line = f"seed {seed:3d} n {prob.n} p {prob.p} q {prob.q:2d}: "
     if sol is None or elapsed > LIMIT_S:  # the limit is checked between steps: a solve may end past it
         line += f"ours no result within {LIMIT_S:.0f} s" + ("" if sol is None else f" ({elapsed:.2f} s)")
@@ -99,6 +101,9 @@ def _one(seed: int, have_ppopt: bool) -> dict:
                 line += f" | PPOPT {algorithm} {res[1]} regions {res[0]:.2f} s"
         if rec["peer"] is None:
             line += " | PPOPT no result within the limit"
+        elif rec["ours"] is not None:  # like for like: ours on one thread too
+            again, rec["one_thread"] = timed_solve(prob, LIMIT_S, threads=1)
+            line += f" | ours on 1 thread {rec['one_thread']:.3f} s" if again is not None else ""
     print(line, flush=True)
     return rec
 
@@ -119,6 +124,8 @@ def _summary(records: list[dict], have_ppopt: bool) -> None:
         both = [r for r in solved if r["peer"] is not None]
         mine, theirs = sum(r["ours"] for r in both), sum(r["peer"] for r in both)
         peers = sum(r["peer"] is not None for r in records)
+        one = sum(r["one_thread"] if r["one_thread"] is not None else r["ours"] for r in both)
         print(f"PPOPT (best of graph and combinatorial per problem): {peers} of {len(records)} within "
               f"{LIMIT_S:.0f} s; on the {len(both)} both solve: ours {mine:.2f} s, PPOPT {theirs:.2f} s "
-              f"=> ours {theirs / max(mine, 1e-9):.1f}x faster")
+              f"=> ours {theirs / max(mine, 1e-9):.1f}x faster; ours on one thread {one:.2f} s => "
+              f"{theirs / max(one, 1e-9):.1f}x")
