@@ -86,25 +86,28 @@ class Expander:
         self.__dict__.update(state)
         self._set_args()
 
-    def expand(self, active: tuple[int, ...], retry_at: list[np.ndarray] | tuple = ()) -> Expansion:
+    def expand(self, active: tuple[int, ...], retry_at: list[np.ndarray] | tuple = (),
+               skip: set[int] | None = None) -> Expansion:
         """The region of ``active`` and its neighbours' active sets.  When ``active`` builds no
         region, the QPs at ``retry_at`` (the points whose guess it was) are solved instead.
-        One compiled call (:mod:`controllers.mpqp.expand_kernel`) on the common path."""
+        ``skip``: the keys (:func:`expand_kernel.set_key`) of sets known to build a region, whose
+        guesses are left out (the walk would pass them over).  One compiled call
+        (:mod:`controllers.mpqp.expand_kernel`) on the common path."""
         members = np.asarray(active, dtype=np.int64)
         try:
             res = expand_kernel.expand(*self._head, members, *self._tail)
         except np.linalg.LinAlgError:  # the whole KKT system singular: build_region's own retry
-            return self.expand_stepwise(active, retry_at)
+            return self.expand_stepwise(active, retry_at, skip)
         status = res[0]
         if status == region_kernel.NEED_HIGHS:
-            return self.expand_stepwise(active, retry_at)
+            return self.expand_stepwise(active, retry_at, skip)
         if status != region_kernel.BUILT:
             return self._no_region(active, retry_at)
         _, A, b, kind, F, g, lam_F, lam_g, center, radius, on_facet, across, rows, sets, ok = res
         region = CriticalRegion(active=tuple(int(i) for i in active), A=A, b=b, F=F, g=g, lam_F=lam_F,
                                 lam_g=lam_g, center=center, radius=float(radius), kind=kind,
                                 facet_points=on_facet)
-        return self._crossings(region, members, across, rows, sets, ok)
+        return self._crossings(region, members, across, rows, sets, ok, skip)
 
     def _no_region(self, active, retry_at) -> Expansion:
         """No region: the QPs at the points whose guess ``active`` was, warm-started from it."""
@@ -113,7 +116,8 @@ class Expander:
             self.solve_at(point, active, out)
         return out
 
-    def expand_stepwise(self, active: tuple[int, ...], retry_at: list[np.ndarray] | tuple = ()) -> Expansion:
+    def expand_stepwise(self, active: tuple[int, ...], retry_at: list[np.ndarray] | tuple = (),
+                        skip: set[int] | None = None) -> Expansion:
         """:meth:`expand` by ``build_region`` (HiGHS where the dense LP fails), then the guesses."""
         region = build_region(self.prob, active, self.dirs)
         if region is None:
@@ -125,21 +129,22 @@ class Expander:
         members = np.asarray(region.active, dtype=np.int64)
         sets, ok = region_kernel.guesses(prob.GHi, prob.HiF, prob.GHiG, prob.GHiF, prob.G, prob.W, prob.E,
                                          members, region.kind, points, rows, GUESS_TOL)
-        return self._crossings(region, members, points, rows, sets, ok)
+        return self._crossings(region, members, points, rows, sets, ok, skip)
 
-    def _crossings(self, region, members, points, rows, sets, ok) -> Expansion:
+    def _crossings(self, region, members, points, rows, sets, ok, skip) -> Expansion:
         """The Expansion of ``region``: the guessed sets that check (``ok`` GUESS_OK) with their
-        points, the facets on the feasible set's boundary counted (GUESS_RAY), the QP's answer
-        at the crossing points of the others."""
-        out = Expansion(region, stats={"guess_ok": 0, "qp_solves": 0, "boundary": 0})
-        for row in rows[ok == region_kernel.GUESS_NONE].tolist():
-            self.solve_at(points[row], members, out)
-        out.stats["boundary"] += int(np.count_nonzero(ok == region_kernel.GUESS_RAY))  # no QP needed
-        hit = ok == region_kernel.GUESS_OK
-        good = sets[hit].tolist()  # each row sorted, padded with -1 at the end (members are >= 0)
-        out.guesses = [tuple(g) if g[-1] >= 0 else tuple(g[:g.index(-1)]) for g in good]
-        out.guess_points = points[rows[hit]]
-        out.stats["guess_ok"] += len(out.guesses)
+        points, but those whose key is in ``skip``; the facets on the feasible set's boundary
+        counted (GUESS_RAY); the QP's answer at the crossing points of the others.  (Most guesses
+        name a region built already: on random seed 63 a region's tuples of them took 32 us.)"""
+        retry, n_ray, hit, hit_len, hit_points, keys = expand_kernel.split(points, rows, sets, ok)
+        out = Expansion(region, stats={"guess_ok": len(hit_len), "qp_solves": 0, "boundary": n_ray})
+        for point in retry:
+            self.solve_at(point, members, out)
+        if skip is not None:
+            keep = [i for i, key in enumerate(keys.tolist()) if key not in skip]
+            hit, hit_len, hit_points = hit[keep], hit_len[keep], hit_points[keep]
+        out.guesses = [tuple(g[:m]) for g, m in zip(hit.tolist(), hit_len.tolist())]
+        out.guess_points = hit_points
         return out
 
     def optimum(self, point: np.ndarray, start=()) -> QPResult:

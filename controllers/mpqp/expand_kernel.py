@@ -14,7 +14,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers.mpqp.region_kernel import BUILT, FACET, NEED_HIGHS, UNDECIDED, build, guesses
+from controllers.mpqp.certificate_kernel import _mix
+from controllers.mpqp.region_kernel import (
+    BUILT,
+    FACET,
+    GUESS_NONE,
+    GUESS_OK,
+    GUESS_RAY,
+    NEED_HIGHS,
+    UNDECIDED,
+    build,
+    guesses,
+)
 
 EMPTY = -1  #: status: the arrays are placeholders (the region was not built, or needs HiGHS)
 
@@ -55,3 +66,48 @@ def expand(GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_
     in_box = np.nonzero(inside)[0]
     sets, flags = guesses(GHi, HiF, GHiG, GHiF, G, W, E, active, kind_f, cross, in_box, guess_tol)
     return status, A, b, kind_f, F, g, lam_F, lam_g, center, radius, fp, cross, in_box, sets, flags
+
+
+@njit(cache=True)
+def set_key(members):  # pragma: no cover - compiled
+    """The walk's 64-bit key of an active set: the sum of its members' splitmix64 (order-free,
+    the certificate's hash of a set)."""
+    h = np.uint64(0)
+    for m in members:
+        if m >= 0:
+            h += _mix(m)
+    return h
+
+
+@njit(cache=True)
+def split(points, rows, sets, flags):  # pragma: no cover - compiled
+    """What the walk takes from :func:`region_kernel.guesses`: (the crossing points whose QP must
+    be solved (GUESS_NONE), how many facets lie on the feasible set's boundary (GUESS_RAY), the
+    guessed sets that checked (GUESS_OK: padded with -1), their lengths, their points, their
+    keys (:func:`set_key`))."""
+    n_none = n_ray = n_ok = 0
+    for r in range(flags.shape[0]):
+        n_none += flags[r] == GUESS_NONE
+        n_ray += flags[r] == GUESS_RAY
+        n_ok += flags[r] == GUESS_OK
+    p = points.shape[1]
+    retry = np.empty((n_none, p))
+    hit = np.empty((n_ok, sets.shape[1]), dtype=np.int64)
+    hit_len = np.empty(n_ok, dtype=np.int64)
+    hit_points = np.empty((n_ok, p))
+    keys = np.empty(n_ok, dtype=np.uint64)
+    a = c = 0
+    for r in range(flags.shape[0]):
+        if flags[r] == GUESS_NONE:
+            retry[a] = points[rows[r]]
+            a += 1
+        elif flags[r] == GUESS_OK:
+            hit[c] = sets[r]
+            m = 0
+            while m < sets.shape[1] and sets[r, m] >= 0:
+                m += 1
+            hit_len[c] = m
+            hit_points[c] = points[rows[r]]
+            keys[c] = set_key(sets[r])
+            c += 1
+    return retry, n_ray, hit, hit_len, hit_points, keys

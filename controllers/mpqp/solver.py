@@ -30,7 +30,7 @@ from controllers.errors import (
     SolveLimitError,
     SolverError,
 )
-from controllers.mpqp import partition, region_kernel
+from controllers.mpqp import expand_kernel, partition, region_kernel
 from controllers.mpqp.certificate import Certifier, _Holders, neighbour_sets
 from controllers.mpqp.dense_lp import chebyshev_ball
 from controllers.mpqp.expand import Expander, Expansion, flatten
@@ -100,6 +100,10 @@ class _Walk:
         #: sorted active set -> its region's number (the order built); -1 no region; -2 queued or
         #: being expanded
         self.known: dict[tuple[int, ...], int] = {}
+        #: the keys (expand_kernel.set_key) of the sets that built a region: a round's expansions
+        #: leave out the guesses that name one (a key shared by two sets would make the walk pass
+        #: over a region; the certificate would find its facets open and the repair build it)
+        self.built_keys: set[int] = set()
         self.next: dict[tuple[int, ...], tuple[tuple[int, ...], list[np.ndarray]]] = {}
         self.stalled: list[np.ndarray] = []
         self.stats = {"regions": 0, "guess_ok": 0, "qp_solves": 1, "thin": 0, "boundary": 0,
@@ -149,6 +153,7 @@ class _Walk:
             region = next(found) if found is not None else None
             if self.known.get(active, -2) < 0:
                 self.known[active] = self.count
+                self.built_keys.add(int(expand_kernel.set_key(np.asarray(active, dtype=np.int64))))
                 self.count += 1
                 if region is not None:
                     self.regions.append(region)
@@ -209,15 +214,15 @@ class _Rounds:
         elif pool is not None:
             self.threaded = ThreadedRounds(expander, pool)
 
-    def expand(self, items, check) -> list[Expansion]:
+    def expand(self, items, check, skip: set[int] | None = None) -> list[Expansion]:
         """A round's expansions on the client (on its threads where the round is long enough);
-        ``check(k)`` raises when k more regions break a limit."""
+        ``check(k)`` raises when k more regions break a limit; ``skip``: see Expander.expand."""
         if self.threaded is not None and len(items) >= MIN_ITEMS:
-            return self.threaded.expand(items, check)
+            return self.threaded.expand(items, check, skip)
         out = []
         built = 0
         for active, points in items:
-            out.append(self.expander.expand(active, points))
+            out.append(self.expander.expand(active, points, skip))
             built += out[-1].region is not None
             check(built)
         return out
@@ -493,7 +498,7 @@ def _walk_rounds(walk: _Walk, rounds: _Rounds, t0: float, max_regions: int,
     while walk.next:
         check(0)
         items = walk.take_round()
-        walk.merge(items, rounds.expand(items, check))
+        walk.merge(items, rounds.expand(items, check, walk.built_keys))
 
 
 def _check_time(t0: float, time_limit_s: float | None, found: int) -> None:

@@ -98,19 +98,20 @@ class ThreadedRounds:
             mine = self._local.expander = self.expander.fork()
         return mine
 
-    def _chunk(self, items) -> list[Expansion]:
+    def _chunk(self, items, skip) -> list[Expansion]:
         exp, stop = self._mine(), self.pool.stop
         out = []
         for active, points in items:
             if stop.is_set():  # the caller stopped the round (a limit): leave the rest
                 break
-            out.append(exp.expand(active, points))
+            out.append(exp.expand(active, points, skip))
         return out
 
-    def expand(self, items, check) -> list[Expansion]:
+    def expand(self, items, check, skip: set[int] | None = None) -> list[Expansion]:
         """The expansions of ``items`` ((active set, retry points) each), in order; ``check(k)``
         is called after each chunk with the regions built so far and may raise (a limit), which
-        stops the threads after the set each is expanding."""
+        stops the threads after the set each is expanding. ``skip`` (read, not changed, while
+        the threads run): see :meth:`Expander.expand`."""
         out: list[Expansion] = []
         built = 0
 
@@ -120,5 +121,6 @@ class ThreadedRounds:
             built += sum(res.region is not None for res in part)
             check(built)
 
-        self.pool.run(self._chunk, [items[i:i + CHUNK] for i in range(0, len(items), CHUNK)], after)
+        chunks = [items[i:i + CHUNK] for i in range(0, len(items), CHUNK)]
+        self.pool.run(lambda part: self._chunk(part, skip), chunks, after)
         return out

@@ -137,8 +137,8 @@ def test_a_walk_that_misses_crossings_is_repaired_or_reported(monkeypatch):
     prob = load_case("hole_p2")
     full = solve(prob)
 
-    def no_crossings(self, active, retry_at=()):
-        out = original(self, active, retry_at)
+    def no_crossings(self, active, retry_at=(), skip=None):
+        out = original(self, active, retry_at, skip)
         out.guesses, out.exact = [], []
         out.guess_points = np.zeros((0, self.prob.p))
         return out

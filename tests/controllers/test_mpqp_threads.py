@@ -35,9 +35,9 @@ def test_threads_give_the_partition_and_certificate_of_one_thread(small_chunks, 
     names: set[str] = set()
     expand = Expander.expand
 
-    def recording(self, active, retry_at=()):
+    def recording(self, active, retry_at=(), skip=None):
         names.add(threading.current_thread().name)
-        return expand(self, active, retry_at)
+        return expand(self, active, retry_at, skip)
 
     monkeypatch.setattr(Expander, "expand", recording)
     two = solve(prob, progress=False, threads=2)
