@@ -54,7 +54,9 @@ ROW_SLACK = 1e-9  #: a point holds a region's rows within this (unit rows)
 #: on random seed 9, 1 row left 11 997 regions of 28 578 a probe, 4 rows 844, 6 rows 134, 8 rows 49
 #: (the probes 0.51, 0.17, 0.15 and 0.21 s against 0.87 s reading each region's rows where they lie)
 HEAD_ROWS = 6
-MATCH_REGIONS = 2048  #: regions a matching call settles before the clock is looked at (about 0.1 s)
+#: regions a matching call settles before the clock is looked at: 2 048 took 0.25-0.4 s on random
+#: seed 63 (p 8, 18 facets a region), and a 10 s limit ended up to 0.7 s late
+MATCH_REGIONS = 512
 SUPPORT_TOL = 1e-8  #: max a'theta over K within this of b (relative, at least 1): on the boundary
 LOOSE_TOL = 1e-7  #: HiGHS' default feasibility tolerance (the height LP's fallback)
 

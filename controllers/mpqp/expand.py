@@ -40,6 +40,11 @@ class Expansion:
     stats: dict[str, int] = field(default_factory=dict)
 
 
+def set_key(active: tuple[int, ...]) -> int:
+    """The walk's key of an active set (:func:`expand_kernel.set_key`), as a Python int."""
+    return int(expand_kernel.set_key(np.asarray(active, dtype=np.int64)))
+
+
 def flatten(results: list[Expansion], p: int):
     """(guesses, guess_points, exact, stalled, stats) of ``results`` put end to end: every guess
     with its point (a guesses x p array), every QP's active set, the stalled points, and the
