@@ -239,6 +239,8 @@ class Certifier:
         status, via = self._known(sets, lens)
         region_of_row = np.repeat(np.arange(len(offsets) - 1), lens)
         todo = status == UNSETTLED
+        if self.check is not None and todo.any():  # the sets and stages of 59 347 regions: 0.9 s
+            self.check()
         how, how_via = self._match(full, todo)
         status[todo] = how[todo]
         via[todo] = how_via[todo]
