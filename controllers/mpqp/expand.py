@@ -95,9 +95,15 @@ class Expander:
                skip: set[int] | None = None) -> Expansion:
         """The region of ``active`` and its neighbours' active sets.  When ``active`` builds no
         region, the QPs at ``retry_at`` (the points whose guess it was) are solved instead.
-        ``skip``: the keys (:func:`expand_kernel.set_key`) of sets known to build a region, whose
-        guesses are left out (the walk would pass them over).  One compiled call
-        (:mod:`controllers.mpqp.expand_kernel`) on the common path."""
+        ``skip``: the keys (:func:`set_key`) of sets known to build a region, whose guesses are
+        left out (the walk would pass them over); this set's key joins it when it builds one.
+        One compiled call (:mod:`controllers.mpqp.expand_kernel`) on the common path."""
+        out = self._expand(active, retry_at, skip)
+        if skip is not None and out.region is not None:
+            skip.add(set_key(active))
+        return out
+
+    def _expand(self, active, retry_at, skip) -> Expansion:
         members = np.asarray(active, dtype=np.int64)
         try:
             res = expand_kernel.expand(*self._head, members, *self._tail)

@@ -33,7 +33,7 @@ from controllers.errors import (
 from controllers.mpqp import partition, region_kernel
 from controllers.mpqp.certificate import Certifier, _Holders, neighbour_sets
 from controllers.mpqp.dense_lp import chebyshev_ball
-from controllers.mpqp.expand import Expander, Expansion, flatten, set_key
+from controllers.mpqp.expand import Expander, Expansion, flatten
 from controllers.mpqp.lp import chebyshev, least_violation
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPStatus, dual_active_set
@@ -100,10 +100,10 @@ class _Walk:
         #: sorted active set -> its region's number (the order built); -1 no region; -2 queued or
         #: being expanded
         self.known: dict[tuple[int, ...], int] = {}
-        #: the keys (expand_kernel.set_key) of the sets that built a region, added as each is built:
-        #: the expansions after it leave out the guesses that name one, which the merge would pass
-        #: over (a key shared by two sets would make the walk pass over a region; the certificate
-        #: would find its facets open and the repair build it)
+        #: the keys (expand.set_key) of the sets that built a region on the client, added by
+        #: Expander.expand as each is built: the expansions after it leave out the guesses that
+        #: name one, which the merge would pass over (a key shared by two sets would make the walk
+        #: pass over a region; the certificate would find its facets open and the repair build it)
         self.built_keys: set[int] = set()
         self.next: dict[tuple[int, ...], tuple[tuple[int, ...], list[np.ndarray]]] = {}
         self.stalled: list[np.ndarray] = []
@@ -154,7 +154,6 @@ class _Walk:
             region = next(found) if found is not None else None
             if self.known.get(active, -2) < 0:
                 self.known[active] = self.count
-                self.built_keys.add(set_key(active))
                 self.count += 1
                 if region is not None:
                     self.regions.append(region)
@@ -224,8 +223,6 @@ class _Rounds:
         built = 0
         for active, points in items:
             out.append(self.expander.expand(active, points, skip))
-            if skip is not None and out[-1].region is not None:  # its guesses from now on are left out
-                skip.add(set_key(active))
             built += out[-1].region is not None
             check(built)
         return out

@@ -23,7 +23,7 @@ import threading
 from concurrent.futures import Future, ThreadPoolExecutor
 
 from controllers.errors import InvalidInputError
-from controllers.mpqp.expand import Expander, Expansion, set_key
+from controllers.mpqp.expand import Expander, Expansion
 
 CHUNK = 128  #: active sets a thread expands before it takes the next chunk of the round
 MIN_ITEMS = 2 * CHUNK  #: a round of fewer sets is expanded on the calling thread
@@ -105,8 +105,6 @@ class ThreadedRounds:
             if stop.is_set():  # the caller stopped the round (a limit): leave the rest
                 break
             out.append(exp.expand(active, points, skip))
-            if skip is not None and out[-1].region is not None:  # its guesses from now on are left out
-                skip.add(set_key(active))
         return out
 
     def expand(self, items, check, skip: set[int] | None = None) -> list[Expansion]:
