@@ -110,13 +110,19 @@ def test_guesses_of_built_regions_are_left_out_and_the_partition_stays(monkeypat
     part = exp.expand(first, skip=drop)
     assert part.guesses == whole.guesses[1::2] and part.stats == whole.stats
     np.testing.assert_array_equal(part.guess_points, whole.guess_points[1::2])
-    walked = []
+    sizes = []
     expand_round = solver_module._Rounds.expand
 
+    def counted(self, items, check, skip=None):
+        sizes.append(len(skip))
+        return expand_round(self, items, check, skip)
+
+    monkeypatch.setattr(solver_module._Rounds, "expand", counted)
+    assert solve(prob, progress=False, threads=1).digest == sol.digest
+    assert sizes[0] == 0 and sizes == sorted(sizes) and sizes[-1] > 600  # every built set's key
+
     def nothing_skipped(self, items, check, skip=None):
-        walked.append(skip is not None and len(skip) > 0)
         return expand_round(self, items, check, None)
 
     monkeypatch.setattr(solver_module._Rounds, "expand", nothing_skipped)
-    plain = solve(prob, progress=False, threads=1)
-    assert any(walked) and plain.digest == sol.digest
+    assert solve(prob, progress=False, threads=1).digest == sol.digest
