@@ -43,14 +43,22 @@ def _mix(m):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def set_key(members):  # pragma: no cover - compiled
+    """The order-free 64-bit hash of an active set: the sum of its members' splitmix64 (members
+    < 0 are padding); the walk's key of a set, too."""
+    h = np.uint64(0)
+    for m in members:
+        if m >= 0:
+            h += _mix(m)
+    return h
+
+
+@njit(cache=True)
 def set_hashes(active, active_len):  # pragma: no cover - compiled
-    """One order-free hash per region's active set."""
+    """One order-free hash per region's active set (:func:`set_key`)."""
     out = np.zeros(active.shape[0], dtype=np.uint64)
     for i in range(active.shape[0]):
-        h = np.uint64(0)
-        for t in range(active_len[i]):
-            h += _mix(active[i, t])
-        out[i] = h
+        out[i] = set_key(active[i, :active_len[i]])
     return out
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.mpqp import expand_kernel, region_kernel
+from controllers.mpqp import certificate_kernel, expand_kernel, region_kernel
 from controllers.mpqp.problem import MPQP
 from controllers.mpqp.qp import QPOracle, QPResult, QPStatus, dual_active_set
 from controllers.mpqp.region import CriticalRegion, box_scale, build_region
@@ -41,8 +41,8 @@ class Expansion:
 
 
 def set_key(active: tuple[int, ...]) -> int:
-    """The walk's key of an active set (:func:`expand_kernel.set_key`), as a Python int."""
-    return int(expand_kernel.set_key(np.asarray(active, dtype=np.int64)))
+    """The walk's key of an active set (:func:`certificate_kernel.set_key`), as a Python int."""
+    return int(certificate_kernel.set_key(np.asarray(active, dtype=np.int64)))
 
 
 def flatten(results: list[Expansion], p: int):

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers.mpqp.certificate_kernel import _mix
+from controllers.mpqp.certificate_kernel import set_key
 from controllers.mpqp.region_kernel import (
     BUILT,
     FACET,
@@ -66,17 +66,6 @@ def expand(GHi, HiF, GHiG, GHiF, G, W, E, lb, ub, active, dirs, row_tol, radius_
     in_box = np.nonzero(inside)[0]
     sets, flags = guesses(GHi, HiF, GHiG, GHiF, G, W, E, active, kind_f, cross, in_box, guess_tol)
     return status, A, b, kind_f, F, g, lam_F, lam_g, center, radius, fp, cross, in_box, sets, flags
-
-
-@njit(cache=True)
-def set_key(members):  # pragma: no cover - compiled
-    """The walk's 64-bit key of an active set: the sum of its members' splitmix64 (order-free,
-    the certificate's hash of a set)."""
-    h = np.uint64(0)
-    for m in members:
-        if m >= 0:
-            h += _mix(m)
-    return h
 
 
 @njit(cache=True)

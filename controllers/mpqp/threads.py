@@ -110,8 +110,9 @@ class ThreadedRounds:
     def expand(self, items, check, skip: set[int] | None = None) -> list[Expansion]:
         """The expansions of ``items`` ((active set, retry points) each), in order; ``check(k)``
         is called after each chunk with the regions built so far and may raise (a limit), which
-        stops the threads after the set each is expanding. ``skip`` (read, not changed, while
-        the threads run): see :meth:`Expander.expand`."""
+        stops the threads after the set each is expanding. ``skip``: see :meth:`Expander.expand`
+        (each thread adds the keys of the sets it builds; a set's add and lookup are atomic
+        under the GIL)."""
         out: list[Expansion] = []
         built = 0
 

@@ -92,7 +92,7 @@ def test_guesses_of_built_regions_are_left_out_and_the_partition_stays(monkeypat
     """``skip`` leaves out exactly the guesses whose set's key is in it (the key is the
     certificate's hash of the set), with their points, and nothing else; the walk, which skips
     the sets that built a region, finds the partition it finds with nothing skipped."""
-    from controllers.mpqp import certificate_kernel, expand_kernel
+    from controllers.mpqp import certificate_kernel
     from controllers.mpqp import solver as solver_module
     from controllers.mpqp.region import ray_directions
 
@@ -100,13 +100,13 @@ def test_guesses_of_built_regions_are_left_out_and_the_partition_stays(monkeypat
     sol = solve(prob, progress=False)
     keys = certificate_kernel.set_hashes(sol.active, sol.active_len)
     for row, k, key in zip(sol.active[:50], sol.active_len[:50], keys[:50]):
-        assert int(expand_kernel.set_key(row[:k].copy())) == int(key)
+        assert int(certificate_kernel.set_key(row[:k].copy())) == int(key)
     core = prob.core().row_scaled()
     exp = Expander(core, ray_directions(core.p, np.random.default_rng(0)), 1e-7)
     first = tuple(int(i) for i in sol.active[0, :sol.active_len[0]])
     whole = exp.expand(first)
     assert len(whole.guesses) >= 4
-    drop = {int(expand_kernel.set_key(np.asarray(g, dtype=np.int64))) for g in whole.guesses[::2]}
+    drop = {int(certificate_kernel.set_key(np.asarray(g, dtype=np.int64))) for g in whole.guesses[::2]}
     part = exp.expand(first, skip=drop)
     assert part.guesses == whole.guesses[1::2] and part.stats == whole.stats
     np.testing.assert_array_equal(part.guess_points, whole.guess_points[1::2])
