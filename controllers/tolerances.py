@@ -12,6 +12,7 @@ LOCATE_TOL = 1e-9  #: slack allowed on region rows when locating a point in the 
 NEAREST_TIE = 1e-9  #: violations this close tie in ``nearest`` (the lowest index wins)
 GAP_TOL = 1e-6  #: a point this close to some region (but in none) takes that region's law
 RADIUS_TOL = 1e-7  #: Chebyshev radius (relative to the box scale) below which a region is thin
+INFEASIBLE_TOL = 1e-12  #: least constraint violation (unit rows) above which a point is infeasible
 #: the generated C's tolerances per arithmetic: double as the Python law's, float looser (its
 #: round-off on a unit row of a parameter of size 10 is ~1e-6)
 C_ROW_TOL = {"double": ROW_TOL, "float": 1e-6}

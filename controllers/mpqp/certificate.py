@@ -18,7 +18,11 @@ LPs only on what they leave):
    other.  The pieces are the partition's lower-dimensional parts, counted and reported;
 4. **covered**: the regions with a facet on the same hyperplane, normal reversed, cover it: the
    facet minus each of them in turn (polytope differences, each piece tested for a relative
-   interior by a Chebyshev LP within the hyperplane) leaves nothing.
+   interior by a Chebyshev LP within the hyperplane) leaves nothing;
+5. **layer**: where a part of the facet is left that no region meets on the hyperplane, the
+   regions beyond it, in a layer a few ``sliver_tol`` high, leave nothing of K wider than
+   ``sliver_tol`` (:mod:`controllers.mpqp.layer`: polytope differences in the full parameter
+   space, cut by the dual rays of the points outside K).
 
 What is left over is **unsettled**, with a point of its uncovered part.  Parts of a facet
 thinner than ``sliver_tol`` are not holes a region could fill: they are counted as ``slivers``
@@ -35,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.mpqp import certificate_kernel, partition
+from controllers.mpqp import certificate_kernel, layer, partition
 from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
 from controllers.mpqp.lp import INF, Polytope, chebyshev
 
@@ -75,6 +79,9 @@ class Certificate:
     ray: int = 0  #: on the boundary of the feasible parameter set by a dual ray (no LP)
     thin: int = 0  #: thin pieces (regions thinner than ``sliver_tol``) the certificate took in
     thin_rows: int = 0  #: of ``facets``, the rows of those pieces
+    #: covered, up to parts thinner than ``sliver_tol``, by the regions in a thin layer beyond the
+    #: facet's uncovered parts (:mod:`controllers.mpqp.layer`)
+    layer: int = 0
     #: (region, row) of each unsettled facet (row: index into the partition's stacked rows)
     unsettled: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     #: a point of each unsettled facet's uncovered part, on the facet's hyperplane
@@ -91,7 +98,7 @@ class Certificate:
         """The counts (JSON-ready)."""
         return {"facets": self.facets, "matched": self.matched, "exchanged": self.exchanged,
                 "ray": self.ray, "boundary": self.boundary,
-                "covered": self.covered, "slivers": self.slivers, "thin": self.thin,
+                "covered": self.covered, "layer": self.layer, "slivers": self.slivers, "thin": self.thin,
                 "unsettled": len(self.unsettled), "sliver_tol": self.sliver_tol}
 
 
@@ -102,9 +109,9 @@ DROP_ROUNDS = 2  #: rounds of dropping the thin pieces whose own facets are left
 #: settled): by :func:`certificate_kernel.match`, or by the LP stages
 UNSETTLED, MATCHED, EXCHANGED, RAY = 0, certificate_kernel.MATCHED, certificate_kernel.EXCHANGED, \
     certificate_kernel.RAY
-BOUNDARY, COVERED, SLIVER = 4, 5, 6
+BOUNDARY, COVERED, SLIVER, LAYER = 4, 5, 6, 7
 STAGES = {"matched": MATCHED, "exchanged": EXCHANGED, "ray": RAY, "boundary": BOUNDARY, "covered": COVERED,
-          "slivers": SLIVER}
+          "slivers": SLIVER, "layer": LAYER}
 
 
 class Certifier:
@@ -117,10 +124,14 @@ class Certifier:
     sets tried already), as a dict from each set tried to its region or None.  Pieces take part
     in the matching like regions, and their own facets are settled like any other, so a
     certificate with pieces says: the regions and the pieces (each of Chebyshev radius below
-    ``sliver_tol``) cover K."""
+    ``sliver_tol``) cover K.
 
-    def __init__(self, prob, sliver_tol: float, check=None, thin=None, pool=None, pending=None) -> None:
-        self.prob, self.sliver_tol, self.check, self.thin = prob, sliver_tol, check, thin
+    ``local(theta)``, when given, answers the layer test's questions about a point no region holds
+    (:func:`controllers.mpqp.layer.settle`); without it that test does not run."""
+
+    def __init__(self, prob, sliver_tol: float, check=None, thin=None, pool=None, pending=None,
+                 local: layer.Local | None = None) -> None:
+        self.prob, self.sliver_tol, self.check, self.thin, self.local = prob, sliver_tol, check, thin, local
         #: ``pending()``: whether regions wait for the walk to build them (``thin`` queues the full
         #: regions it meets). While ``defer`` is True a certificate stops there, before the LP
         #: stages, and says so (``Certificate.deferred``): the solve walks on and certifies again.
@@ -209,7 +220,7 @@ class Certifier:
         out = {}
         for s, (stages, via) in self._rows.items():
             stages = stages.copy()
-            stages[via | np.isin(stages, (BOUNDARY, COVERED, SLIVER))] = UNSETTLED
+            stages[via | np.isin(stages, (BOUNDARY, COVERED, SLIVER, LAYER))] = UNSETTLED
             out[s] = (stages, via)
         return out
 
@@ -382,6 +393,9 @@ class Certifier:
             return BOUNDARY, None, []  # nothing feasible beyond the facet's uncovered parts
         if height <= 2.0 * self.sliver_tol:
             return SLIVER, None, []  # K goes on beyond them, but thinner than any region built
+        if self.local is not None and layer.settle(self.prob, A[row], float(b[row]), pieces, self.sliver_tol,
+                                                   holders.at, holders.rows, self.local, self.check):
+            return LAYER, None, []  # the regions just beyond the parts leave only slivers of K there
         return UNSETTLED, max(pieces, key=lambda pc: pc[1])[0], cuts
 
 
@@ -402,13 +416,31 @@ class _Holders:
         points = np.ascontiguousarray(np.atleast_2d(points), dtype=float)
         if len(self.offsets) < 2 or len(points) == 0:
             return []
-        if self._heads is None:
-            self._heads = certificate_kernel.row_heads(self.A, self.b, self.offsets, HEAD_ROWS)
-        heads_a, heads_b = self._heads
+        heads_a, heads_b = self._head_rows()
         beyond = np.ascontiguousarray(points + 2.0 * tol * normal)
         flags = certificate_kernel.holding(self.A, self.b, self.offsets, heads_a, heads_b, points, beyond,
                                            tol, ROW_SLACK)
         return np.nonzero(flags)[0].tolist()
+
+    def _head_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._heads is None:
+            self._heads = certificate_kernel.row_heads(self.A, self.b, self.offsets, HEAD_ROWS)
+        return self._heads
+
+    def at(self, point: np.ndarray) -> list[int]:
+        """The regions that hold ``point`` (within ROW_SLACK)."""
+        point = np.ascontiguousarray(np.atleast_2d(point), dtype=float)
+        if len(self.offsets) < 2:
+            return []
+        heads_a, heads_b = self._head_rows()
+        flags = certificate_kernel.holding(self.A, self.b, self.offsets, heads_a, heads_b, point, point,
+                                           ROW_SLACK, ROW_SLACK)
+        return np.nonzero(flags)[0].tolist()
+
+    def rows(self, region: int) -> tuple[np.ndarray, np.ndarray]:
+        """Region ``region``'s (rows, rhs)."""
+        lo, hi = self.offsets[region], self.offsets[region + 1]
+        return self.A[lo:hi], self.b[lo:hi]
 
 
 def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None, thin=None) -> Certificate:

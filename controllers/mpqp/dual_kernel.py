@@ -3,8 +3,8 @@
 Crossing a facet of a region means solving the QP just beyond it, warm-started
 from the region's own active set; the region explorer does this thousands of
 times on problems of a few variables, where numpy's per-call overhead dominates.
-Status: 0 optimal, 1 infeasible, 2 iteration limit or a cycle; the outer iterations taken
-come with it.
+Status: 0 optimal, 1 infeasible, 2 iteration limit or a cycle, 3 a ray that does not hold (below);
+the outer iterations taken come with it.
 
 On a degenerate point the method can cycle: zero-length steps add and drop the same rows
 forever.  The state after each outer iteration is the working set alone (x and the
@@ -12,6 +12,18 @@ multipliers are re-solved on it), so a working set seen before is a cycle, and t
 stops there (status 2) instead of running to its iteration limit: on the Ts 0.05 N 5
 regulation law about 1.7 % of the crossings cycle, each of them took 1.5 ms to reach the
 limit of 200 iterations.
+
+Infeasible is said only where the dual ray holds: the violated row j is (within round-off) a
+combination of the working rows with multipliers r <= 0, so y = e_j - r is a Farkas ray, up to its
+residual v = G_j - sum_a r_a G_a.  A feasible U would then satisfy v'U <= y'(W + E theta) =
+-(violation) + v'x, so none lies within reach = (violation - v'x) / |v| of the origin.  The
+verdict stands where that reach is above RAY_REACH (1 + |x|); below it the rows are dependent only
+nearly and the status is 3: :func:`controllers.mpqp.qp.dual_active_set` asks an LP whether the
+QP is feasible there (infeasible: said so; feasible: STALLED, and the caller falls back to DAQP,
+then proxsuite; proxsuite took tens of ms on each of the infeasible ones).  On the regulation
+Ts 0.05 N 3 law, 70 of 400 infeasible verdicts of the walk were at points with feasible U (least
+violation down to -5.8) and had a reach of at most 0.62 (1 + |x|); the true ones a median of 1e11
+(random seed 63: 3e6), 6 % of them below 1e3.
 """
 
 from __future__ import annotations
@@ -21,6 +33,8 @@ from numba import njit
 
 from controllers.mpqp.dense_lp import min_ratio
 from controllers.mpqp.spd_kernel import cholesky, solve_cholesky
+
+RAY_REACH = 1e3  #: a Farkas ray with a residual stands where no feasible U lies within this (1 + |x|)
 
 
 @njit(cache=True)
@@ -128,6 +142,19 @@ def _direction(Hi, G, GHi, GHiG, work, k, gj):  # pragma: no cover
 
 
 @njit(cache=True)
+def _ray_holds(G, work, k, r, gj, x, viol):  # pragma: no cover
+    """Whether y = e_j - r (r: the working rows' rates, none positive) proves the QP infeasible:
+    no feasible U within RAY_REACH (1 + |x|) of the origin (see the module's docstring)."""
+    v = gj.copy()
+    for a in range(k):
+        v -= G[work[a]] * r[a]
+    vn = np.sqrt(v @ v)
+    if vn == 0.0:
+        return viol > 0.0
+    return (viol - v @ x) / vn > RAY_REACH * (1.0 + np.sqrt(x @ x))
+
+
+@njit(cache=True)
 def _dual_ratio(lam, r, k):  # pragma: no cover
     """(t1, drop): the longest step before a working multiplier reaches zero, and which one."""
     return min_ratio(lam, r, k)
@@ -184,8 +211,9 @@ def _gi(Hi, G, GHi, GHiG, GHiF, HiF, W, E, theta, start, max_iter):  # pragma: n
             if gz < -1e-10 * max(1.0, gj @ gj):
                 t2 = (gj @ x - rhs[j]) / -gz
             t1, drop = _dual_ratio(lam, r, k)
-            if t1 == np.inf and t2 == np.inf:
-                return 1, work[:k].copy(), x, lam, it
+            if t1 == np.inf and t2 == np.inf:  # infeasible, where the ray holds; else let the caller try
+                holds = _ray_holds(G, work, k, r, gj, x, gj @ x - rhs[j])
+                return 1 if holds else 3, work[:k].copy(), x, lam, it
             t = min(t1, t2)
             if t2 < np.inf:
                 x = x + t * z

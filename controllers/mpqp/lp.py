@@ -46,7 +46,8 @@ def _highs() -> _Highs:
     return h
 
 
-def _lp(cost, col_lb, col_ub, a, row_ub) -> HighsLp:
+def _lp(cost, col_lb, col_ub, a, row_ub, row_lb=None) -> HighsLp:
+    """The LP min cost'x, row_lb <= a x <= row_ub (row_lb -inf unless given), col_lb <= x <= col_ub."""
     m, n = a.shape
     lp = HighsLp()
     lp.num_col_ = n
@@ -54,7 +55,7 @@ def _lp(cost, col_lb, col_ub, a, row_ub) -> HighsLp:
     lp.col_cost_ = np.asarray(cost, dtype=float)
     lp.col_lower_ = np.asarray(col_lb, dtype=float)
     lp.col_upper_ = np.asarray(col_ub, dtype=float)
-    lp.row_lower_ = np.full(m, -INF)
+    lp.row_lower_ = np.full(m, -INF) if row_lb is None else np.asarray(row_lb, dtype=float)
     lp.row_upper_ = np.asarray(row_ub, dtype=float)
     mat = lp.a_matrix_
     mat.format_ = MatrixFormat.kRowwise
@@ -149,3 +150,30 @@ def least_violation(G: np.ndarray, rhs: np.ndarray) -> float:
     if h.getModelStatus() != HighsModelStatus.kOptimal:
         return float("inf")
     return float(h.getSolution().col_value[n])
+
+
+def infeasibility_cut(G: np.ndarray, W: np.ndarray, E: np.ndarray,
+                      theta: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """A half-space (row, rhs; unit row) that holds on all of K = {theta' : G U <= W + E theta' for
+    some U} and is the tightest such at ``theta``: broken there by as much as any, when theta is
+    outside K (the dual ray of the infeasible QP there); None where the LP fails.  Farkas: y >= 0
+    with sum_i y_i G_i / |G_i| = 0 and sum_i y_i = 1 gives, for every theta' in K,
+    0 <= sum_i y_i (W_i + E_i theta') / |G_i|; the LP finds the y that makes that sum least at
+    ``theta``."""
+    q, n = G.shape
+    norms = np.linalg.norm(G, axis=1)
+    norms[norms == 0] = 1.0
+    rhs = (W + E @ theta) / norms
+    a = np.vstack([(G / norms[:, None]).T, np.ones((1, q))])
+    bound = np.concatenate([np.zeros(n), [1.0]])
+    h = _highs()
+    h.passModel(_lp(rhs, np.zeros(q), np.full(q, INF), a, bound, bound))
+    h.run()
+    if h.getModelStatus() != HighsModelStatus.kOptimal:
+        return None
+    y = np.maximum(np.array(h.getSolution().col_value), 0.0) / norms
+    row, off = -(y @ E), float(y @ W)  # row theta' <= off on K
+    size = float(np.linalg.norm(row))
+    if size <= 1e-12:
+        return None  # a constant row: K is empty or the whole box, nothing to cut with
+    return row / size, off / size

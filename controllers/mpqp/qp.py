@@ -21,8 +21,9 @@ import proxsuite
 
 from controllers.mpqp.dual_kernel import gi_solve
 from controllers.mpqp.kkt import independent, independent_support, kkt
-from controllers.mpqp.lp import feasible_point
+from controllers.mpqp.lp import feasible_point, least_violation
 from controllers.mpqp.problem import MPQP
+from controllers.tolerances import INFEASIBLE_TOL
 
 
 class QPStatus(enum.Enum):
@@ -209,15 +210,22 @@ def dual_active_set(prob: MPQP, theta: np.ndarray, start: tuple[int, ...], max_i
     Exact (KKT solves on the working set).  ``start`` is first reduced until its
     multipliers at ``theta`` are non-negative (a dual-feasible start), then violated
     constraints are added one at a time, with partial steps dropping constraints whose
-    multipliers reach zero.  INFEASIBLE when a violated row no multiplier change can fix,
-    STALLED on the iteration limit.  (tests/controllers/reference_qp.py holds the same
-    method in plain Python, the tests' reference.)
+    multipliers reach zero.  INFEASIBLE when a violated row no multiplier change can fix and
+    its dual ray holds (where the ray's residual leaves that open: once more from a cold start,
+    then an LP that finds no feasible U; see :mod:`controllers.mpqp.dual_kernel`), STALLED on the
+    iteration limit.  (tests/controllers/reference_qp.py holds the same method in plain Python,
+    the tests' reference.)
     """
-    status, work, x, lam, _ = gi_solve(prob.H_inv, prob.G, prob.GHi, prob.GHiG, prob.GHiF, prob.HiF,
-                                    prob.W, prob.E, np.ascontiguousarray(theta, dtype=float),
-                                    np.asarray(start, dtype=np.int64), max_iter)
+    theta = np.ascontiguousarray(theta, dtype=float)
+    args = (prob.H_inv, prob.G, prob.GHi, prob.GHiG, prob.GHiF, prob.HiF, prob.W, prob.E, theta)
+    status, work, x, lam, _ = gi_solve(*args, np.asarray(start, dtype=np.int64), max_iter)
+    if status == 3 and len(start):  # the warm start led to nearly dependent rows: from cold once
+        status, work, x, lam, _ = gi_solve(*args, np.zeros(0, dtype=np.int64), max_iter)
     if status == 1:
         return INFEASIBLE
+    if status == 3:  # a dual ray that does not hold by itself (dual_kernel): an LP decides
+        rhs = prob.W + prob.E @ theta
+        return INFEASIBLE if least_violation(prob.G, rhs) > INFEASIBLE_TOL else STALLED
     if status == 2:
         return STALLED
     return QPResult(QPStatus.OPTIMAL, tuple(int(i) for i in work), x, lam)

@@ -30,7 +30,7 @@ from controllers.errors import (
     SolveLimitError,
     SolverError,
 )
-from controllers.mpqp import partition, region_kernel
+from controllers.mpqp import layer, partition, region_kernel
 from controllers.mpqp.certificate import Certifier, _Holders, neighbour_sets
 from controllers.mpqp.dense_lp import chebyshev_ball
 from controllers.mpqp.expand import Expander, Expansion, flatten
@@ -40,7 +40,7 @@ from controllers.mpqp.qp import QPStatus, dual_active_set
 from controllers.mpqp.region import CriticalRegion, box_scale, build_region, ray_directions
 from controllers.mpqp.solution import ExplicitSolution
 from controllers.mpqp.threads import MIN_ITEMS, Pool, ThreadedRounds, resolve
-from controllers.tolerances import RADIUS_TOL, ROW_TOL
+from controllers.tolerances import INFEASIBLE_TOL, RADIUS_TOL, ROW_TOL
 
 log = logging.getLogger(__name__)
 
@@ -81,7 +81,6 @@ def _start_point(prob: MPQP) -> np.ndarray:
 
 
 PROBES = 8  #: QPs solved around an uncovered stalled point
-INFEASIBLE_TOL = 1e-12  #: least constraint violation (unit rows) above which a point is infeasible
 
 
 class _Walk:
@@ -323,7 +322,8 @@ def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_
     rounds = None
     pool = Pool(threads) if threads > 1 else None  # the walk's rounds and the certificate's matching
     certifier = Certifier(prob, _sliver_tol(prob), lambda: _check_time(t0, time_limit_s, walk.count),
-                          _thin_pieces(expander, walk), pool, lambda: bool(walk.next)) if certify else None
+                          _thin_pieces(expander, walk), pool, lambda: bool(walk.next),
+                          _layer_questions(expander, walk)) if certify else None
     try:
         _seed(walk, _start_point(prob), rng)
         rounds = _Rounds(expander, workers, client, pool)
@@ -427,6 +427,32 @@ def _repair(walk: _Walk, arrays: dict[str, np.ndarray], cert) -> bool:
 
 THIN_STEPS = (-1, 0, 1, 2)  #: QPs beyond an unsettled facet at these powers of ten of the step
 THIN_RADIUS_REL = 1e-12  #: thin pieces as thin as this (relative to the box scale) are built
+
+
+def _layer_questions(exp: Expander, walk: _Walk) -> layer.Local:
+    """The layer test's answers about a point that no region holds (``local`` of
+    :func:`controllers.mpqp.layer.settle`): the QP there, and the region of its optimal set; one
+    as wide as the regions the solver builds and not built yet is queued for the walk."""
+    prob = exp.prob
+    scale = box_scale(prob)
+
+    def local(theta: np.ndarray):
+        res = exp.optimum(theta)
+        walk.stats["qp_solves"] += 1
+        if res.status is QPStatus.INFEASIBLE:
+            return layer.OUTSIDE, None, None
+        if not res.optimal:
+            return layer.UNKNOWN, None, None
+        active = tuple(sorted(res.active))
+        region = build_region(prob, active, exp.dirs, radius_tol=THIN_RADIUS_REL * scale)
+        if region is None:
+            return layer.UNKNOWN, None, None
+        if region.radius >= RADIUS_TOL * scale and walk.known.get(active, -1) < 0:
+            walk.queue(active)
+            return layer.MISSING, None, None
+        return layer.REGION, region.A, region.b
+
+    return local
 
 
 def _thin_pieces(exp: Expander, walk: _Walk):

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.mpqp.dual_kernel import RAY_REACH
 from controllers.mpqp.kkt import independent, kkt
+from controllers.mpqp.lp import least_violation
 from controllers.mpqp.qp import QPResult, QPStatus
+from controllers.tolerances import INFEASIBLE_TOL
 
 
 def dual_active_set_py(prob, theta: np.ndarray, start: tuple[int, ...], max_iter: int = 200) -> QPResult:
@@ -54,7 +57,16 @@ def dual_active_set_py(prob, theta: np.ndarray, start: tuple[int, ...], max_iter
                 t1, drop = float(ratios[kk]), int(pos[kk])
             else:
                 t1, drop = np.inf, -1
-            if not np.isfinite(t1) and not np.isfinite(t2):
+            if not np.isfinite(t1) and not np.isfinite(t2):  # the ray must hold (dual_kernel's docstring)
+                v = gj - prob.G[work].T @ r
+                viol = float(gj @ x) - rhs[j]
+                vn = float(np.linalg.norm(v))
+                reach = np.inf if vn == 0 else (viol - float(v @ x)) / vn
+                holds = viol > 0 and reach > RAY_REACH * (1 + np.linalg.norm(x))
+                if not holds and len(start):  # from a cold start once, as the compiled one
+                    return dual_active_set_py(prob, theta, (), max_iter)
+                if not holds and least_violation(prob.G, rhs) <= INFEASIBLE_TOL:
+                    return QPResult(QPStatus.STALLED)
                 return QPResult(QPStatus.INFEASIBLE)
             t = min(t1, t2)
             if np.isfinite(t2):

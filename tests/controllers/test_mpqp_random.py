@@ -133,7 +133,7 @@ def test_the_certificate_finds_a_dropped_region():
 def test_a_walk_that_misses_crossings_is_repaired_or_reported(monkeypatch):
     """Make the walk cross no facet (every crossing 'finds nothing'): the certificate sees the
     unsettled facets and the solve goes on from beyond them to the full partition; with the
-    repair and the thin pieces switched off too, it warns, and ``strict`` raises."""
+    repair, the thin pieces and the layer test switched off too, it warns, and ``strict`` raises."""
     prob = load_case("hole_p2")
     full = solve(prob)
 
@@ -149,6 +149,7 @@ def test_a_walk_that_misses_crossings_is_repaired_or_reported(monkeypatch):
     assert repaired.info["complete"] and len(repaired) == len(full)
     monkeypatch.setattr(solver_module, "_repair", lambda walk, arrays, cert: False)
     monkeypatch.setattr(solver_module, "_thin_pieces", lambda exp, walk: lambda facets, known: {})
+    monkeypatch.setattr(solver_module, "_layer_questions", lambda exp, walk: None)  # it queues them too
     with pytest.warns(IncompleteSolutionWarning, match="not certified complete"):
         broken = solve(prob)
     assert not broken.info["complete"] and broken.info["unsettled"] > 0
