@@ -632,12 +632,5 @@ def _difference(piece, cut, dim: int, tol: float, reach: float):
     both = _radius(np.vstack([rows_p, rows_c]), np.concatenate([rhs_p, rhs_c]), dim, reach)
     if both is None or both[1] <= tol:
         return [piece]  # they do not overlap in a ball of radius tol: nothing is taken away
-    out = []
-    acc_rows, acc_rhs = rows_p, rhs_p
-    for r, s in zip(rows_c, rhs_c):
-        cand_rows, cand_rhs = np.vstack([acc_rows, -r]), np.append(acc_rhs, -s)
-        ball = _radius(cand_rows, cand_rhs, dim, reach)
-        if ball is not None and ball[1] > tol:
-            out.append((cand_rows, cand_rhs))
-        acc_rows, acc_rhs = np.vstack([acc_rows, r]), np.append(acc_rhs, s)
-    return out
+    return layer.difference(rows_p, rhs_p, rows_c, rhs_c, lambda rows, rhs: _radius(rows, rhs, dim, reach),
+                            tol)

@@ -53,14 +53,16 @@ def _ball(rows: np.ndarray, rhs: np.ndarray, lb: np.ndarray,
     return chebyshev(rows, rhs, lb, ub, r_max=1e3)
 
 
-def _minus(rows, rhs, cut_rows, cut_rhs, lb, ub, tol: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """{rows theta <= rhs} minus {cut_rows theta <= cut_rhs}, as the parts of radius above ``tol``:
-    beyond the cut's first row, within it and beyond the second, and so on."""
+def difference(rows, rhs, cut_rows, cut_rhs, ball, tol: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """{rows x <= rhs} minus {cut_rows x <= cut_rhs}, as the parts whose ``ball(rows, rhs)``
+    ((centre, radius) or None) has a radius above ``tol``: beyond the cut's first row, within it
+    and beyond the second, and so on.  (The certificate's covering test takes the same differences
+    within a facet's hyperplane.)"""
     out = []
     for r, s in zip(cut_rows, cut_rhs):
         part_rows, part_rhs = np.vstack([rows, -r]), np.append(rhs, -s)
-        ball = _ball(part_rows, part_rhs, lb, ub)
-        if ball is not None and ball[1] > tol:
+        found = ball(part_rows, part_rhs)
+        if found is not None and found[1] > tol:
             out.append((part_rows, part_rhs))
         rows, rhs = np.vstack([rows, r]), np.append(rhs, s)
     return out
@@ -81,6 +83,10 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
     rng = np.random.default_rng(0)  # the nudges: one sequence, so a facet's verdict is repeatable
     height = LAYER_HEIGHT * sliver_tol
     examined = 0
+
+    def ball(rows, rhs):
+        return _ball(rows, rhs, lb, ub)
+
     for _, _, cyl_rows, cyl_rhs in parts:
         work = [(np.vstack([cyl_rows, -a, a]), np.concatenate([cyl_rhs, [-off, off + height]]))]
         while work:
@@ -90,17 +96,17 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
             if check is not None:
                 check()
             rows, rhs = work.pop()
-            ball = _ball(rows, rhs, lb, ub)
-            if ball is None or ball[1] <= sliver_tol:
+            largest = ball(rows, rhs)
+            if largest is None or largest[1] <= sliver_tol:
                 continue  # thinner than any region built
-            verdict, cut_rows, cut_rhs, point = _ask(holding, rows_of, local, ball, rng)
+            verdict, cut_rows, cut_rhs, point = _ask(holding, rows_of, local, largest, rng)
             if verdict == OUTSIDE:
                 cut = infeasibility_cut(prob.G, prob.W, prob.E, point)
                 if cut is None or cut[0] @ point - cut[1] < -CUT_SLACK:
                     return False  # no half-space of K's that the point breaks or touches: nothing cut
                 work.append((np.vstack([rows, cut[0]]), np.append(rhs, cut[1])))
             elif verdict in (HELD, REGION):
-                work.extend(_minus(rows, rhs, cut_rows, cut_rhs, lb, ub, sliver_tol))
+                work.extend(difference(rows, rhs, cut_rows, cut_rhs, ball, sliver_tol))
             else:
                 return False  # a region the walk missed (queued), or no region to take away
     return True
