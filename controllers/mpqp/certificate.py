@@ -291,7 +291,7 @@ class Certifier:
                 strict = set(others)
                 near = [j for j in near_index.opposite(row, region_of_row) if j not in strict]
                 stage, point, cut_by = self._lp_stages(holders, region, row, others, near)
-                if stage == UNSETTLED:
+                if stage == UNSETTLED and cut_by is not None:  # None: tested again on the next pass
                     self._open[key] = (beyond, point, {sets[j] for j in cut_by})
             if stage == UNSETTLED:
                 unsettled.append((region, row))
@@ -363,11 +363,11 @@ class Certifier:
     def _lp_stages(self, holders: _Holders, region: int, row: int, others: list[int], near: list[int]):
         """(the stage that settles facet ``row``, None, []) or (UNSETTLED, a point of its uncovered
         part, every region that cut it: a later pass tests the row again only when a region not
-        among them holds the point).  The regions on the facet's hyperplane cut
-        it first; where a part is left, those with a row nearly on it (``near``: normals within
-        NEAR_TOL) and then, a few rounds, the regions that hold both a point of the part left and
-        the point just beyond it (a region that crosses the hyperplane there, or holds a thin
-        piece)."""
+        among them holds the point; None where the layer test queued a region: always again).
+        The regions on the facet's hyperplane cut it first; where a part is left, those with a row
+        nearly on it (``near``: normals within NEAR_TOL) and then, a few rounds, the regions that
+        hold both a point of the part left and the point just beyond it (a region that crosses the
+        hyperplane there, or holds a thin piece)."""
         A, b, offsets = holders.A, holders.b, holders.offsets
         tol = SUPPORT_TOL * max(1.0, abs(b[row]))
         cuts = list(others)
@@ -393,10 +393,15 @@ class Certifier:
             return BOUNDARY, None, []  # nothing feasible beyond the facet's uncovered parts
         if height <= 2.0 * self.sliver_tol:
             return SLIVER, None, []  # K goes on beyond them, but thinner than any region built
-        if self.local is not None and layer.settle(self.prob, A[row], float(b[row]), pieces, self.sliver_tol,
-                                                   holders.at, holders.rows, self.local, self.check):
-            return LAYER, None, []  # the regions just beyond the parts leave only slivers of K there
-        return UNSETTLED, max(pieces, key=lambda pc: pc[1])[0], cuts
+        point = max(pieces, key=lambda pc: pc[1])[0]
+        if self.local is not None:
+            verdict = layer.settle(self.prob, A[row], float(b[row]), pieces, self.sliver_tol, holders.at,
+                                   holders.rows, self.local, self.check)
+            if verdict == layer.SETTLED:
+                return LAYER, None, []  # the regions just beyond the parts leave only slivers of K there
+            if verdict == layer.QUEUED:  # a region the walk missed, within the layer: once it is built
+                return UNSETTLED, point, None  # (it need not touch the hyperplane) the row is tested again
+        return UNSETTLED, point, cuts
 
 
 class _Holders:

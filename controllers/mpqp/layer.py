@@ -35,6 +35,7 @@ MAX_PARTS = 256  #: polytopes a facet's layer may examine before it is left open
 CUT_SLACK = 1e-9
 NUDGES = 2  #: other points of a ball tried where the QP at its centre names no region
 
+SETTLED, OPEN, QUEUED = "settled", "open", "queued"  #: what :func:`settle` finds
 #: what ``local(theta)`` reports (see :func:`settle`)
 OUTSIDE, REGION, MISSING, UNKNOWN = "outside", "region", "missing", "unknown"
 HELD = "held"  #: (within :func:`settle`) a region of the partition holds the point
@@ -70,10 +71,11 @@ def difference(rows, rhs, cut_rows, cut_rhs, ball, tol: float) -> list[tuple[np.
 
 def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: Callable[[np.ndarray], list],
            rows_of: Callable[[int], tuple[np.ndarray, np.ndarray]], local: Local,
-           check: Callable[[], None] | None = None) -> bool:
-    """Whether the layer beyond the facet ``a theta <= off`` (unit row) over its uncovered ``parts``
-    ((a point, radius, rows, rhs) each: rows theta <= rhs is the cylinder over the part) holds
-    nothing of K thicker than ``sliver_tol`` outside the regions.  ``holding(theta)``: the regions
+           check: Callable[[], None] | None = None) -> str:
+    """SETTLED where the layer beyond the facet ``a theta <= off`` (unit row) over its uncovered
+    ``parts`` ((a point, radius, rows, rhs) each: rows theta <= rhs is the cylinder over the part)
+    holds nothing of K thicker than ``sliver_tol`` outside the regions; QUEUED where a region the
+    walk missed lies there (``local`` queued it); else OPEN.  ``holding(theta)``: the regions
     that hold theta; ``rows_of(j)``: region j's (rows, rhs); ``local(theta)``: (OUTSIDE, None,
     None) where the QP at theta is infeasible, (REGION, rows, rhs) with the region of its optimal
     set where that is thinner than the solver builds or in the partition already, (MISSING, None,
@@ -92,7 +94,7 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
         while work:
             examined += 1
             if examined > MAX_PARTS:
-                return False
+                return OPEN
             if check is not None:
                 check()
             rows, rhs = work.pop()
@@ -103,13 +105,13 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
             if verdict == OUTSIDE:
                 cut = infeasibility_cut(prob.G, prob.W, prob.E, point)
                 if cut is None or cut[0] @ point - cut[1] < -CUT_SLACK:
-                    return False  # no half-space of K's that the point breaks or touches: nothing cut
+                    return OPEN  # no half-space of K's that the point breaks or touches: nothing cut
                 work.append((np.vstack([rows, cut[0]]), np.append(rhs, cut[1])))
             elif verdict in (HELD, REGION):
                 work.extend(difference(rows, rhs, cut_rows, cut_rhs, ball, sliver_tol))
-            else:
-                return False  # a region the walk missed (queued), or no region to take away
-    return True
+            else:  # a region the walk missed (queued), or no region to take away
+                return QUEUED if verdict == MISSING else OPEN
+    return SETTLED
 
 
 def _ask(holding, rows_of, local: Local, ball, rng: np.random.Generator):

@@ -51,7 +51,7 @@ def test_the_layer_settles_facets_the_covering_test_leaves_open():
 def test_the_layer_never_covers_a_missing_region():
     """Take regions out of a complete partition (seed 12: n 3, p 8, 708 regions): the facets around
     each hole stay unsettled, and the layer test finds the dropped region's set at a point beyond
-    them and queues it for the walk."""
+    them, queues it for the walk and leaves those rows to be tested again."""
     prob = random_mpqp(12)
     sol = solve(prob, strict=True)
     core = prob.core().row_scaled()
@@ -66,6 +66,8 @@ def test_the_layer_never_covers_a_missing_region():
         cert = certifier.certify(partition.take(arrays, keep))
         assert not cert.complete and cert.layer == 0
         assert sets[drop] in walk.next  # the QP beyond an open facet named it
+        # the rows whose layer queued it are tested again on the next pass, not kept as open
+        assert len(certifier._open) < len(cert.unsettled)
 
 
 def test_the_infeasibility_cut_holds_on_the_feasible_set_and_cuts_the_point():
