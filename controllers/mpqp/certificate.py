@@ -40,8 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.mpqp import certificate_kernel, layer, partition
-from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball
-from controllers.mpqp.lp import INF, Polytope, chebyshev
+from controllers.mpqp.lp import INF, Polytope
 
 log = logging.getLogger(__name__)
 
@@ -552,12 +551,7 @@ def _radius(rows: np.ndarray, rhs: np.ndarray, dim: int, reach: float) -> tuple[
     a point set (dim 0) has radius inf when it is not empty."""
     if dim == 0:
         return (np.zeros(0), np.inf) if np.all(rhs >= -1e-12) else None
-    lb, ub = np.full(dim, -reach), np.full(dim, reach)
-    rows, rhs = np.ascontiguousarray(rows), np.ascontiguousarray(rhs)
-    status, centre, radius = chebyshev_ball(rows, rhs, lb, ub, 1e3)
-    if status == OPTIMAL:
-        return (centre, float(radius)) if radius > 0 else None
-    return chebyshev(rows, rhs, lb, ub, r_max=1e3)
+    return layer.ball(rows, rhs, np.full(dim, -reach), np.full(dim, reach))
 
 
 def _uncovered(prob, A, b, offsets, region: int, row: int, others: list[int],

@@ -43,26 +43,27 @@ HELD = "held"  #: (within :func:`settle`) a region of the partition holds the po
 Local = Callable[[np.ndarray], tuple[str, np.ndarray | None, np.ndarray | None]]
 
 
-def _ball(rows: np.ndarray, rhs: np.ndarray, lb: np.ndarray,
-          ub: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """(centre, radius) of the largest ball in {rows theta <= rhs (unit rows), lb <= theta <= ub},
-    None when it is empty: the compiled dense LP, HiGHS where that fails."""
+def ball(rows: np.ndarray, rhs: np.ndarray, lb: np.ndarray,
+         ub: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """(centre, radius) of the largest ball in {rows x <= rhs (unit rows), lb <= x <= ub}, None
+    when it has no interior: the compiled dense LP, HiGHS where that fails (the certificate's
+    tests within a hyperplane take their balls here too)."""
     rows, rhs = np.ascontiguousarray(rows), np.ascontiguousarray(rhs)
     status, centre, radius = chebyshev_ball(rows, rhs, lb, ub, 1e3)
     if status == OPTIMAL:
-        return (centre, float(radius)) if radius >= 0 else None
+        return (centre, float(radius)) if radius > 0 else None
     return chebyshev(rows, rhs, lb, ub, r_max=1e3)
 
 
-def difference(rows, rhs, cut_rows, cut_rhs, ball, tol: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """{rows x <= rhs} minus {cut_rows x <= cut_rhs}, as the parts whose ``ball(rows, rhs)``
+def difference(rows, rhs, cut_rows, cut_rhs, inradius, tol: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """{rows x <= rhs} minus {cut_rows x <= cut_rhs}, as the parts whose ``inradius(rows, rhs)``
     ((centre, radius) or None) has a radius above ``tol``: beyond the cut's first row, within it
     and beyond the second, and so on.  (The certificate's covering test takes the same differences
     within a facet's hyperplane.)"""
     out = []
     for r, s in zip(cut_rows, cut_rhs):
         part_rows, part_rhs = np.vstack([rows, -r]), np.append(rhs, -s)
-        found = ball(part_rows, part_rhs)
+        found = inradius(part_rows, part_rhs)
         if found is not None and found[1] > tol:
             out.append((part_rows, part_rhs))
         rows, rhs = np.vstack([rows, r]), np.append(rhs, s)
@@ -86,8 +87,8 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
     height = LAYER_HEIGHT * sliver_tol
     examined = 0
 
-    def ball(rows, rhs):
-        return _ball(rows, rhs, lb, ub)
+    def in_box(rows, rhs):
+        return ball(rows, rhs, lb, ub)
 
     for _, _, cyl_rows, cyl_rhs in parts:
         work = [(np.vstack([cyl_rows, -a, a]), np.concatenate([cyl_rhs, [-off, off + height]]))]
@@ -98,7 +99,7 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
             if check is not None:
                 check()
             rows, rhs = work.pop()
-            largest = ball(rows, rhs)
+            largest = in_box(rows, rhs)
             if largest is None or largest[1] <= sliver_tol:
                 continue  # thinner than any region built
             verdict, cut_rows, cut_rhs, point = _ask(holding, rows_of, local, largest, rng)
@@ -108,17 +109,17 @@ def settle(prob, a: np.ndarray, off: float, parts, sliver_tol: float, holding: C
                     return OPEN  # no half-space of K's that the point breaks or touches: nothing cut
                 work.append((np.vstack([rows, cut[0]]), np.append(rhs, cut[1])))
             elif verdict in (HELD, REGION):
-                work.extend(difference(rows, rhs, cut_rows, cut_rhs, ball, sliver_tol))
+                work.extend(difference(rows, rhs, cut_rows, cut_rhs, in_box, sliver_tol))
             else:  # a region the walk missed (queued), or no region to take away
                 return QUEUED if verdict == MISSING else OPEN
     return SETTLED
 
 
-def _ask(holding, rows_of, local: Local, ball, rng: np.random.Generator):
+def _ask(holding, rows_of, local: Local, largest, rng: np.random.Generator):
     """What lies at the ball's centre: (HELD, rows, rhs, point) where a region of the partition
     holds it, else ``local``'s answer there; where that names no region (a degenerate face through
     the centre), the same at up to NUDGES other points of the ball."""
-    centre, radius = ball
+    centre, radius = largest
     point = centre
     for k in range(NUDGES + 1):
         if k:
