@@ -30,8 +30,9 @@ from controllers.mpqp.lp import chebyshev, infeasibility_cut
 LAYER_HEIGHT = 4.0  #: the prism's height beyond the facet, in units of ``sliver_tol``
 MAX_PARTS = 256  #: polytopes a facet's layer may examine before it is left open
 #: a point the QP calls infeasible is cut away by K's tightest half-space there even where that
-#: half-space only touches it (on the regulation Ts 0.05 N 3 law, 1 848 points near K's boundary
-#: broke none by 1e-12): the next ball then lies on one side of it
+#: half-space only touches it (a point on K's boundary within round-off): the next ball then lies
+#: on one side of it.  (The 1 848 points of the regulation Ts 0.05 N 3 law that first broke no
+#: half-space were the dual method's false verdicts, since fixed in dual_kernel.)
 CUT_SLACK = 1e-9
 NUDGES = 2  #: other points of a ball tried where the QP at its centre names no region
 

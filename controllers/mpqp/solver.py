@@ -429,12 +429,22 @@ THIN_STEPS = (-1, 0, 1, 2)  #: QPs beyond an unsettled facet at these powers of 
 THIN_RADIUS_REL = 1e-12  #: thin pieces as thin as this (relative to the box scale) are built
 
 
+def _thin_or_queued(exp: Expander, walk: _Walk, active: tuple[int, ...]):
+    """(the region of ``active`` down to the thin pieces' radius floor or None, whether it was
+    queued for the walk instead: as wide as the regions the solver builds, and not built)."""
+    scale = box_scale(exp.prob)
+    region = build_region(exp.prob, active, exp.dirs, radius_tol=THIN_RADIUS_REL * scale)
+    if region is not None and region.radius >= RADIUS_TOL * scale:
+        walk.queue(active)  # not thin: a region the walk missed (unless it built none)
+        if active in walk.next:
+            return None, True
+    return region, False
+
+
 def _layer_questions(exp: Expander, walk: _Walk) -> layer.Local:
     """The layer test's answers about a point that no region holds (``local`` of
     :func:`controllers.mpqp.layer.settle`): the QP there, and the region of its optimal set; one
     as wide as the regions the solver builds and not built yet is queued for the walk."""
-    prob = exp.prob
-    scale = box_scale(prob)
 
     def local(theta: np.ndarray):
         res = exp.optimum(theta)
@@ -443,13 +453,11 @@ def _layer_questions(exp: Expander, walk: _Walk) -> layer.Local:
             return layer.OUTSIDE, None, None
         if not res.optimal:
             return layer.UNKNOWN, None, None
-        active = tuple(sorted(res.active))
-        region = build_region(prob, active, exp.dirs, radius_tol=THIN_RADIUS_REL * scale)
+        region, queued = _thin_or_queued(exp, walk, tuple(sorted(res.active)))
+        if queued:
+            return layer.MISSING, None, None
         if region is None:
             return layer.UNKNOWN, None, None
-        if region.radius >= RADIUS_TOL * scale and walk.known.get(active, -1) < 0:
-            walk.queue(active)
-            return layer.MISSING, None, None
         return layer.REGION, region.A, region.b
 
     return local
@@ -461,7 +469,6 @@ def _thin_pieces(exp: Expander, walk: _Walk):
     optimal sets just beyond it.  One as wide as the regions the solver builds is queued for the
     walk instead."""
     prob = exp.prob
-    scale = box_scale(prob)
 
     def thin(facets, known) -> dict:
         out: dict[tuple[int, ...], CriticalRegion | None] = {}
@@ -472,12 +479,7 @@ def _thin_pieces(exp: Expander, walk: _Walk):
                 if s in known or s in out:
                     continue
                 new = True
-                region = build_region(prob, s, exp.dirs, radius_tol=THIN_RADIUS_REL * scale)
-                if region is not None and region.radius >= RADIUS_TOL * scale:
-                    walk.queue(s)  # not thin: a region the walk missed (unless it built none)
-                    if s in walk.next:
-                        region = None
-                out[s] = region
+                out[s] = _thin_or_queued(exp, walk, s)[0]
             return new
 
         for active, kind, point, normal in facets:
