@@ -52,23 +52,6 @@ def _add_row(basis, coef, k, row):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _row_norms_and_slack(A, b, x):  # pragma: no cover - compiled
-    """|A_j| and b_j - A_j x for every row."""
-    m, n = A.shape
-    norm = np.empty(m)
-    slack = np.empty(m)
-    for j in range(m):
-        s2 = 0.0
-        s = b[j]
-        for i in range(n):
-            s2 += A[j, i] * A[j, i]
-            s -= A[j, i] * x[i]
-        norm[j] = np.sqrt(s2)
-        slack[j] = s
-    return norm, slack
-
-
-@njit(cache=True)
 def _projected_direction(basis, k, c, qc, d):  # pragma: no cover - compiled
     """d = c minus its projection on the first k basis rows (qc = Q c on the way); |d|^2."""
     n = c.shape[0]
@@ -95,25 +78,15 @@ def _projected_direction(basis, k, c, qc, d):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _ratio_test(A, d, dnorm, norm, slack, in_work, rate):  # pragma: no cover - compiled
-    """(step, row) of the first row outside the working set that blocks the walk along d
-    (row -1: none does); ``rate`` gets A d."""
-    m, n = A.shape
-    best_t = np.inf
-    best_j = -1
+def columns(AT, m, d, out):  # pragma: no cover - compiled
+    """out[:m] = A d for the first m columns of AT = A': each entry summed in the order of
+    d's entries, as a row's own loop sums it, the same bits."""
     for j in range(m):
-        r = 0.0
-        for i in range(n):
-            r += A[j, i] * d[i]
-        rate[j] = r
-        if in_work[j]:
-            continue
-        if r > 1e-9 * dnorm * norm[j]:
-            t = max(slack[j], 0.0) / r
-            if t < best_t:
-                best_t = t
-                best_j = j
-    return best_t, best_j
+        out[j] = 0.0
+    for i in range(AT.shape[0]):
+        di = d[i]
+        for j in range(m):
+            out[j] += AT[i, j] * di
 
 
 @njit(cache=True)
@@ -185,33 +158,77 @@ def chebyshev_ball(a, b, lb, ub, r_max):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def workspace(m, n):  # pragma: no cover - compiled
+    """The arrays of :func:`lp_max_in` for LPs of up to ``m`` rows in ``n`` variables; the
+    solution is written into the first, ``x``."""
+    return (np.empty(n), np.empty(n, dtype=np.int64), np.zeros((n, n)), np.zeros((n, n)),
+            np.zeros(m, dtype=np.bool_), np.empty(m), np.empty(m), np.empty(m), np.empty(n),
+            np.empty(n), np.empty(n))
+
+
+@njit(cache=True)
 def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
-    """Active-set walk; returns early (status 0) once c'x > stop_above.
+    """(status, x): :func:`lp_max_in` over every row of A, in arrays of its own."""
+    m, n = A.shape
+    ws = workspace(m, n)
+    status = lp_max_in(A, A.T.copy(), b, m, c, x0, max_iter, stop_above, ws)
+    return status, ws[0].copy()
+
+
+@njit(cache=True)
+def lp_max_in(A, AT, b, m, c, x0, max_iter, stop_above, ws):  # pragma: no cover - compiled
+    """Active-set walk over the first ``m`` rows of A, b in the arrays ``ws``
+    (:func:`workspace`); returns the status, x in ``ws[0]``; returns early (status 0) once
+    c'x > stop_above.  ``AT`` holds A's first m rows as columns (A' or a wider buffer): the
+    ratio test forms A d a column at a time, in loops the compiler vectorizes, summed in the
+    same order as row by row.  A caller that asks many LPs (the facet tests: twenty a region)
+    keeps one workspace and allocates nothing per LP.
 
     The working rows are kept as A_W = R Q (Q orthonormal rows, R lower triangular), so the
     direction is c minus its projection on Q and the multipliers solve R' mu = Q c."""
-    m, n = A.shape
-    x = x0.copy()
-    work = np.empty(n, dtype=np.int64)
-    basis = np.zeros((n, n))
-    coef = np.zeros((n, n))
+    x, work, basis, coef, in_work, norm, slack, rate, d, qc, mu = ws
+    n = A.shape[1]
+    for i in range(n):
+        x[i] = x0[i]
     k = np.int64(0)  # not a literal 0: numba would compile the helpers a second time for Literal[int](0)
     scale = 1.0
     for i in range(n):
         scale = max(scale, abs(c[i]))
     eps = 1e-12 * scale
-    in_work = np.zeros(m, dtype=np.bool_)
-    norm, slack = _row_norms_and_slack(A, b, x)  # slack = b - A x, kept up to date along the walk
-    rate = np.empty(m)
-    d = np.empty(n)
-    qc = np.empty(n)
-    mu = np.empty(n)
+    for j in range(m):  # slack = b - A x, kept up to date along the walk
+        in_work[j] = False
+        s2 = 0.0
+        s = b[j]
+        for i in range(n):
+            s2 += A[j, i] * A[j, i]
+            s -= A[j, i] * x[i]
+        norm[j] = np.sqrt(s2)
+        slack[j] = s
     for _ in range(max_iter):
         dn = _projected_direction(basis, k, c, qc, d)
         if dn > eps * eps and k < n:
-            best_t, best_j = _ratio_test(A, d, np.sqrt(dn), norm, slack, in_work, rate)
+            # the ratio test, written out here: numba calls a cached function's helpers without
+            # inlining them, and a call per iteration cost a fifth of the facet tests' time
+            dnorm = np.sqrt(dn)
+            for j in range(m):  # rate = A d, a column of AT at a time
+                rate[j] = 0.0
+            for i in range(n):
+                di = d[i]
+                for j in range(m):
+                    rate[j] += AT[i, j] * di
+            best_t = np.inf
+            best_j = -1
+            for j in range(m):
+                r = rate[j]
+                if in_work[j]:
+                    continue
+                if r > 1e-9 * dnorm * norm[j]:
+                    t = max(slack[j], 0.0) / r
+                    if t < best_t:
+                        best_t = t
+                        best_j = j
             if best_j < 0:
-                return UNBOUNDED, x
+                return UNBOUNDED
             obj = 0.0
             for i in range(n):
                 x[i] += best_t * d[i]
@@ -221,24 +238,24 @@ def lp_max(A, b, c, x0, max_iter, stop_above):  # pragma: no cover - compiled
             work[k] = best_j
             in_work[best_j] = True
             if not _add_row(basis, coef, k, A[best_j]):
-                return ITER_LIMIT, x
+                return ITER_LIMIT
             k += 1
             if obj > stop_above:
-                return OPTIMAL, x
+                return OPTIMAL
             continue
         if k == 0:
-            return OPTIMAL, x
+            return OPTIMAL
         worst = _most_negative_multiplier(coef, qc, k, mu)
         if mu[worst] >= -1e-11 * scale:
-            return OPTIMAL, x
+            return OPTIMAL
         in_work[work[worst]] = False
         for i in range(worst, k - 1):
             work[i] = work[i + 1]
         k -= 1
         for r in range(worst, k):  # rebuild the factors from the first changed row on
             if not _add_row(basis, coef, r, A[work[r]]):
-                return ITER_LIMIT, x
-    return ITER_LIMIT, x
+                return ITER_LIMIT
+    return ITER_LIMIT
 
 
 def maximize(A: np.ndarray, b: np.ndarray, c: np.ndarray, x0: np.ndarray,

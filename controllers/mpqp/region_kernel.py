@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, lp_max, min_ratio
+from controllers.mpqp.dense_lp import OPTIMAL, chebyshev_ball, columns, lp_max_in, min_ratio, workspace
 from controllers.mpqp.spd_kernel import gram_cholesky, solve_cholesky, span_coefficients
 
 BUILT, NOT_REGION, NEED_HIGHS = 0, 1, 2  #: ``build`` status: a region, none, ask HiGHS for the ball
@@ -325,10 +325,37 @@ def _rows(G, W, E, F, g, lam_F, lam_g, active, lb, ub, row_tol, scale):  # pragm
 
 
 @njit(cache=True)
+def _dot(a, b):  # pragma: no cover - compiled
+    """a'b summed in order: the same bits on every machine (``@`` calls the BLAS, whose kernels
+    sum in the order of the processor they run on, and spend longer on the call than on the
+    sum for vectors of a dozen entries)."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def _first_hit(slack, rate, k):  # pragma: no cover - compiled
+    """(t, j, hits): the smallest slack_j / rate_j over the rows j < k that rate > 1e-14, its
+    row (-1: none) and how many rows reach it within a relative 1e-9 (a tie when not 1)."""
+    t_min, first = min_ratio(slack, rate, k)
+    hits = 0
+    if first >= 0:
+        lim = t_min * (1 + 1e-9) + 1e-15
+        for j in range(k):
+            if rate[j] > 1e-14 and slack[j] / rate[j] <= lim:
+                hits += 1
+    return t_min, first, hits
+
+
+@njit(cache=True)
 def facets(rows, rhs, lb, ub, center, dirs, row_tol):  # pragma: no cover - compiled
     """Per row: FACET, REDUNDANT or UNDECIDED (the dense LP failed: ask HiGHS), and a point
     on each facet.  Rays from the centre along each row normal and along ``dirs``: the first
-    row a ray hits, when it is hit alone, is a facet; an LP decides the rows no ray hit."""
+    row a ray hits, when it is hit alone, is a facet; an LP decides the rows no ray hit.  The
+    LPs (twenty a region on random problems of the class) share one workspace and one copy of
+    the known facets, rebuilt only when a facet joins it."""
     m, p = rows.shape
     decided = np.full(m, REDUNDANT, dtype=np.int64)
     points = np.zeros((m, p))
@@ -344,76 +371,78 @@ def facets(rows, rhs, lb, ub, center, dirs, row_tol):  # pragma: no cover - comp
         all_rhs[m + j] = ub[j]
         all_rows[m + p + j, j] = -1.0
         all_rhs[m + p + j] = -lb[j]
-    slack = all_rhs - all_rows @ center
+    all_t = all_rows.T.copy()
+    slack = np.empty(mb)
+    for j in range(mb):
+        slack[j] = all_rhs[j] - _dot(all_rows[j], center)
+    rate = np.empty(mb)
     counts = np.zeros(m)
-    n_dirs = m + dirs.shape[0]
-    for r in range(n_dirs):
+    for r in range(m + dirs.shape[0]):
         d = rows[r] if r < m else dirs[r - m]
-        rate = all_rows @ d
-        tmin, first = min_ratio(slack, rate, mb)
-        if first < 0 or first >= m or not np.isfinite(tmin):
+        columns(all_t, mb, d, rate)
+        tmin, first, hits = _first_hit(slack, rate, mb)
+        if first < 0 or first >= m or not np.isfinite(tmin) or hits != 1:
             continue
-        hits = 0
-        lim = tmin * (1 + 1e-9) + 1e-15
-        for j in range(mb):
-            if rate[j] > 1e-14 and slack[j] / rate[j] <= lim:
-                hits += 1
-        if hits != 1:
-            continue
-        points[first] += center + tmin * d
+        for t in range(p):
+            points[first, t] += center[t] + tmin * d[t]
         counts[first] += 1.0
     for i in range(m):
         if counts[i] > 0:
             points[i] /= counts[i]
             decided[i] = FACET
-    _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol)
+    ws = workspace(mb, p)
+    x = ws[0]
+    known = (np.empty((mb, p)), np.empty((p, mb)), np.empty(mb))  # the known facets' rows, A', b
+    _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol, ws, known)
+    step = np.empty(p)
+    relaxed = np.empty(mb)
     for i in range(m):
         if decided[i] == FACET or decided[i] == PRUNED:
             decided[i] = decided[i] if decided[i] == FACET else REDUNDANT
             continue
-        if _clarkson(i, rows, rhs, all_rows, all_rhs, center, decided, points, row_tol):
+        if _clarkson(i, rows, rhs, all_rows, all_t, all_rhs, center, decided, points, row_tol, ws, known,
+                     slack, rate, step):
             continue
-        relaxed = all_rhs.copy()
+        relaxed[:] = all_rhs
         relaxed[i] += 1.0
-        status, x = lp_max(all_rows, relaxed, rows[i], center, 500, rhs[i] + 1e-6)
-        if status != OPTIMAL:
+        if lp_max_in(all_rows, all_t, relaxed, mb, rows[i], center, 500, rhs[i] + 1e-6, ws) != OPTIMAL:
             decided[i] = UNDECIDED
             continue
-        top = rows[i] @ x
+        top = _dot(rows[i], x)
         if top <= rhs[i] + row_tol:
             continue
         # the segment centre -> x crosses row i inside all other rows: a point on facet i
-        rise = top - rows[i] @ center
-        s = (rhs[i] - rows[i] @ center) / rise if rise > 1e-15 else 1.0
+        rise = top - _dot(rows[i], center)
+        s = (rhs[i] - _dot(rows[i], center)) / rise if rise > 1e-15 else 1.0
         s = min(max(s, 0.0), 1.0)
-        points[i] = center + s * (x - center)
+        for t in range(p):
+            points[i, t] = center[t] + s * (x[t] - center[t])
         decided[i] = FACET
     return decided, points
 
 
 @njit(cache=True)
-def _known(rows, rhs, all_rows, all_rhs, decided):  # pragma: no cover - compiled
+def _known(rows, rhs, all_rows, all_rhs, decided, known):  # pragma: no cover - compiled
     """The polytope of the facets known so far and the parameter box (the last 2p rows of
-    ``all_rows``): (rows, rhs)."""
+    ``all_rows``), written into the first k rows of ``known`` (rows, their transpose, right-hand
+    sides); returns k."""
+    sub, sub_t, sub_rhs = known
     m, p = rows.shape
     k = 0
-    for j in range(m):
-        k += decided[j] == FACET
-    sub = np.empty((k + 2 * p, p))
-    sub_rhs = np.empty(k + 2 * p)
-    r = 0
-    for j in range(m):
-        if decided[j] == FACET:
-            sub[r] = rows[j]
-            sub_rhs[r] = rhs[j]
-            r += 1
-    sub[k:] = all_rows[m:]
-    sub_rhs[k:] = all_rhs[m:]
-    return sub, sub_rhs
+    for j in range(m + 2 * p):
+        if j < m and decided[j] != FACET:
+            continue
+        for t in range(p):
+            sub[k, t] = all_rows[j, t]
+            sub_t[t, k] = all_rows[j, t]
+        sub_rhs[k] = all_rhs[j]
+        k += 1
+    return k
 
 
 @njit(cache=True)
-def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol):  # pragma: no cover - compiled
+def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol, ws,
+               known):  # pragma: no cover - compiled
     """Mark PRUNED the rows that the bounding box of the facets known so far (and the parameter
     box) keeps strictly satisfied: redundant, as that box holds the region.  2p LPs, run only
     when more than BOX_PRUNE_ROWS * p rows are left to decide: on the Ts 0.05 N 5 law (62 rows,
@@ -425,16 +454,17 @@ def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol):  # pragm
         left += decided[i] != FACET
     if left <= BOX_PRUNE_ROWS * p:
         return
-    sub, sub_rhs = _known(rows, rhs, all_rows, all_rhs, decided)
+    k = _known(rows, rhs, all_rows, all_rhs, decided, known)
+    sub, sub_t, sub_rhs = known
     lo = np.empty(p)
     hi = np.empty(p)
     c = np.zeros(p)
+    x = ws[0]
     for j in range(p):
         for sign in (1.0, -1.0):
             c[:] = 0.0
             c[j] = sign
-            status, x = lp_max(sub, sub_rhs, c, center, 500, np.inf)
-            if status != OPTIMAL:
+            if lp_max_in(sub, sub_t, sub_rhs, k, c, center, 500, np.inf, ws) != OPTIMAL:
                 return  # no box: Clarkson's LPs decide every row
             if sign > 0:
                 hi[j] = x[j]
@@ -451,38 +481,37 @@ def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol):  # pragm
 
 
 @njit(cache=True)
-def _clarkson(i, rows, rhs, all_rows, all_rhs, center, decided, points, row_tol):  # pragma: no cover
+def _clarkson(i, rows, rhs, all_rows, all_t, all_rhs, center, decided, points, row_tol, ws, known,
+              slack, rate, step):  # pragma: no cover - compiled
     """Decide row ``i`` with LPs over the facets known so far and the box only (Clarkson's
     method): a row redundant there is redundant; otherwise the segment from the centre to the
     LP's point first crosses a facet of the region (a new one joins the known set, with its
     point) or row i itself (a facet).  False when undecided (an LP failed, or the first
-    crossing is a tie): the caller then asks the LP over every row."""
+    crossing is a tie): the caller then asks the LP over every row.  ``slack`` holds the rows'
+    slacks at the centre (its first m entries are read); ``all_t`` is all_rows'; ``rate`` and
+    ``step`` are scratch."""
     m, p = rows.shape
+    x = ws[0]
+    sub, sub_t, sub_rhs = known
+    k = _known(rows, rhs, all_rows, all_rhs, decided, known)
     for _ in range(m):
-        sub, sub_rhs = _known(rows, rhs, all_rows, all_rhs, decided)
-        status, x = lp_max(sub, sub_rhs, rows[i], center, 500, rhs[i] + 1e-6)
-        if status != OPTIMAL:
+        if lp_max_in(sub, sub_t, sub_rhs, k, rows[i], center, 500, rhs[i] + 1e-6, ws) != OPTIMAL:
             return False
-        if rows[i] @ x <= rhs[i] + row_tol:
+        if _dot(rows[i], x) <= rhs[i] + row_tol:
             decided[i] = REDUNDANT  # redundant in a polytope that holds the region
             return True
-        step = x - center
-        rate = rows @ step
-        slack = rhs - rows @ center
-        t_first, first = min_ratio(slack, rate, m)
-        if first < 0 or t_first > 1.0:
-            return False
-        ties = 0
-        lim = t_first * (1 + 1e-9) + 1e-15
-        for j in range(m):
-            if rate[j] > 1e-14 and slack[j] / rate[j] <= lim:
-                ties += 1
-        if ties != 1 or decided[first] == FACET:
+        for t in range(p):
+            step[t] = x[t] - center[t]
+        columns(all_t, m, step, rate)
+        t_first, first, ties = _first_hit(slack, rate, m)
+        if first < 0 or t_first > 1.0 or ties != 1 or decided[first] == FACET:
             return False
         decided[first] = FACET
-        points[first] = center + t_first * step
+        for t in range(p):
+            points[first, t] = center[t] + t_first * step[t]
         if first == i:
             return True
+        k = _known(rows, rhs, all_rows, all_rhs, decided, known)
     return False
 
 
