@@ -22,7 +22,7 @@ PRUNED = 2  #: inside ``facets`` only: redundant by the bounding-box test
 GUESS_NONE, GUESS_OK, GUESS_RAY = 0, 1, 2  #: per facet of ``guesses``: solve the QP, the guess, boundary
 REFINE_TOL = 1e-13  #: a KKT law's residual (relative) above which one step of refinement runs
 REFINE_ABOVE = 1e4  #: ... tested only where the law's largest coefficient (of U or lambda) exceeds this
-BOX_PRUNE_ROWS = 4  #: the bounding-box test runs when more than this many rows per parameter are left
+BOX_PRUNE_ROWS = 6  #: the bounding-box test runs when more than this many rows per parameter are left
 
 
 @njit(cache=True)
@@ -445,9 +445,13 @@ def _box_prune(rows, rhs, all_rows, all_rhs, center, decided, row_tol, ws,
                known):  # pragma: no cover - compiled
     """Mark PRUNED the rows that the bounding box of the facets known so far (and the parameter
     box) keeps strictly satisfied: redundant, as that box holds the region.  2p LPs, run only
-    when more than BOX_PRUNE_ROWS * p rows are left to decide: on the Ts 0.05 N 5 law (62 rows,
-    6 parameters) it settles 23 of the 51 redundant rows and the facet test takes 250 us per
-    region instead of 311; on the tracking N 2 law (24 rows) it does not run."""
+    when more than BOX_PRUNE_ROWS * p rows are left to decide.  Facet tests a region (a sample of
+    each problem's regions, the same day, best of 5 or 7 runs), with the test from 4p rows left,
+    from 6p, and never: the Ts 0.05 N 5 law (62 rows, 6 parameters) 156 / 147 / 178 us; random
+    problems of 6 parameters and 34-39 rows (seeds 50 55 82 98) 118-139 / 99-119 / 99-120 us
+    (with about 25 rows left the box of the known facets is too loose to prune); 2 parameters
+    and 31-36 rows (seeds 28 84) 15-17 / 14-17 / 29-32 us; the tracking N 3 law (35 rows, 11
+    parameters) never runs it."""
     m, p = rows.shape
     left = 0
     for i in range(m):
