@@ -151,11 +151,15 @@ class Expander:
         out = Expansion(region, stats={"guess_ok": len(hit_len), "qp_solves": 0, "boundary": n_ray})
         for point in retry:
             self.solve_at(point, members, out)
-        if skip is not None:
-            keep = [i for i, key in enumerate(keys.tolist()) if key not in skip]
-            hit, hit_len, hit_points = hit[keep], hit_len[keep], hit_points[keep]
-        out.guesses = [tuple(g[:m]) for g, m in zip(hit.tolist(), hit_len.tolist())]
-        out.guess_points = hit_points
+        # Python lists from here, and one fancy index only where a guess is kept: the three
+        # arrays indexed by a list per region were 29 of the 43 us of this tail on random seed 7,
+        # time the walk's threads spend holding the GIL one after the other
+        keys_l = keys.tolist()
+        keep = range(len(keys_l)) if skip is None else [i for i, key in enumerate(keys_l) if key not in skip]
+        if keep:
+            sets_l, lens = hit.tolist(), hit_len.tolist()
+            out.guesses = [tuple(sets_l[i][:lens[i]]) for i in keep]
+            out.guess_points = hit_points if len(keep) == len(keys_l) else hit_points[list(keep)]
         return out
 
     def optimum(self, point: np.ndarray, start=()) -> QPResult:
