@@ -450,7 +450,10 @@ class _Holders:
 def certify(prob, arrays: dict[str, np.ndarray], sliver_tol: float, check=None, thin=None) -> Certificate:
     """The certificate of the partition ``arrays`` of the core problem ``prob`` (one pass of a
     :class:`Certifier`); ``check()``, when given, is called between the LP tests (the solver's time
-    limit raises there)."""
+    limit raises there).  Without a QP at hand it runs no layer test (``local``) and, unless
+    ``thin`` is given, builds no thin pieces: a facet that only those settle stays open here, so
+    this pass can say "not complete" where :func:`controllers.mpqp.solve`'s certificate, which
+    runs both, says complete (random seeds 7 and 372); never the other way round."""
     return Certifier(prob, sliver_tol, check, thin).certify(arrays)
 
 

@@ -16,9 +16,11 @@ still uncovered then is reported in ``info["unresolved"]``.
 
 from __future__ import annotations
 
+import gc
 import logging
 import time
 import warnings
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -302,12 +304,31 @@ def solve(prob: MPQP, *, seed: int = 0, max_regions: int = 1_000_000,
         if client is not None:
             client.run(compile_kernels)  # a worker of another machine may compile for minutes
     try:
-        return _solve(prob, seed, max_regions, progress, time_limit_s, workers, client, strict, certify,
-                      threads)
+        with _cyclic_gc_paused():
+            return _solve(prob, seed, max_regions, progress, time_limit_s, workers, client, strict,
+                          certify, threads)
     finally:
         if own is not None:
             client.close()
             own.close()
+
+
+@contextmanager
+def _cyclic_gc_paused():
+    """Python's cycle collector off for the block (as it was before, after it). A walk keeps every
+    region's arrays, tuples and guesses alive, and the collector's full passes traverse all of
+    them each time the heap grows by a quarter: on random seeds 7, 63 and 9 (2 threads) 1.2,
+    0.87 and 0.81 s of 12.7, 9.0 and 5.7 s, with the GIL held, so the walk's threads stood still
+    meanwhile. What the solve frees goes by reference counts; the few cycles it makes (the
+    thread pool's, a closure's) are collected by the first pass after it. The switch is the
+    process's: other threads of the caller run without the collector while a solve runs."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def _solve(prob: MPQP, seed: int, max_regions: int, progress: bool | None, time_limit_s: float | None,
