@@ -1,6 +1,7 @@
 """The walk's rounds and the certificate's matching on threads of one process
 (:mod:`controllers.mpqp.threads`): the partition and the certificate of one thread, a limit
-that stops the threads, and clear errors for a bad ``threads``."""
+that stops the threads, clear errors for a bad ``threads``, and the cycle collector paused
+while a solve runs (its passes held the GIL the threads share)."""
 
 from __future__ import annotations
 
@@ -94,3 +95,30 @@ def test_the_default_is_the_cores_available_at_most_four():
     assert resolve(None) == default_threads()
     assert 1 <= default_threads() <= threads.MAX_DEFAULT
     assert resolve(3) == 3
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_the_cycle_collector_is_off_during_a_solve_and_as_before_after(enabled, monkeypatch):
+    """The walk runs without Python's cycle collector (its full passes over every region kept
+    held the GIL), and the caller's setting comes back after the solve, also when it raises."""
+    import gc
+
+    seen: list[bool] = []
+    expand = Expander.expand
+
+    def recording(self, active, retry_at=(), skip=None):
+        seen.append(gc.isenabled())
+        return expand(self, active, retry_at, skip)
+
+    monkeypatch.setattr(Expander, "expand", recording)
+    was = gc.isenabled()
+    try:
+        gc.enable() if enabled else gc.disable()
+        sol = solve(random_mpqp(12), progress=False, threads=1)
+        assert len(sol) > 600 and seen and not any(seen)
+        assert gc.isenabled() is enabled
+        with pytest.raises(SolveLimitError):
+            solve(random_mpqp(14), progress=False, threads=1, time_limit_s=0.05)
+        assert gc.isenabled() is enabled
+    finally:
+        gc.enable() if was else gc.disable()
