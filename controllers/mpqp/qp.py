@@ -157,13 +157,26 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
     ``x0`` is (nearly) feasible and ``guess`` the constraints tight there; the working
     set starts as an independent subset of them and the iteration ends at the exact
     optimum with an independent optimal active set and its multipliers.
+
+    A full step (no row blocks it) ends at the working set's own minimum, so the next
+    iteration goes to the multipliers whatever its step's size: on nearly dependent working
+    rows that step is round-off of 1e-10 and more, and the walk took it again and again (on the
+    Ts 0.05 N 5 law 920 polishes ran their 500 iterations so, 15.3 s of a 30 s walk; now 119 stop
+    early, 0.06 s, and the walk builds 24 507 regions in those 30 s instead of 13 497). A
+    working set met again with x not moved since is a cycle: STALLED at once.
     """
     rhs = prob.W + prob.E @ theta
     c = prob.F.T @ theta
     tol = 1e-10
     x = np.array(x0, dtype=float)
     work = independent_support(prob, theta, x, np.asarray(sorted(set(int(i) for i in guess)), dtype=int))
+    full_step = False  # the last step was a full one: x is the working set's own minimum
+    still: set[tuple[int, ...]] = set()  # the working sets met since x last moved
     for _ in range(POLISH_ITERS):
+        key = tuple(work.tolist())
+        if key in still:
+            return STALLED  # the same set at the same point: the iteration cycles
+        still.add(key)
         grad = prob.H @ x + c
         if work.size:
             s = prob.GHiG[np.ix_(work, work)]
@@ -175,7 +188,8 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
         else:
             mu = np.zeros(0)
             step = -prob.H_inv @ grad
-        if np.linalg.norm(step) <= 1e-12 * max(1.0, float(np.linalg.norm(x))):
+        if full_step or np.linalg.norm(step) <= 1e-12 * max(1.0, float(np.linalg.norm(x))):
+            full_step = False
             if mu.size == 0 or mu.min() >= -1e-12 * max(1.0, np.abs(mu).max()):
                 u, lam = kkt(prob, theta, work)  # exact re-solve on the final set
                 if not _holds(prob.G @ u, rhs, work, 1e3 * tol):
@@ -185,6 +199,7 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
                 # x was off the working rows by the guess's tolerance, and on a nearly dependent
                 # set that error moved the multipliers by far more: go on from the exact point
                 x = u
+                still.clear()
                 continue
             work = np.delete(work, int(np.argmin(mu)))
             continue
@@ -198,6 +213,9 @@ def polish(prob: MPQP, theta: np.ndarray, guess: np.ndarray, x0: np.ndarray) -> 
             k = int(np.argmin(ratios))
             if ratios[k] < 1.0:
                 alpha, block = float(ratios[k]), int(blocking[k])
+        if alpha > 0.0:
+            still.clear()
+        full_step = block < 0
         x = x + alpha * step
         if block >= 0:
             work = np.sort(np.append(work, block))
