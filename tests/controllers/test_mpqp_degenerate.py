@@ -1,5 +1,6 @@
-"""Heavy degeneracy on the Ts 0.05 N 5 regulation problem (the 10^5-region law): nearly dependent
-active sets whose regions were lost, and points where both of our exact QP methods stall."""
+"""Heavy degeneracy on the Ts 0.05 N 5 regulation problem (the 10^5-region law; one test on the
+N 3 law): nearly dependent active sets whose regions were lost, and points where both of our
+exact QP methods stall."""
 
 import numpy as np
 import pytest
@@ -183,3 +184,41 @@ def test_a_point_every_method_stalls_at_asks_daqp_once(core, monkeypatch):
     monkeypatch.setattr(qp, "polish", lambda *args: stalled)
     assert exp.optimum(theta).status is QPStatus.STALLED
     assert len(calls) == 2  # one more: this point's
+
+
+#: points of the Ts 0.05 N 3 law where the polish took full steps of round-off (nearly dependent
+#: working rows) until its 500 iterations ran out, 24 ms each (found by the walk, 2026-12-25)
+ROUND_OFF_STEP_POINTS = [
+    [0.4724486556398441, 0.9669620488741957, 6.278833610546535, 0.2371017730028743,
+     0.7853979520654297, 0.07160581303072695],
+    [-0.4641927172009777, -1.0067037308536302, -6.278817916669183, -0.19112394652690187,
+     0.4534039386971076, -0.07221655279643284],
+    [0.472448655639826, -0.9669620488857853, -6.278833610546492, 0.23710177300916147,
+     -0.7853979520654297, -0.07160581303146725],
+]
+
+
+def test_the_polish_goes_to_the_multipliers_after_a_full_step(monkeypatch):
+    """After a full step x is the working set's own minimum: the polish checks the multipliers
+    instead of stepping again on round-off, so it ends within a few dozen KKT solves (it ran
+    its 500 at these points), and an optimum it reports is the exact one."""
+    core = regulation_spec(ts=0.05, horizon=3).condense().core().row_scaled()
+    oracle = QPOracle(core)
+    solves = [0]
+    solve = np.linalg.solve
+
+    def counting(a, b):
+        solves[0] += 1
+        return solve(a, b)
+
+    for theta in map(np.array, ROUND_OFF_STEP_POINTS):
+        u = exact(core, theta)
+        for method in (oracle.solve_daqp, oracle.solve):
+            solves[0] = 0
+            monkeypatch.setattr(np.linalg, "solve", counting)
+            res = method(theta)
+            monkeypatch.setattr(np.linalg, "solve", solve)
+            assert solves[0] < 100
+            assert res.status is not QPStatus.INFEASIBLE
+            if res.optimal:
+                assert np.abs(res.u - u).max() < 1e-7
