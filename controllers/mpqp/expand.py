@@ -151,9 +151,9 @@ class Expander:
         out = Expansion(region, stats={"guess_ok": len(hit_len), "qp_solves": 0, "boundary": n_ray})
         for point in retry:
             self.solve_at(point, members, out)
-        # Python lists from here, and one fancy index only where a guess is kept: the three
-        # arrays indexed by a list per region were 29 of the 43 us of this tail on random seed 7,
-        # time the walk's threads spend holding the GIL one after the other
+        # Python lists from here, and one fancy index only where a guess is kept (three arrays
+        # were indexed by a list per region): this tail, timed alone on 3 000 of random seed 7's
+        # regions, 12.1 -> 7.5 us, time the walk's threads spend holding the GIL in turn
         keys_l = keys.tolist()
         keep = range(len(keys_l)) if skip is None else [i for i, key in enumerate(keys_l) if key not in skip]
         if keep:
