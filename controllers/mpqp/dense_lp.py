@@ -207,15 +207,8 @@ def lp_max_in(A, AT, b, m, c, x0, max_iter, stop_above, ws):  # pragma: no cover
     for _ in range(max_iter):
         dn = _projected_direction(basis, k, c, qc, d)
         if dn > eps * eps and k < n:
-            # the ratio test, its products as :func:`columns` forms them, written out here: with
-            # the calls, the facet tests measured a few per cent slower (within this host's noise)
             dnorm = np.sqrt(dn)
-            for j in range(m):  # rate = A d, a column of AT at a time
-                rate[j] = 0.0
-            for i in range(n):
-                di = d[i]
-                for j in range(m):
-                    rate[j] += AT[i, j] * di
+            columns(AT, m, d, rate)  # rate = A d, a column of AT at a time
             best_t = np.inf
             best_j = -1
             for j in range(m):
